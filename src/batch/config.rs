@@ -1,0 +1,68 @@
+//! [`SimConfig`]: time step, integrator, control rate and the status thresholds.
+
+use crate::error::{check_positive, Error, Result};
+use crate::model::Integrator;
+use serde::{Deserialize, Serialize};
+
+/// Settings shared by the whole batch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics time step (s).
+    pub dt: f32,
+    /// Integrator of the rigid-body dynamics.
+    pub integrator: Integrator,
+    /// The controller runs every `ctrl_decimation` physics steps (zero-order hold in
+    /// between); 1 = every step.
+    pub ctrl_decimation: u32,
+    /// A drone counts as settled once its position error stays below this (m).
+    pub settle_band: f32,
+    /// Ground plane height (m, world z): a drone below it is flagged crashed. `None`
+    /// disables the check.
+    pub ground_z: Option<f32>,
+    /// A drone farther than this from the world origin is flagged diverged (m).
+    pub max_position: f32,
+    /// A drone spinning faster than this about any body axis is flagged diverged (rad/s).
+    pub max_rate: f32,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            dt: 0.002,
+            integrator: Integrator::Rk4,
+            ctrl_decimation: 1,
+            settle_band: 0.05,
+            ground_z: None,
+            max_position: 1.0e3,
+            max_rate: 200.0,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("config.dt", self.dt)?;
+        if self.dt > 0.1 {
+            return Err(Error::invalid("config.dt", self.dt, "at most 0.1 s"));
+        }
+        if self.ctrl_decimation == 0 {
+            return Err(Error::invalid("config.ctrl_decimation", 0, "an integer >= 1"));
+        }
+        check_positive("config.settle_band", self.settle_band)?;
+        if let Some(z) = self.ground_z {
+            if !z.is_finite() {
+                return Err(Error::invalid("config.ground_z", z, "a finite height (m) or none"));
+            }
+        }
+        check_positive("config.max_position", self.max_position)?;
+        check_positive("config.max_rate", self.max_rate)?;
+        Ok(())
+    }
+
+    /// Control period (s): `dt · ctrl_decimation`.
+    pub fn dt_ctrl(&self) -> f32 {
+        self.dt * self.ctrl_decimation as f32
+    }
+}

@@ -1,0 +1,10 @@
+//! The batch: per-drone parameters ([`PerDrone`]), SoA state, status and metrics, and
+//! the simulation settings.
+
+mod config;
+mod per_drone;
+mod state;
+
+pub use config::SimConfig;
+pub use per_drone::PerDrone;
+pub use state::{InitialState, Metrics, QuadState, Status};

@@ -1,0 +1,276 @@
+//! Cascaded position → attitude controller (notes §2.2–2.3, eq. 11–13), corrected.
+//!
+//! Corrections to the notes' code: `v_d`, `a_d` are inputs; `T = m f_d · (R e3)` is a dot
+//! product; the desired attitude is `R_d = R_tilt(e3 → z_d) · R_z(ψ_d)` so that
+//! `R_d e3 = z_d` holds (the notes' `R_AE · R_EB` rotates `z_d` about z by `ψ_d`; and
+//! `arcsin` loses tilts beyond 90°, the half-angle quaternion below does not); the
+//! attitude error is `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)` (Lee et al. 2010), which for
+//! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
+//! `J ω̇ = (J ω) × ω + τ`.
+
+use crate::error::{check_finite, check_non_negative, Result};
+use crate::math::{Quat, Real, Vec3};
+use crate::model::{DroneModel, RigidBody, GRAVITY};
+use serde::{Deserialize, Serialize};
+
+/// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
+/// for position and `[roll, pitch, yaw]` (body axes) for attitude.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[repr(C)]
+pub struct Gains<R = f32> {
+    /// Position proportional gain (1/s²).
+    pub kp_pos: [R; 3],
+    /// Velocity (position derivative) gain (1/s).
+    pub kd_pos: [R; 3],
+    /// Position integral gain (1/s³); 0 disables the integral term.
+    pub ki_pos: [R; 3],
+    /// Anti-windup limit on the position error integral (m·s).
+    pub i_limit: [R; 3],
+    /// Attitude proportional gain (1/s²): `α = −kp_att ∘ e_R − kd_att ∘ ω`.
+    pub kp_att: [R; 3],
+    /// Body-rate gain (1/s).
+    pub kd_att: [R; 3],
+}
+
+impl Gains<f32> {
+    /// Checks that every gain is finite and non-negative.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let groups: [(&str, &[f32; 3]); 6] = [
+            ("kp_pos", &self.kp_pos),
+            ("kd_pos", &self.kd_pos),
+            ("ki_pos", &self.ki_pos),
+            ("i_limit", &self.i_limit),
+            ("kp_att", &self.kp_att),
+            ("kd_att", &self.kd_att),
+        ];
+        for (name, values) in groups {
+            for (k, &v) in values.iter().enumerate() {
+                check_finite(&format!("{field}.{name}[{k}]"), v)?;
+                check_non_negative(&format!("{field}.{name}[{k}]"), v)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Gathers the gains of drones `start .. start + 16` (read as `gains[i % len]`).
+    #[inline(always)]
+    pub fn gather(gains: &[Gains<f32>], start: usize) -> Gains<crate::math::Lanes> {
+        use crate::math::Lanes;
+        let len = gains.len();
+        let g = |f: &dyn Fn(&Gains<f32>) -> [f32; 3]| -> [Lanes; 3] {
+            std::array::from_fn(|k| Lanes::from_fn(|l| f(&gains[(start + l) % len])[k]))
+        };
+        Gains {
+            kp_pos: g(&|x| x.kp_pos),
+            kd_pos: g(&|x| x.kd_pos),
+            ki_pos: g(&|x| x.ki_pos),
+            i_limit: g(&|x| x.i_limit),
+            kp_att: g(&|x| x.kp_att),
+            kd_att: g(&|x| x.kd_att),
+        }
+    }
+}
+
+/// A setpoint: where a drone should be, with optional velocity and acceleration
+/// feed-forward, and its heading.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Setpoint {
+    /// Desired position, world frame (m).
+    pub position: [f32; 3],
+    /// Desired velocity, world frame (m/s).
+    pub velocity: [f32; 3],
+    /// Feed-forward acceleration, world frame (m/s²).
+    pub acceleration: [f32; 3],
+    /// Desired yaw (rad), rotation about world z.
+    pub yaw: f32,
+}
+
+impl Setpoint {
+    /// A setpoint at `position` with heading `yaw`, at rest.
+    pub fn at(position: [f32; 3], yaw: f32) -> Self {
+        Setpoint { position, yaw, ..Default::default() }
+    }
+
+    /// Checks that every component is finite.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for k in 0..3 {
+            check_finite(&format!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(&format!("{field}.velocity[{k}]"), self.velocity[k])?;
+            check_finite(&format!("{field}.acceleration[{k}]"), self.acceleration[k])?;
+        }
+        check_finite(&format!("{field}.yaw"), self.yaw)
+    }
+
+    /// The step's reference: the setpoint with `cos(ψ/2)`, `sin(ψ/2)` precomputed.
+    pub fn reference(&self) -> Reference<f32> {
+        let (s, c) = (0.5 * self.yaw as f64).sin_cos();
+        Reference {
+            pos: self.position,
+            vel: self.velocity,
+            acc: self.acceleration,
+            yaw_cos_half: c as f32,
+            yaw_sin_half: s as f32,
+        }
+    }
+}
+
+/// What the controller tracks at one instant (host/GPU layout for `R = f32`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Reference<R = f32> {
+    /// Desired position, world frame (m).
+    pub pos: [R; 3],
+    /// Desired velocity, world frame (m/s).
+    pub vel: [R; 3],
+    /// Feed-forward acceleration, world frame (m/s²).
+    pub acc: [R; 3],
+    /// `cos(ψ_d / 2)`.
+    pub yaw_cos_half: R,
+    /// `sin(ψ_d / 2)`.
+    pub yaw_sin_half: R,
+}
+
+impl Reference<f32> {
+    /// Gathers the references of drones `start .. start + 16` (read as `refs[i % len]`).
+    #[inline(always)]
+    pub fn gather(refs: &[Reference<f32>], start: usize) -> Reference<crate::math::Lanes> {
+        use crate::math::Lanes;
+        let len = refs.len();
+        let at = |l: usize| &refs[(start + l) % len];
+        Reference {
+            pos: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).pos[k])),
+            vel: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).vel[k])),
+            acc: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).acc[k])),
+            yaw_cos_half: Lanes::from_fn(|l| at(l).yaw_cos_half),
+            yaw_sin_half: Lanes::from_fn(|l| at(l).yaw_sin_half),
+        }
+    }
+}
+
+/// Result of one controller update.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlOutput<R: Real> {
+    /// Commanded rotor thrusts after clamping to `[thrust_min, thrust_max]` (N).
+    pub thrusts: [R; 4],
+    /// True where at least one rotor command was clamped.
+    pub saturated: R::Mask,
+    /// False where the controller produced a non-finite command (a diverging drone).
+    pub finite: R::Mask,
+    /// Updated position-error integral (m·s).
+    pub pos_int: Vec3<R>,
+}
+
+/// Position loop (notes eq. 11, 13): the desired acceleration
+/// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_d` (m/s²) and the updated, clamped
+/// error integral.
+#[inline(always)]
+pub fn position_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gains: &Gains<R>, pos_int: Vec3<R>, dt_ctrl: R) -> (Vec3<R>, Vec3<R>) {
+    let e_p = body.pos - Vec3::from_array(reference.pos);
+    let e_v = body.vel - Vec3::from_array(reference.vel);
+    let pos_int = (pos_int + e_p.scale(dt_ctrl)).clamp_abs(Vec3::from_array(gains.i_limit));
+    let f_d = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY)) - e_p.mul_elem(Vec3::from_array(gains.kp_pos)) - e_v.mul_elem(Vec3::from_array(gains.kd_pos))
+        - pos_int.mul_elem(Vec3::from_array(gains.ki_pos))
+        + Vec3::from_array(reference.acc);
+    (f_d, pos_int)
+}
+
+/// Desired attitude from the desired thrust direction `z_d` (unit) and yaw:
+/// `q_d = q_tilt ⊗ q_yaw`, where `q_tilt` is the shortest rotation taking `e3` to `z_d`,
+/// `(e3 × z_d, 1 + e3·z_d) / ‖·‖ = (−z_y, z_x, 0, 1 + z_z) / sqrt(2 (1 + z_z))`, and
+/// `q_yaw = (0, 0, sin(ψ/2), cos(ψ/2))`. For `z_d = −e3` the tilt is π about body x.
+#[inline(always)]
+pub fn desired_attitude<R: Real>(z_d: Vec3<R>, yaw_cos_half: R, yaw_sin_half: R) -> Quat<R> {
+    let one_plus = R::one() + z_d.z;
+    let upright = one_plus.gt(R::splat(1e-6));
+    let safe = R::select(upright, one_plus, R::one());
+    let inv = R::one() / (R::splat(2.0) * safe).sqrt();
+    let tilt = Quat::select(
+        upright,
+        Quat::new(-z_d.y * inv, z_d.x * inv, R::zero(), one_plus * inv),
+        Quat::new(R::one(), R::zero(), R::zero(), R::zero()),
+    );
+    tilt.mul(Quat::new(R::zero(), R::zero(), yaw_sin_half, yaw_cos_half))
+}
+
+/// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:
+/// with `q_e = q_d* ⊗ q = (v, w)`, `e_R = 2 w v` (rad for small errors).
+#[inline(always)]
+pub fn attitude_error<R: Real>(quat: Quat<R>, quat_d: Quat<R>) -> Vec3<R> {
+    let q_e = quat_d.conjugate().mul(quat);
+    q_e.vector().scale(R::splat(2.0) * q_e.w)
+}
+
+/// Attitude loop: `α = −K_P,τ e_R − K_D,τ ω`, then `τ = J α − (J ω) × ω` (N·m).
+#[inline(always)]
+pub fn attitude_control<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
+    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att)) - omega.mul_elem(Vec3::from_array(gains.kd_att));
+    let j = Vec3::from_array(model.inertia);
+    alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
+}
+
+/// Allocation: rotor thrusts `B⁻¹ [T, τ]`, clamped to the per-rotor limits. Returns the
+/// clamped thrusts, whether any was clamped, and whether all were finite before clamping.
+#[inline(always)]
+pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> ([R; 4], R::Mask, R::Mask) {
+    let raw = model.thrusts_from_wrench(thrust, torque.to_array());
+    let mut saturated = R::mask_splat(false);
+    let mut finite = R::mask_splat(true);
+    let clamped = raw.map(|t| {
+        saturated = saturated | t.lt(model.thrust_min) | t.gt(model.thrust_max);
+        finite = finite & t.is_finite();
+        t.clamp(model.thrust_min, model.thrust_max)
+    });
+    (clamped, saturated, finite)
+}
+
+/// The whole cascaded controller: position loop, thrust `T = m f_d · (R e3)`, desired
+/// attitude, SO(3) error, attitude loop, allocation with clamping.
+#[inline(always)]
+pub fn cascaded_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gains: &Gains<R>, model: &DroneModel<R>, pos_int: Vec3<R>, dt_ctrl: R) -> ControlOutput<R> {
+    let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
+    let thrust = model.mass * f_d.dot(body.quat.body_z());
+    let norm = f_d.norm();
+    let has_dir = norm.gt(R::splat(1e-6));
+    let z_d = Vec3::select(has_dir, f_d.scale(R::one() / R::select(has_dir, norm, R::one())), Vec3::new(R::zero(), R::zero(), R::one()));
+    let quat_d = desired_attitude(z_d, reference.yaw_cos_half, reference.yaw_sin_half);
+    let e_r = attitude_error(body.quat, quat_d);
+    let torque = attitude_control(e_r, body.omega, gains, model);
+    let (thrusts, saturated, finite) = allocate(thrust, torque, model);
+    ControlOutput { thrusts, saturated, finite, pos_int }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn desired_attitude_points_body_z_along_z_d_with_yaw() {
+        for &(zx, zy, zz, yaw) in &[(0.3f64, -0.2, 0.9, 0.7), (0.0, 0.0, 1.0, -2.0), (0.9, 0.1, -0.3, 1.0), (0.0, 0.0, -1.0, 0.4)] {
+            let n = (zx * zx + zy * zy + zz * zz).sqrt();
+            let z = Vec3::new(zx / n, zy / n, zz / n);
+            let q = desired_attitude(z, (0.5 * yaw as f64).cos(), (0.5 * yaw as f64).sin());
+            let bz = q.body_z();
+            assert!((bz - z).norm() < 1e-12, "z_d {z:?} -> {bz:?}");
+            assert!((q.norm_sq() - 1.0).abs() < 1e-12);
+            if zz == 1.0 {
+                // Upright: b1 = [cos ψ, sin ψ, 0].
+                let b1 = q.rotate(Vec3::new(1.0, 0.0, 0.0));
+                assert!((b1.x - yaw.cos()).abs() < 1e-12 && (b1.y - yaw.sin()).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn attitude_error_is_half_vee_of_rotation_difference() {
+        let q = Quat::<f64>::from_axis_angle([0.2, 0.5, -0.3], 0.8);
+        let qd = Quat::<f64>::from_axis_angle([-0.4, 0.1, 0.9], 0.5);
+        let (r, rd) = (q.to_matrix(), qd.to_matrix());
+        // M = Rd^T R - R^T Rd
+        let m = |i: usize, j: usize| (0..3).map(|k| rd[k][i] * r[k][j] - r[k][i] * rd[k][j]).sum::<f64>();
+        let vee = Vec3::new(m(2, 1), m(0, 2), m(1, 0)).scale(0.5);
+        let e = attitude_error(q, qd);
+        assert!((e - vee).norm() < 1e-12, "{e:?} vs {vee:?}");
+    }
+}

@@ -1,0 +1,5 @@
+//! Controllers (pure math, generic over [`Real`](crate::math::Real)).
+
+mod cascaded;
+
+pub use cascaded::{allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, ControlOutput, Gains, Reference, Setpoint};

@@ -1,0 +1,41 @@
+//! # quadbatch
+//!
+//! Batched simulation of many independent quadrotors in lockstep, each with its own
+//! parameters, gains, setpoint and initial state, on the CPU (rayon, SIMD lanes).
+//!
+//! ```
+//! use quadbatch::{Sim, Setpoint, InitialState, PerDrone};
+//! // 1000 Crazyflies, each starting 1 m below its setpoint.
+//! let mut sim = Sim::builder(1000)
+//!     .initial(InitialState::at([0.0, 0.0, 0.0]))
+//!     .setpoints(Setpoint::at([0.0, 0.0, 1.0], 0.0))
+//!     .build()?;
+//! sim.step(2500)?; // 5 s at dt = 2 ms
+//! assert!((sim.state().pos[2][0] - 1.0).abs() < 0.02);
+//! # Ok::<(), quadbatch::Error>(())
+//! ```
+//!
+//! Layout: [`math`] (scalar-generic vectors), [`model`] (rotors, mixer, dynamics,
+//! presets), [`control`] (cascaded controller), [`batch`] (per-drone parameters, SoA
+//! state, metrics, status), [`step`] (one step, both backends' order), [`cpu`] (the
+//! rayon backend), [`sim`] (the API), [`scenario`] (TOML scenarios).
+
+#![warn(missing_docs)]
+
+pub mod batch;
+pub mod control;
+pub mod cpu;
+mod error;
+pub mod math;
+pub mod model;
+pub mod rng;
+mod scenario;
+pub mod sim;
+pub mod step;
+
+pub use batch::{InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
+pub use control::{Gains, Setpoint};
+pub use error::{Error, Result};
+pub use model::presets::Preset;
+pub use model::{Disturbance, Integrator, QuadParams};
+pub use sim::{BackendKind, Sim, SimBuilder};

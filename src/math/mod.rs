@@ -1,0 +1,132 @@
+//! Scalar-generic math: the [`Real`] trait, 3-vectors and quaternions.
+//!
+//! Every physics and control function in this crate is written once, generic over
+//! [`Real`]. The same source then runs
+//! - on `f32` (one drone: the readable twin of the WGSL shader functions),
+//! - on `f64` (reference computations on the host, e.g. mixer inversion),
+//! - on [`Lanes`] (16 drones at a time: what the CPU backend vectorizes).
+//!
+//! Branches are written as [`Real::select`] on masks so that one code path serves all
+//! lanes of a SIMD vector.
+
+mod lanes;
+mod quat;
+mod vec3;
+
+pub use lanes::{Lanes, Mask16, LANES};
+pub use quat::Quat;
+pub use vec3::Vec3;
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
+
+/// A real number type, or a fixed-width vector of them, that the physics is generic over.
+///
+/// All operations are element-wise. Implementations must not contract `a * b + c` into a
+/// fused multiply-add behind the caller's back: results must be bit-identical whatever
+/// instruction set the CPU backend dispatches to.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    /// The result of a comparison: one boolean per element.
+    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+
+    /// All elements equal to `x` (rounded to this type's precision).
+    fn splat(x: f64) -> Self;
+    /// Element-wise square root (IEEE correctly rounded).
+    fn sqrt(self) -> Self;
+    /// Element-wise absolute value.
+    fn abs(self) -> Self;
+    /// Element-wise minimum; where `self` is NaN, `other` is returned.
+    fn min(self, other: Self) -> Self;
+    /// Element-wise maximum; where `self` is NaN, `other` is returned.
+    fn max(self, other: Self) -> Self;
+    /// Element-wise `self < other`.
+    fn lt(self, other: Self) -> Self::Mask;
+    /// Element-wise `self > other`.
+    fn gt(self, other: Self) -> Self::Mask;
+    /// Element-wise: finite (neither NaN nor infinite).
+    fn is_finite(self) -> Self::Mask;
+    /// Element-wise `if mask { a } else { b }`.
+    fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// A mask with every element set to `value`.
+    fn mask_splat(value: bool) -> Self::Mask;
+
+    /// `0`.
+    #[inline(always)]
+    fn zero() -> Self {
+        Self::splat(0.0)
+    }
+    /// `1`.
+    #[inline(always)]
+    fn one() -> Self {
+        Self::splat(1.0)
+    }
+    /// Clamps every element into `[lo, hi]` (NaN maps to `lo`).
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        self.max(lo).min(hi)
+    }
+}
+
+macro_rules! impl_real_for_float {
+    ($t:ty) => {
+        impl Real for $t {
+            type Mask = bool;
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                x as $t
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline(always)]
+            fn lt(self, other: Self) -> bool {
+                self < other
+            }
+            #[inline(always)]
+            fn gt(self, other: Self) -> bool {
+                self > other
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline(always)]
+            fn select(mask: bool, a: Self, b: Self) -> Self {
+                if mask {
+                    a
+                } else {
+                    b
+                }
+            }
+            #[inline(always)]
+            fn mask_splat(value: bool) -> bool {
+                value
+            }
+        }
+    };
+}
+
+impl_real_for_float!(f32);
+impl_real_for_float!(f64);

@@ -1,0 +1,123 @@
+//! [`DroneModel`]: what the step reads about one drone, precomputed once per batch
+//! from [`QuadParams`], the time step and the drone's constant [`Disturbance`].
+
+use super::{lag_factor, Disturbance, QuadParams};
+use crate::error::Result;
+use crate::math::{Lanes, Real};
+
+/// Per-drone constants of the step, derived from the physical parameters.
+///
+/// Generic so that the CPU backend can hold one value per lane (`DroneModel<Lanes>`);
+/// `DroneModel<f32>` is the host (and GPU buffer) layout: `#[repr(C)]`, 55 `f32`s, no
+/// padding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct DroneModel<R = f32> {
+    /// Mass (kg).
+    pub mass: R,
+    /// `1 / mass` (1/kg).
+    pub inv_mass: R,
+    /// Principal inertia (kg·m²), body axes.
+    pub inertia: [R; 3],
+    /// `1 / inertia` (1/(kg·m²)).
+    pub inv_inertia: [R; 3],
+    /// Linear body drag coefficients (N·s/m).
+    pub drag: [R; 3],
+    /// Actuation matrix `B`, row-major (`[T, τx, τy, τz] = B · thrusts`).
+    pub mix: [R; 16],
+    /// `B⁻¹`, row-major.
+    pub mix_inv: [R; 16],
+    /// Thrust coefficient `k_f` (N·s²/rad²).
+    pub k_f: R,
+    /// `1 / k_f`.
+    pub inv_k_f: R,
+    /// Per-rotor thrust limits (N).
+    pub thrust_min: R,
+    /// Per-rotor thrust limits (N).
+    pub thrust_max: R,
+    /// `e^{−dt/τ_up}`: rotor lag factor when spinning up.
+    pub lag_up: R,
+    /// `e^{−dt/τ_down}`: rotor lag factor when spinning down.
+    pub lag_down: R,
+    /// Constant external force, world frame (N).
+    pub ext_force: [R; 3],
+    /// Constant external torque, body frame (N·m).
+    pub ext_torque: [R; 3],
+}
+
+/// Number of `f32` in a [`DroneModel`].
+pub const DRONE_MODEL_FLOATS: usize = 55;
+const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == DRONE_MODEL_FLOATS * 4);
+
+impl DroneModel<f32> {
+    /// Derives the step constants for time step `dt` (s). `field` names the parameter set
+    /// in errors.
+    pub fn new(params: &QuadParams, disturbance: &Disturbance, dt: f32, field: &str) -> Result<Self> {
+        params.validate(field)?;
+        let mixer = params.mixer_named(field)?;
+        let flat = |m: &[[f64; 4]; 4]| -> [f32; 16] { std::array::from_fn(|k| m[k / 4][k % 4] as f32) };
+        Ok(DroneModel {
+            mass: params.mass,
+            inv_mass: 1.0 / params.mass,
+            inertia: params.inertia,
+            inv_inertia: params.inertia.map(|j| 1.0 / j),
+            drag: params.drag,
+            mix: flat(&mixer.matrix),
+            mix_inv: flat(&mixer.inverse),
+            k_f: params.thrust_coeff,
+            inv_k_f: 1.0 / params.thrust_coeff,
+            thrust_min: params.thrust_min,
+            thrust_max: params.thrust_max,
+            lag_up: lag_factor(params.tau_up, dt),
+            lag_down: lag_factor(params.tau_down, dt),
+            ext_force: disturbance.force,
+            ext_torque: disturbance.torque,
+        })
+    }
+}
+
+impl DroneModel<Lanes> {
+    /// Gathers the models of drones `start .. start + LANES` from a per-drone slice
+    /// (read as `models[i % len]`, so a slice of one value is broadcast).
+    #[inline(always)]
+    pub fn gather(models: &[DroneModel<f32>], start: usize) -> Self {
+        let len = models.len();
+        let at = |l: usize| &models[(start + l) % len];
+        let s = |f: &dyn Fn(&DroneModel<f32>) -> f32| Lanes::from_fn(|l| f(at(l)));
+        DroneModel {
+            mass: s(&|m| m.mass),
+            inv_mass: s(&|m| m.inv_mass),
+            inertia: std::array::from_fn(|k| s(&|m| m.inertia[k])),
+            inv_inertia: std::array::from_fn(|k| s(&|m| m.inv_inertia[k])),
+            drag: std::array::from_fn(|k| s(&|m| m.drag[k])),
+            mix: std::array::from_fn(|k| s(&|m| m.mix[k])),
+            mix_inv: std::array::from_fn(|k| s(&|m| m.mix_inv[k])),
+            k_f: s(&|m| m.k_f),
+            inv_k_f: s(&|m| m.inv_k_f),
+            thrust_min: s(&|m| m.thrust_min),
+            thrust_max: s(&|m| m.thrust_max),
+            lag_up: s(&|m| m.lag_up),
+            lag_down: s(&|m| m.lag_down),
+            ext_force: std::array::from_fn(|k| s(&|m| m.ext_force[k])),
+            ext_torque: std::array::from_fn(|k| s(&|m| m.ext_torque[k])),
+        }
+    }
+}
+
+impl<R: Real> DroneModel<R> {
+    /// `B · thrusts`: collective thrust (N) and body torque (N·m) of four rotor thrusts.
+    #[inline(always)]
+    pub fn wrench_from_thrusts(&self, t: [R; 4]) -> (R, [R; 3]) {
+        let row = |r: usize| self.mix[4 * r] * t[0] + self.mix[4 * r + 1] * t[1] + self.mix[4 * r + 2] * t[2] + self.mix[4 * r + 3] * t[3];
+        (row(0), [row(1), row(2), row(3)])
+    }
+
+    /// `B⁻¹ · [T, τ]`: rotor thrusts (N) for a wrench, before clamping.
+    #[inline(always)]
+    pub fn thrusts_from_wrench(&self, thrust: R, torque: [R; 3]) -> [R; 4] {
+        let w = [thrust, torque[0], torque[1], torque[2]];
+        std::array::from_fn(|r| {
+            self.mix_inv[4 * r] * w[0] + self.mix_inv[4 * r + 1] * w[1] + self.mix_inv[4 * r + 2] * w[2] + self.mix_inv[4 * r + 3] * w[3]
+        })
+    }
+}

@@ -1,0 +1,139 @@
+//! Rigid-body dynamics of the quadrotor (notes §1.3.3, eq. 9–10) and the integrators.
+
+use super::DroneModel;
+use crate::math::{Quat, Real, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity (m/s²); the world's gravity vector is `[0, 0, −GRAVITY]` (z up).
+pub const GRAVITY: f64 = 9.81;
+
+/// The rigid-body part of a drone's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidBody<R> {
+    /// Position, world frame (m).
+    pub pos: Vec3<R>,
+    /// Velocity, world frame (m/s).
+    pub vel: Vec3<R>,
+    /// Attitude, body → world, unit quaternion `[x, y, z, w]`.
+    pub quat: Quat<R>,
+    /// Angular velocity, body frame (rad/s).
+    pub omega: Vec3<R>,
+}
+
+/// Time derivative of a [`RigidBody`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyDerivative<R> {
+    /// `ṗ = v` (m/s).
+    pub pos: Vec3<R>,
+    /// `v̇` (m/s²).
+    pub vel: Vec3<R>,
+    /// `q̇` (1/s).
+    pub quat: Quat<R>,
+    /// `ω̇` (rad/s²).
+    pub omega: Vec3<R>,
+}
+
+/// The wrench the rotors apply, held constant over one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wrench<R> {
+    /// Collective thrust along body +z (N).
+    pub thrust: R,
+    /// Torque, body frame (N·m).
+    pub torque: Vec3<R>,
+}
+
+/// Numerical integrator of the rigid-body dynamics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Explicit (forward) Euler: every state component from the derivative at the start.
+    Euler,
+    /// Semi-implicit (symplectic) Euler: velocities first, then positions and attitude
+    /// from the new velocities.
+    SemiImplicitEuler,
+    /// Classical fourth-order Runge–Kutta.
+    Rk4,
+}
+
+impl Integrator {
+    /// All integrators.
+    pub const ALL: [Integrator; 3] = [Integrator::Euler, Integrator::SemiImplicitEuler, Integrator::Rk4];
+
+    /// Name as used in config files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::SemiImplicitEuler => "semi-implicit-euler",
+            Integrator::Rk4 => "rk4",
+        }
+    }
+
+    /// Parses [`Integrator::name`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        Integrator::ALL.into_iter().find(|i| i.name() == s)
+    }
+}
+
+/// The right-hand side of notes eq. 9 with linear body drag and disturbances:
+/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext`, `q̇ = ½ q ⊗ ω`,
+/// `J ω̇ = (J ω) × ω + τ + τ_ext`.
+#[inline(always)]
+pub fn derivative<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
+    let q = body.quat;
+    let drag_body = -q.rotate_inv(body.vel).mul_elem(Vec3::from_array(model.drag));
+    let force = q.body_z().scale(wrench.thrust) + q.rotate(drag_body) + Vec3::from_array(model.ext_force);
+    let accel = force.scale(model.inv_mass) + Vec3::new(R::zero(), R::zero(), R::splat(-GRAVITY));
+    let j = Vec3::from_array(model.inertia);
+    let j_omega = body.omega.mul_elem(j);
+    let torque = j_omega.cross(body.omega) + wrench.torque + Vec3::from_array(model.ext_torque);
+    BodyDerivative {
+        pos: body.vel,
+        vel: accel,
+        quat: q.derivative(body.omega),
+        omega: torque.mul_elem(Vec3::from_array(model.inv_inertia)),
+    }
+}
+
+#[inline(always)]
+fn advance<R: Real>(body: &RigidBody<R>, d: &BodyDerivative<R>, h: R) -> RigidBody<R> {
+    RigidBody {
+        pos: body.pos + d.pos.scale(h),
+        vel: body.vel + d.vel.scale(h),
+        quat: body.quat.add(d.quat.scale(h)),
+        omega: body.omega + d.omega.scale(h),
+    }
+}
+
+/// Advances the rigid body by `dt` (s) under a wrench held constant over the step, then
+/// renormalizes the quaternion.
+#[inline(always)]
+pub fn integrate<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>, dt: R, integrator: Integrator) -> RigidBody<R> {
+    let mut next = match integrator {
+        Integrator::Euler => advance(body, &derivative(body, wrench, model), dt),
+        Integrator::SemiImplicitEuler => {
+            let d = derivative(body, wrench, model);
+            let vel = body.vel + d.vel.scale(dt);
+            let omega = body.omega + d.omega.scale(dt);
+            RigidBody { pos: body.pos + vel.scale(dt), vel, quat: body.quat.add(body.quat.derivative(omega).scale(dt)), omega }
+        }
+        Integrator::Rk4 => {
+            let half = dt * R::splat(0.5);
+            let k1 = derivative(body, wrench, model);
+            let k2 = derivative(&advance(body, &k1, half), wrench, model);
+            let k3 = derivative(&advance(body, &k2, half), wrench, model);
+            let k4 = derivative(&advance(body, &k3, dt), wrench, model);
+            let two = R::splat(2.0);
+            let sixth = dt * R::splat(1.0 / 6.0);
+            let comb = |a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>| (a + b.scale(two) + c.scale(two) + d).scale(sixth);
+            let qsum = k1.quat.add(k2.quat.scale(two)).add(k3.quat.scale(two)).add(k4.quat);
+            RigidBody {
+                pos: body.pos + comb(k1.pos, k2.pos, k3.pos, k4.pos),
+                vel: body.vel + comb(k1.vel, k2.vel, k3.vel, k4.vel),
+                quat: body.quat.add(qsum.scale(sixth)),
+                omega: body.omega + comb(k1.omega, k2.omega, k3.omega, k4.omega),
+            }
+        }
+    };
+    next.quat = next.quat.normalize();
+    next
+}
