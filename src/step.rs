@@ -70,7 +70,7 @@ pub fn step_drone<R: Real>(
     // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
     if run_controller {
         let out = cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl);
-        next.rotor_cmd = out.thrusts.map(|t| speed_from_thrust(model.inv_k_f, t));
+        crate::unroll!(4, |i| next.rotor_cmd[i] = speed_from_thrust(model.inv_k_f, out.thrusts[i]));
         next.pos_int = out.pos_int.to_array();
         m.sat_time[0] += R::select(out.saturated, k.dt_ctrl, R::zero());
         command_finite = out.finite;
@@ -78,10 +78,10 @@ pub fn step_drone<R: Real>(
 
     // 4. Rotor lag toward the commanded speeds, then 5. the wrench of the actual thrusts.
     let mut thrusts = [R::zero(); 4];
-    for i in 0..4 {
+    crate::unroll!(4, |i| {
         next.rotor_speed[i] = rotor_lag(state.rotor_speed[i], next.rotor_cmd[i], model.lag_up, model.lag_down);
         thrusts[i] = thrust_from_speed(model.k_f, next.rotor_speed[i]);
-    }
+    });
     let (thrust, torque) = model.wrench_from_thrusts(thrusts);
     let wrench = Wrench { thrust, torque: Vec3::from_array(torque) };
 
@@ -111,7 +111,7 @@ pub fn step_drone<R: Real>(
 
     // A drone that fails this step keeps its last good state; a frozen one keeps all.
     let keep_new_state = running & !diverged;
-    state.zip_with(&next, |old, new| *old = R::select(keep_new_state, *new, *old));
-    metrics.zip_with(&m, |old, new| *old = R::select(keep_new_state, *new, *old));
+    state.select_from(keep_new_state, &next);
+    metrics.select_from(keep_new_state, &m);
     *status = R::select(running, new_status, *status);
 }

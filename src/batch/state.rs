@@ -11,11 +11,19 @@ use crate::model::RigidBody;
 use serde::{Deserialize, Serialize};
 
 macro_rules! soa_struct {
-    ($(#[$m:meta])* pub struct $name:ident { $( $(#[$fm:meta])* pub $f:ident : $k:literal ),* $(,)? }) => {
+    ($(#[$m:meta])* pub struct $name:ident { $( $(#[$fm:meta])* pub $f:ident : $k:tt ),* $(,)? }) => {
         $(#[$m])*
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct $name<S = Vec<f32>> {
             $( $(#[$fm])* pub $f: [S; $k], )*
+        }
+
+        impl<R: Real> $name<R> {
+            /// Where `mask` is set, takes the components of `other`; elsewhere keeps its own.
+            #[inline(always)]
+            pub fn select_from(&mut self, mask: R::Mask, other: &Self) {
+                $( crate::unroll!($k, |k| self.$f[k] = R::select(mask, other.$f[k], self.$f[k])); )*
+            }
         }
 
         impl<S> $name<S> {

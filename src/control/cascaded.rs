@@ -217,10 +217,11 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
     let raw = model.thrusts_from_wrench(thrust, torque.to_array());
     let mut saturated = R::mask_splat(false);
     let mut finite = R::mask_splat(true);
-    let clamped = raw.map(|t| {
-        saturated = saturated | t.lt(model.thrust_min) | t.gt(model.thrust_max);
-        finite = finite & t.is_finite();
-        t.clamp(model.thrust_min, model.thrust_max)
+    let mut clamped = raw;
+    crate::unroll!(4, |i| {
+        saturated = saturated | raw[i].lt(model.thrust_min) | raw[i].gt(model.thrust_max);
+        finite = finite & raw[i].is_finite();
+        clamped[i] = raw[i].clamp(model.thrust_min, model.thrust_max);
     });
     (clamped, saturated, finite)
 }

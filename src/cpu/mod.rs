@@ -7,7 +7,7 @@
 
 use crate::batch::{Metrics, QuadState};
 use crate::control::{Gains, Reference};
-use crate::math::{Lanes, LANES};
+use crate::math::{Lanes, Real, LANES};
 use crate::model::DroneModel;
 use crate::sim::Batch;
 use crate::step::{step_drone, StepConstants};
@@ -185,7 +185,7 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         let reference = Reference::gather(sh.refs, start);
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
-            let time_after = Lanes::from_fn(|_| ((step + 1) as f64 * sh.dt) as f32);
+            let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
             step_drone(&mut state, &mut metrics, &mut status, &model, &gains, &reference, &sh.k, step % sh.decimation == 0, time_after);
         }
         chunk.state.zip_with(&state, |dst, v| v.store(&mut dst[off..]));

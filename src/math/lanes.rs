@@ -90,60 +90,45 @@ impl Neg for Lanes {
     type Output = Lanes;
     #[inline(always)]
     fn neg(self) -> Lanes {
-        self.map(|x| -x)
-    }
-}
-
-impl Lanes {
-    #[inline(always)]
-    fn map(self, f: impl Fn(f32) -> f32) -> Lanes {
         let mut out = [0.0f32; LANES];
         for i in 0..LANES {
-            out[i] = f(self.0[i]);
+            out[i] = -self.0[i];
         }
         Lanes(out)
     }
+}
 
-    #[inline(always)]
-    fn zip(self, o: Lanes, f: impl Fn(f32, f32) -> f32) -> Lanes {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
-            out[i] = f(self.0[i], o.0[i]);
+// The element-wise loops below are written out (no closures): closures are not always
+// inlined, and an out-of-line call would run without the dispatched target features.
+
+macro_rules! mask_binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for Mask16 {
+            type Output = Mask16;
+            #[inline(always)]
+            fn $f(self, o: Mask16) -> Mask16 {
+                let mut out = [false; LANES];
+                for i in 0..LANES {
+                    out[i] = self.0[i] $op o.0[i];
+                }
+                Mask16(out)
+            }
         }
-        Lanes(out)
-    }
-
-    #[inline(always)]
-    fn cmp(self, o: Lanes, f: impl Fn(f32, f32) -> bool) -> Mask16 {
-        let mut out = [false; LANES];
-        for i in 0..LANES {
-            out[i] = f(self.0[i], o.0[i]);
-        }
-        Mask16(out)
-    }
+    };
 }
 
-impl BitAnd for Mask16 {
-    type Output = Mask16;
-    #[inline(always)]
-    fn bitand(self, o: Mask16) -> Mask16 {
-        Mask16(std::array::from_fn(|i| self.0[i] & o.0[i]))
-    }
-}
-
-impl BitOr for Mask16 {
-    type Output = Mask16;
-    #[inline(always)]
-    fn bitor(self, o: Mask16) -> Mask16 {
-        Mask16(std::array::from_fn(|i| self.0[i] | o.0[i]))
-    }
-}
+mask_binop!(BitAnd, bitand, &);
+mask_binop!(BitOr, bitor, |);
 
 impl Not for Mask16 {
     type Output = Mask16;
     #[inline(always)]
     fn not(self) -> Mask16 {
-        Mask16(std::array::from_fn(|i| !self.0[i]))
+        let mut out = [false; LANES];
+        for i in 0..LANES {
+            out[i] = !self.0[i];
+        }
+        Mask16(out)
     }
 }
 
@@ -156,34 +141,62 @@ impl Real for Lanes {
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        self.map(f32::sqrt)
+        let mut out = [0.0f32; LANES];
+        for i in 0..LANES {
+            out[i] = self.0[i].sqrt();
+        }
+        Lanes(out)
     }
     #[inline(always)]
     fn abs(self) -> Self {
-        self.map(f32::abs)
+        let mut out = [0.0f32; LANES];
+        for i in 0..LANES {
+            out[i] = self.0[i].abs();
+        }
+        Lanes(out)
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        // Written as a compare-and-select (not `f32::min`) so it lowers to one vminps;
-        // NaN in `self` yields `o`, like `f32::min`.
-        self.zip(o, |a, b| if a < b { a } else { b })
+        // A compare-and-select (not `f32::min`) lowers to one vminps; NaN in `self`
+        // yields `o`, like `f32::min`.
+        let mut out = [0.0f32; LANES];
+        for i in 0..LANES {
+            out[i] = if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] };
+        }
+        Lanes(out)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        self.zip(o, |a, b| if a > b { a } else { b })
+        let mut out = [0.0f32; LANES];
+        for i in 0..LANES {
+            out[i] = if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] };
+        }
+        Lanes(out)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Mask16 {
-        self.cmp(o, |a, b| a < b)
+        let mut out = [false; LANES];
+        for i in 0..LANES {
+            out[i] = self.0[i] < o.0[i];
+        }
+        Mask16(out)
     }
     #[inline(always)]
     fn gt(self, o: Self) -> Mask16 {
-        self.cmp(o, |a, b| a > b)
+        let mut out = [false; LANES];
+        for i in 0..LANES {
+            out[i] = self.0[i] > o.0[i];
+        }
+        Mask16(out)
     }
     #[inline(always)]
     fn is_finite(self) -> Mask16 {
-        // |x| < inf is false for NaN and for +-inf.
-        self.cmp(Lanes::splat(f64::INFINITY), |a, inf| a.abs() < inf)
+        // |x| < inf is false for NaN and for ±inf.
+        let mut out = [false; LANES];
+        for i in 0..LANES {
+            out[i] = self.0[i].abs() < f32::INFINITY;
+        }
+        Mask16(out)
     }
     #[inline(always)]
     fn select(mask: Mask16, a: Self, b: Self) -> Self {

@@ -76,6 +76,19 @@ pub trait Real:
     }
 }
 
+/// Expands `$body` once for each index `$i` in `0..N`, written out (N = 1, 3 or 4).
+///
+/// Hot code loops over rotors or vector components with this instead of `for`: a `for`
+/// around [`Lanes`] arithmetic lets LLVM vectorize the wrong loop (across rotors, with
+/// gathers) instead of across the 16 drones.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! unroll {
+    (1, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } }};
+    (3, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } { let $i = 1usize; $body; } { let $i = 2usize; $body; } }};
+    (4, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } { let $i = 1usize; $body; } { let $i = 2usize; $body; } { let $i = 3usize; $body; } }};
+}
+
 macro_rules! impl_real_for_float {
     ($t:ty) => {
         impl Real for $t {

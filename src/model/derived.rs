@@ -108,16 +108,27 @@ impl<R: Real> DroneModel<R> {
     /// `B · thrusts`: collective thrust (N) and body torque (N·m) of four rotor thrusts.
     #[inline(always)]
     pub fn wrench_from_thrusts(&self, t: [R; 4]) -> (R, [R; 3]) {
-        let row = |r: usize| self.mix[4 * r] * t[0] + self.mix[4 * r + 1] * t[1] + self.mix[4 * r + 2] * t[2] + self.mix[4 * r + 3] * t[3];
-        (row(0), [row(1), row(2), row(3)])
+        let b = &self.mix;
+        (
+            b[0] * t[0] + b[1] * t[1] + b[2] * t[2] + b[3] * t[3],
+            [
+                b[4] * t[0] + b[5] * t[1] + b[6] * t[2] + b[7] * t[3],
+                b[8] * t[0] + b[9] * t[1] + b[10] * t[2] + b[11] * t[3],
+                b[12] * t[0] + b[13] * t[1] + b[14] * t[2] + b[15] * t[3],
+            ],
+        )
     }
 
     /// `B⁻¹ · [T, τ]`: rotor thrusts (N) for a wrench, before clamping.
     #[inline(always)]
     pub fn thrusts_from_wrench(&self, thrust: R, torque: [R; 3]) -> [R; 4] {
-        let w = [thrust, torque[0], torque[1], torque[2]];
-        std::array::from_fn(|r| {
-            self.mix_inv[4 * r] * w[0] + self.mix_inv[4 * r + 1] * w[1] + self.mix_inv[4 * r + 2] * w[2] + self.mix_inv[4 * r + 3] * w[3]
-        })
+        let b = &self.mix_inv;
+        let [tx, ty, tz] = torque;
+        [
+            b[0] * thrust + b[1] * tx + b[2] * ty + b[3] * tz,
+            b[4] * thrust + b[5] * tx + b[6] * ty + b[7] * tz,
+            b[8] * thrust + b[9] * tx + b[10] * ty + b[11] * tz,
+            b[12] * thrust + b[13] * tx + b[14] * ty + b[15] * tz,
+        ]
     }
 }

@@ -124,16 +124,21 @@ pub fn integrate<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &Drone
             let k4 = derivative(&advance(body, &k3, dt), wrench, model);
             let two = R::splat(2.0);
             let sixth = dt * R::splat(1.0 / 6.0);
-            let comb = |a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>| (a + b.scale(two) + c.scale(two) + d).scale(sixth);
             let qsum = k1.quat.add(k2.quat.scale(two)).add(k3.quat.scale(two)).add(k4.quat);
             RigidBody {
-                pos: body.pos + comb(k1.pos, k2.pos, k3.pos, k4.pos),
-                vel: body.vel + comb(k1.vel, k2.vel, k3.vel, k4.vel),
+                pos: body.pos + rk4_sum(two, sixth, k1.pos, k2.pos, k3.pos, k4.pos),
+                vel: body.vel + rk4_sum(two, sixth, k1.vel, k2.vel, k3.vel, k4.vel),
                 quat: body.quat.add(qsum.scale(sixth)),
-                omega: body.omega + comb(k1.omega, k2.omega, k3.omega, k4.omega),
+                omega: body.omega + rk4_sum(two, sixth, k1.omega, k2.omega, k3.omega, k4.omega),
             }
         }
     };
     next.quat = next.quat.normalize();
     next
+}
+
+/// `(a + 2b + 2c + d) · dt/6`, the RK4 combination.
+#[inline(always)]
+fn rk4_sum<R: Real>(two: R, sixth: R, a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>) -> Vec3<R> {
+    (a + b.scale(two) + c.scale(two) + d).scale(sixth)
 }
