@@ -17,5 +17,5 @@ fn main() {
     let t0 = std::time::Instant::now();
     sim.step(500).unwrap();
     let dt = t0.elapsed().as_secs_f64();
-    println!("{} drone-steps/s simd {:?}", n as f64 * 500.0 / dt, sim.cpu_backend().simd());
+    println!("{} drone-steps/s simd {:?}", n as f64 * 500.0 / dt, sim.cpu_simd());
 }

@@ -25,6 +25,8 @@
 pub mod batch;
 pub mod control;
 pub mod cpu;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 mod error;
 pub mod math;
 pub mod model;

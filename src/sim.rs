@@ -21,6 +21,36 @@ pub struct Batch {
     pub(crate) metrics: Metrics,
     pub(crate) status: Vec<u32>,
     pub(crate) step: u64,
+    /// Incremented whenever the host changes per-drone constants or state, so that a
+    /// device-resident copy knows to upload again.
+    pub(crate) host_version: u64,
+}
+
+impl Batch {
+    /// Number of drones.
+    pub fn drones(&self) -> usize {
+        self.drones
+    }
+    /// Per-drone step constants (1 or N), `DroneModel` layout.
+    pub fn models(&self) -> &[DroneModel] {
+        &self.models
+    }
+    /// Per-drone gains (1 or N).
+    pub fn gains(&self) -> &[Gains] {
+        &self.gains
+    }
+    /// Per-drone references (1 or N).
+    pub fn references(&self) -> &[Reference] {
+        &self.refs
+    }
+    /// The settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+    /// Physics steps taken so far.
+    pub fn steps_taken(&self) -> u64 {
+        self.step
+    }
 }
 
 /// Which compute backend runs the batch.
@@ -30,6 +60,10 @@ pub enum BackendKind {
     /// The rayon CPU backend (the reference).
     #[default]
     Cpu,
+    /// The WGSL compute backend (wgpu); an error if no adapter exists.
+    Gpu,
+    /// The GPU when an adapter exists, else the CPU ([`Sim::backend_note`] says why).
+    Auto,
 }
 
 impl BackendKind {
@@ -37,8 +71,23 @@ impl BackendKind {
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::Cpu => "cpu",
+            BackendKind::Gpu => "gpu",
+            BackendKind::Auto => "auto",
         }
     }
+
+    /// Parses [`BackendKind::name`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        [BackendKind::Cpu, BackendKind::Gpu, BackendKind::Auto].into_iter().find(|b| b.name() == s)
+    }
+}
+
+/// The engine that advances a batch.
+#[derive(Debug)]
+enum Engine {
+    Cpu(CpuBackend),
+    #[cfg(feature = "gpu")]
+    Gpu(Box<crate::gpu::GpuBackend>),
 }
 
 /// Collects and validates what a batch of drones needs.
@@ -52,6 +101,9 @@ pub struct SimBuilder {
     disturbances: PerDrone<Disturbance>,
     config: SimConfig,
     cpu: CpuBackend,
+    backend: BackendKind,
+    #[cfg(feature = "gpu")]
+    gpu_context: Option<std::sync::Arc<crate::gpu::GpuContext>>,
 }
 
 impl SimBuilder {
@@ -66,7 +118,24 @@ impl SimBuilder {
             disturbances: Disturbance::default().into(),
             config: SimConfig::default(),
             cpu: CpuBackend::default(),
+            backend: BackendKind::Cpu,
+            #[cfg(feature = "gpu")]
+            gpu_context: None,
         }
+    }
+
+    /// Which backend runs the batch (default: CPU).
+    pub fn backend(mut self, backend: BackendKind) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// Runs the GPU backend on a context (device and queue) the caller already has,
+    /// e.g. shared with a renderer or a learning framework.
+    #[cfg(feature = "gpu")]
+    pub fn gpu_context(mut self, context: std::sync::Arc<crate::gpu::GpuContext>) -> Self {
+        self.gpu_context = Some(context);
+        self
     }
 
     /// Uses a preset's parameters and default gains for every drone.
@@ -177,8 +246,36 @@ impl SimBuilder {
             metrics: Metrics::zeros(n),
             status: vec![Status::Running as u32; n],
             step: 0,
+            host_version: 0,
         };
-        Ok(Sim { batch, cpu: self.cpu })
+        let (engine, note) = self.make_engine(&batch)?;
+        Ok(Sim { batch, engine, note })
+    }
+
+    fn make_engine(&self, batch: &Batch) -> Result<(Engine, String)> {
+        let cpu_note = || format!("cpu backend ({} lanes, {} threads)", self.cpu.simd().name(), rayon::current_num_threads());
+        match self.backend {
+            BackendKind::Cpu => Ok((Engine::Cpu(self.cpu), cpu_note())),
+            #[cfg(feature = "gpu")]
+            BackendKind::Gpu | BackendKind::Auto => {
+                let context = match &self.gpu_context {
+                    Some(c) => Ok(c.clone()),
+                    None => crate::gpu::GpuContext::new().map(std::sync::Arc::new),
+                };
+                match context.and_then(|c| crate::gpu::GpuBackend::new(c, batch)) {
+                    Ok(gpu) => {
+                        let note = format!("gpu backend on {}", gpu.adapter_name());
+                        Ok((Engine::Gpu(Box::new(gpu)), note))
+                    }
+                    Err(e) if self.backend == BackendKind::Auto => Ok((Engine::Cpu(self.cpu), format!("{} (auto: no usable GPU: {e})", cpu_note()))),
+                    Err(e) => Err(e),
+                }
+            }
+            #[cfg(not(feature = "gpu"))]
+            BackendKind::Gpu => Err(Error::Backend { backend: "gpu".into(), message: "quadbatch was built without the `gpu` feature".into() }),
+            #[cfg(not(feature = "gpu"))]
+            BackendKind::Auto => Ok((Engine::Cpu(self.cpu), format!("{} (auto: built without the `gpu` feature)", cpu_note()))),
+        }
     }
 }
 
@@ -191,10 +288,11 @@ fn indexed(field: &str, k: usize, len: usize) -> String {
 }
 
 /// A batch of drones and the backend that advances it.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Sim {
     batch: Batch,
-    cpu: CpuBackend,
+    engine: Engine,
+    note: String,
 }
 
 impl Sim {
@@ -206,8 +304,37 @@ impl Sim {
     /// Advances every running drone by `steps` physics steps. Host state, metrics and
     /// status are current when it returns.
     pub fn step(&mut self, steps: u32) -> Result<()> {
-        self.cpu.advance(&mut self.batch, steps);
-        Ok(())
+        match &mut self.engine {
+            Engine::Cpu(cpu) => {
+                cpu.advance(&mut self.batch, steps);
+                Ok(())
+            }
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => gpu.advance(&mut self.batch, steps, true),
+        }
+    }
+
+    /// Like [`Sim::step`], but on the GPU backend leaves the results on the device (no
+    /// readback); host state, metrics and status are stale until [`Sim::sync`]. On the
+    /// CPU backend this is the same as `step`.
+    pub fn step_on_device(&mut self, steps: u32) -> Result<()> {
+        match &mut self.engine {
+            Engine::Cpu(cpu) => {
+                cpu.advance(&mut self.batch, steps);
+                Ok(())
+            }
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => gpu.advance(&mut self.batch, steps, false),
+        }
+    }
+
+    /// Brings host state, metrics and status up to date after [`Sim::step_on_device`].
+    pub fn sync(&mut self) -> Result<()> {
+        match &mut self.engine {
+            Engine::Cpu(_) => Ok(()),
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => gpu.read_back(&mut self.batch),
+        }
     }
 
     /// Number of drones.
@@ -255,16 +382,35 @@ impl Sim {
         let sp = setpoints.into();
         sp.check_len("setpoints", self.batch.drones)?;
         self.batch.refs = sp.try_map("setpoints", |s, f| s.validate(f).map(|_| s.reference()))?.into_values();
+        self.batch.host_version += 1;
         Ok(())
     }
 
-    /// The CPU backend in use.
-    pub fn cpu_backend(&self) -> &CpuBackend {
-        &self.cpu
+    /// Which backend runs this batch ([`BackendKind::Cpu`] or [`BackendKind::Gpu`]).
+    pub fn backend(&self) -> BackendKind {
+        match &self.engine {
+            Engine::Cpu(_) => BackendKind::Cpu,
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(_) => BackendKind::Gpu,
+        }
     }
 
-    /// Which backend runs this batch.
-    pub fn backend(&self) -> BackendKind {
-        BackendKind::Cpu
+    /// Which backend was picked and why (e.g. the reason `auto` fell back to the CPU).
+    pub fn backend_note(&self) -> &str {
+        &self.note
+    }
+
+    /// The instruction set of the CPU backend, if that is the backend in use.
+    pub fn cpu_simd(&self) -> Option<crate::cpu::SimdLevel> {
+        match &self.engine {
+            Engine::Cpu(cpu) => Some(cpu.simd()),
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(_) => None,
+        }
+    }
+
+    /// The batch itself (per-drone constants, state, metrics, status).
+    pub fn batch(&self) -> &Batch {
+        &self.batch
     }
 }

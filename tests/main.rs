@@ -1,0 +1,8 @@
+//! One integration-test binary; each module is one area.
+
+mod common;
+mod control;
+mod determinism;
+mod errors;
+mod gpu;
+mod physics;
