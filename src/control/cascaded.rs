@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn desired_attitude_points_body_z_along_z_d_with_yaw() {
-        for &(zx, zy, zz, yaw) in &[(0.3f64, -0.2, 0.9, 0.7), (0.0, 0.0, 1.0, -2.0), (0.9, 0.1, -0.3, 1.0), (0.0, 0.0, -1.0, 0.4)] {
+        for &(zx, zy, zz, yaw) in &[(0.3f64, -0.2, 0.9, 0.7f64), (0.0, 0.0, 1.0, -2.0), (0.9, 0.1, -0.3, 1.0), (0.0, 0.0, -1.0, 0.4)] {
             let n = (zx * zx + zy * zy + zz * zz).sqrt();
             let z = Vec3::new(zx / n, zy / n, zz / n);
             let q = desired_attitude(z, (0.5 * yaw as f64).cos(), (0.5 * yaw as f64).sin());
