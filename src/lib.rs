@@ -35,7 +35,7 @@ mod scenario;
 pub mod sim;
 pub mod step;
 
-pub use batch::{InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
+pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
 pub use control::{Gains, Setpoint};
 pub use error::{Error, Result};
 pub use model::presets::Preset;

@@ -386,6 +386,30 @@ impl Sim {
         Ok(())
     }
 
+    /// Sets every rotor's commanded thrust (N), e.g. a policy's actions, as
+    /// `thrusts[4 * drone + rotor]`; values are clamped to the rotor's thrust limits and
+    /// held until changed. With [`ControllerKind::Cascaded`](crate::batch::ControllerKind)
+    /// the next control step overwrites them.
+    pub fn set_rotor_thrusts(&mut self, thrusts: &[f32]) -> Result<()> {
+        let n = self.batch.drones;
+        if thrusts.len() != 4 * n {
+            return Err(Error::Length { field: "rotor thrusts".into(), got: thrusts.len(), expected: 4 * n });
+        }
+        if let Some(k) = thrusts.iter().position(|t| !t.is_finite()) {
+            return Err(Error::invalid(format!("rotor thrusts[{k}]"), thrusts[k], "a finite thrust (N)"));
+        }
+        self.sync()?;
+        for i in 0..n {
+            let m = &self.batch.models[i % self.batch.models.len()];
+            for r in 0..4 {
+                let t = thrusts[4 * i + r].clamp(m.thrust_min, m.thrust_max);
+                self.batch.state.rotor_cmd[r][i] = speed_from_thrust(m.inv_k_f, t);
+            }
+        }
+        self.batch.host_version += 1;
+        Ok(())
+    }
+
     /// Which backend runs this batch ([`BackendKind::Cpu`] or [`BackendKind::Gpu`]).
     pub fn backend(&self) -> BackendKind {
         match &self.engine {

@@ -4,6 +4,29 @@ use crate::error::{check_positive, Error, Result};
 use crate::model::Integrator;
 use serde::{Deserialize, Serialize};
 
+/// Which controller computes the rotor commands; fixed for a batch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The cascaded position/attitude controller (notes §2.3).
+    #[default]
+    Cascaded,
+    /// No controller: rotors follow the commands set with
+    /// [`Sim::set_rotor_thrusts`](crate::Sim::set_rotor_thrusts) (e.g. a learning policy's
+    /// actions), held until changed.
+    Direct,
+}
+
+impl ControllerKind {
+    /// Name as used in config files and JSON output.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Cascaded => "cascaded",
+            ControllerKind::Direct => "direct",
+        }
+    }
+}
+
 /// Settings shared by the whole batch.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -12,6 +35,8 @@ pub struct SimConfig {
     pub dt: f32,
     /// Integrator of the rigid-body dynamics.
     pub integrator: Integrator,
+    /// Controller kind.
+    pub controller: ControllerKind,
     /// The controller runs every `ctrl_decimation` physics steps (zero-order hold in
     /// between); 1 = every step.
     pub ctrl_decimation: u32,
@@ -31,6 +56,7 @@ impl Default for SimConfig {
         SimConfig {
             dt: 0.002,
             integrator: Integrator::Rk4,
+            controller: ControllerKind::Cascaded,
             ctrl_decimation: 1,
             settle_band: 0.05,
             ground_z: None,
@@ -59,6 +85,11 @@ impl SimConfig {
         check_positive("config.max_position", self.max_position)?;
         check_positive("config.max_rate", self.max_rate)?;
         Ok(())
+    }
+
+    /// True if the controller runs on global step `step`.
+    pub fn is_control_step(&self, step: u64) -> bool {
+        self.controller == ControllerKind::Cascaded && step % self.ctrl_decimation as u64 == 0
     }
 
     /// Control period (s): `dt · ctrl_decimation`.

@@ -5,6 +5,6 @@ mod config;
 mod per_drone;
 mod state;
 
-pub use config::SimConfig;
+pub use config::{ControllerKind, SimConfig};
 pub use per_drone::PerDrone;
 pub use state::{InitialState, Metrics, QuadState, Status};

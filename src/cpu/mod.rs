@@ -104,7 +104,7 @@ impl CpuBackend {
             k: StepConstants::new(&batch.config),
             first_step: batch.step,
             steps,
-            decimation: batch.config.ctrl_decimation as u64,
+            config: batch.config,
             dt: batch.config.dt as f64,
         };
         let mut states = batch.state.map_mut(|v| v.chunks_mut(CHUNK));
@@ -134,7 +134,7 @@ struct Shared<'a> {
     k: StepConstants<Lanes>,
     first_step: u64,
     steps: u32,
-    decimation: u64,
+    config: crate::batch::SimConfig,
     dt: f64,
 }
 
@@ -186,7 +186,7 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
-            step_drone(&mut state, &mut metrics, &mut status, &model, &gains, &reference, &sh.k, step % sh.decimation == 0, time_after);
+            step_drone(&mut state, &mut metrics, &mut status, &model, &gains, &reference, &sh.k, sh.config.is_control_step(step), time_after);
         }
         chunk.state.zip_with(&state, |dst, v| v.store(&mut dst[off..]));
         chunk.metrics.zip_with(&metrics, |dst, v| v.store(&mut dst[off..]));

@@ -1,0 +1,157 @@
+//! Host ↔ WGSL layouts: the `#[repr(C)]` types that are copied into GPU buffers, their
+//! `bytemuck` impls and size asserts, and the constants the shaders share with Rust.
+//!
+//! Every constant here has a twin in `shaders/`; the CPU-only test `gpu::layout` in
+//! `tests/gpu/` parses the shaders with naga and checks both sides agree (values, struct
+//! member offsets and sizes).
+
+use crate::batch::{Metrics, QuadState, Status};
+use crate::control::{Gains, Reference};
+use crate::model::{DroneModel, Integrator};
+
+/// Invocations per workgroup of the compute entry point (WGSL: `WORKGROUP_SIZE`).
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Name of the compute entry point in the WGSL program.
+pub const ENTRY_POINT: &str = "advance_batch";
+
+/// Name of the pipeline-overridable constant that selects the integrator.
+pub const INTEGRATOR_OVERRIDE: &str = "INTEGRATOR";
+
+/// `f32` components of the state buffer per drone (WGSL: `STATE_COMPONENTS`).
+pub const STATE_COMPONENTS: u32 = 24;
+
+/// `f32` components of the metrics buffer per drone (WGSL: `METRIC_COMPONENTS`).
+pub const METRIC_COMPONENTS: u32 = 6;
+
+/// The status codes as the shader names them (WGSL: `STATUS_*`).
+pub const STATUS_CODES: [(&str, Status); 4] = [
+    ("STATUS_RUNNING", Status::Running),
+    ("STATUS_DIVERGED", Status::Diverged),
+    ("STATUS_CRASHED", Status::Crashed),
+    ("STATUS_DONE", Status::Done),
+];
+
+/// The integrator's code, the value of the WGSL override `INTEGRATOR` (WGSL:
+/// `INTEGRATOR_EULER`, `INTEGRATOR_SEMI_IMPLICIT_EULER`, `INTEGRATOR_RK4`).
+pub fn integrator_code(integrator: Integrator) -> u32 {
+    match integrator {
+        Integrator::Euler => 0,
+        Integrator::SemiImplicitEuler => 1,
+        Integrator::Rk4 => 2,
+    }
+}
+
+/// The WGSL constant naming each integrator code.
+pub const INTEGRATOR_CONSTANTS: [(&str, Integrator); 3] = [
+    ("INTEGRATOR_EULER", Integrator::Euler),
+    ("INTEGRATOR_SEMI_IMPLICIT_EULER", Integrator::SemiImplicitEuler),
+    ("INTEGRATOR_RK4", Integrator::Rk4),
+];
+
+/// Where each [`QuadState`] component lives in the state buffer: component index `c`,
+/// so that drone `i` of a slab of `n` is at `state[c * n + i]`. Field order is the
+/// struct's (WGSL: `STATE_POS`, `STATE_VEL`, …, the first index of each field).
+pub const STATE_INDEX: QuadState<u32> = QuadState {
+    pos: [0, 1, 2],
+    vel: [3, 4, 5],
+    quat: [6, 7, 8, 9],
+    omega: [10, 11, 12],
+    rotor_speed: [13, 14, 15, 16],
+    rotor_cmd: [17, 18, 19, 20],
+    pos_int: [21, 22, 23],
+};
+
+/// The WGSL constant naming the first component of each state field, with that field's
+/// first index in [`STATE_INDEX`].
+pub const STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
+    ("STATE_POS", STATE_INDEX.pos[0]),
+    ("STATE_VEL", STATE_INDEX.vel[0]),
+    ("STATE_QUAT", STATE_INDEX.quat[0]),
+    ("STATE_OMEGA", STATE_INDEX.omega[0]),
+    ("STATE_ROTOR_SPEED", STATE_INDEX.rotor_speed[0]),
+    ("STATE_ROTOR_CMD", STATE_INDEX.rotor_cmd[0]),
+    ("STATE_POS_INT", STATE_INDEX.pos_int[0]),
+];
+
+/// Where each [`Metrics`] component lives in the metrics buffer (WGSL: `METRIC_*`).
+pub const METRIC_INDEX: Metrics<u32> = Metrics { active_time: [0], err_sq_int: [1], err_max: [2], effort: [3], sat_time: [4], settle_time: [5] };
+
+/// The WGSL constant naming each metric component, with its index in [`METRIC_INDEX`].
+pub const METRIC_CONSTANTS: [(&str, u32); 6] = [
+    ("METRIC_ACTIVE_TIME", METRIC_INDEX.active_time[0]),
+    ("METRIC_ERR_SQ_INT", METRIC_INDEX.err_sq_int[0]),
+    ("METRIC_ERR_MAX", METRIC_INDEX.err_max[0]),
+    ("METRIC_EFFORT", METRIC_INDEX.effort[0]),
+    ("METRIC_SAT_TIME", METRIC_INDEX.sat_time[0]),
+    ("METRIC_SETTLE_TIME", METRIC_INDEX.settle_time[0]),
+];
+
+/// What one dispatch reads besides the buffers: the uniform at group 0, binding 0
+/// (WGSL: `StepUniforms`). One per sub-batch ("slab"); counts are the slab's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct StepUniforms {
+    /// Drones in this slab.
+    pub drones: u32,
+    /// Length of the slab's model buffer (1 = shared, else `drones`).
+    pub model_len: u32,
+    /// Length of the slab's gains buffer (1 or `drones`).
+    pub gains_len: u32,
+    /// Length of the slab's reference buffer (1 or `drones`).
+    pub ref_len: u32,
+    /// Physics steps this dispatch advances.
+    pub steps: u32,
+    /// `first_step % ctrl_decimation`.
+    pub ctrl_phase: u32,
+    /// The controller runs every `ctrl_decimation` steps.
+    pub ctrl_decimation: u32,
+    /// Low 32 bits of the global step counter before this dispatch.
+    pub step_lo: u32,
+    /// High 32 bits of the global step counter before this dispatch.
+    pub step_hi: u32,
+    /// Unused; keeps the struct 64 bytes.
+    pub pad: u32,
+    /// Physics time step (s).
+    pub dt: f32,
+    /// Control period (s).
+    pub dt_ctrl: f32,
+    /// Settle band (m).
+    pub settle_band: f32,
+    /// Ground height (m); `f32::MIN` when disabled.
+    pub ground_z: f32,
+    /// Divergence bound on ‖p‖² (m²).
+    pub max_position_sq: f32,
+    /// Divergence bound on |ω| per axis (rad/s).
+    pub max_rate: f32,
+}
+
+/// Bytes of [`StepUniforms`].
+pub const STEP_UNIFORMS_BYTES: usize = 64;
+const _: () = assert!(std::mem::size_of::<StepUniforms>() == STEP_UNIFORMS_BYTES);
+
+/// Number of `f32` in a [`Gains`].
+pub const GAINS_FLOATS: usize = 18;
+/// Number of `f32` in a [`Reference`].
+pub const REFERENCE_FLOATS: usize = 11;
+const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == crate::model::DRONE_MODEL_FLOATS * 4);
+const _: () = assert!(std::mem::size_of::<Gains<f32>>() == GAINS_FLOATS * 4);
+const _: () = assert!(std::mem::size_of::<Reference<f32>>() == REFERENCE_FLOATS * 4);
+const _: () = assert!(std::mem::align_of::<DroneModel<f32>>() == 4 && std::mem::align_of::<Gains<f32>>() == 4);
+const _: () = assert!(std::mem::align_of::<Reference<f32>>() == 4 && std::mem::align_of::<StepUniforms>() == 4);
+const _: () = assert!(STATE_INDEX.pos_int[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
+
+// SAFETY: `DroneModel<f32>`, `Gains<f32>` and `Reference<f32>` are `#[repr(C)]` structs
+// of `f32`s and `[f32; K]` arrays only (sizes asserted above: no padding), so every bit
+// pattern is valid and there are no uninitialized bytes.
+unsafe impl bytemuck::Zeroable for DroneModel<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for DroneModel<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Zeroable for Gains<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for Gains<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Zeroable for Reference<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for Reference<f32> {}
