@@ -1,1 +1,78 @@
-//! (tests to come)
+//! The CPU backend gives identical bits whatever the thread count, the instruction set
+//! it dispatches to, and however the steps are grouped into calls.
+
+use crate::common::randomized;
+use quadbatch::cpu::{CpuBackend, SimdLevel};
+use quadbatch::{Integrator, Preset, Sim, SimConfig};
+
+/// Every bit of state, metrics and status.
+fn fingerprint(sim: &Sim) -> Vec<u32> {
+    let mut out = Vec::new();
+    for (_, v) in sim.state().components() {
+        out.extend(v.iter().map(|x| x.to_bits()));
+    }
+    for (_, v) in sim.metrics().components() {
+        out.extend(v.iter().map(|x| x.to_bits()));
+    }
+    out.extend_from_slice(sim.status_codes());
+    out
+}
+
+fn run(threads: usize, simd: SimdLevel, integrator: Integrator, calls: &[u32]) -> Vec<u32> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        // 1003 drones: not a multiple of the 16 lanes nor of the 256-drone chunks.
+        let mut sim = randomized(Preset::Crazyflie, 1003, 42)
+            .config(SimConfig { integrator, ctrl_decimation: 2, ..SimConfig::default() })
+            .cpu_backend(CpuBackend::with_simd(simd))
+            .build()
+            .unwrap();
+        for &k in calls {
+            sim.step(k).unwrap();
+        }
+        fingerprint(&sim)
+    })
+}
+
+#[test]
+fn identical_bits_at_1_and_2_threads() {
+    for integrator in Integrator::ALL {
+        let one = run(1, SimdLevel::detect(), integrator, &[300]);
+        let two = run(2, SimdLevel::detect(), integrator, &[300]);
+        assert!(one == two, "{integrator:?}: 1 and 2 threads differ");
+    }
+}
+
+#[test]
+fn identical_bits_on_every_instruction_set() {
+    let levels: Vec<SimdLevel> = [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    eprintln!("comparing instruction sets: {levels:?}");
+    let reference = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
+    for level in levels {
+        assert!(run(2, level, Integrator::Rk4, &[300]) == reference, "{level:?} differs from the portable build");
+    }
+}
+
+#[test]
+fn step_grouping_does_not_change_results() {
+    // 300 steps in one call (chunks stay in cache for all of them) or in many calls.
+    let one_call = run(2, SimdLevel::detect(), Integrator::Rk4, &[300]);
+    let many = run(2, SimdLevel::detect(), Integrator::Rk4, &[1, 2, 97, 100, 50, 50]);
+    assert!(one_call == many);
+}
+
+#[test]
+fn different_seeds_give_different_batches() {
+    // Guards the tests above against comparing two trivially equal (e.g. empty) runs.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let (a, b) = pool.install(|| {
+        let mut a = randomized(Preset::Crazyflie, 64, 1).build().unwrap();
+        let mut b = randomized(Preset::Crazyflie, 64, 2).build().unwrap();
+        a.step(10).unwrap();
+        b.step(10).unwrap();
+        (fingerprint(&a), fingerprint(&b))
+    });
+    assert_eq!(a.len(), b.len());
+    assert!(a.len() > 64 * 30);
+    assert_ne!(a, b);
+}

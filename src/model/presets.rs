@@ -43,8 +43,10 @@ impl Preset {
                 kd_pos: [4.0, 4.0, 4.5],
                 ki_pos: [0.0; 3],
                 i_limit: [1.0; 3],
-                kp_att: [200.0, 200.0, 50.0],
-                kd_att: [25.0, 25.0, 12.0],
+                // Yaw authority is small (k_τ = 0.016 m): about 9 rad/s² at hover before a
+                // rotor pair saturates, so the yaw loop is slow.
+                kp_att: [200.0, 200.0, 6.0],
+                kd_att: [25.0, 25.0, 5.0],
             },
         }
     }
