@@ -31,7 +31,7 @@ mod error;
 pub mod math;
 pub mod model;
 pub mod rng;
-mod scenario;
+pub mod scenario;
 pub mod sim;
 pub mod step;
 

@@ -1,1 +1,399 @@
-pub fn placeholder() {}
+//! Scenarios: a TOML description of a run (vehicle, gains, settings, initial spread,
+//! setpoint), validated into a [`SimBuilder`], and the [`RunSummary`] of a finished run.
+
+use crate::batch::{InitialState, PerDrone, SimConfig, Status};
+use crate::control::{Gains, Setpoint};
+use crate::error::{check_non_negative, check_positive, Error, Result};
+use crate::model::presets::Preset;
+use crate::model::{Integrator, QuadParams, RotorLayout};
+use crate::rng::uniform_range;
+use crate::sim::{BackendKind, Sim, SimBuilder};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A run described in TOML. Every table and key is optional except where noted; unknown
+/// keys are errors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Number of drones.
+    #[serde(default = "default_drones")]
+    pub drones: usize,
+    /// Seed of the initial-state spread.
+    #[serde(default)]
+    pub seed: u64,
+    /// Backend (`cpu`, `gpu`, `auto`).
+    #[serde(default)]
+    pub backend: BackendKind,
+    /// Vehicle preset and parameter overrides.
+    #[serde(default)]
+    pub vehicle: VehicleSpec,
+    /// Gain overrides (missing gains keep the preset's defaults).
+    #[serde(default)]
+    pub gains: GainOverrides,
+    /// Time step, integrator, control rate, duration.
+    #[serde(default)]
+    pub sim: SimSpec,
+    /// Initial states: a nominal state plus a uniform spread.
+    #[serde(default)]
+    pub initial: InitialSpec,
+    /// The setpoint every drone flies to.
+    #[serde(default)]
+    pub setpoint: Setpoint,
+}
+
+fn default_drones() -> usize {
+    4096
+}
+
+/// Vehicle preset and overrides of its physical parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Preset (`crazyflie` or `hummingbird`); default `crazyflie`.
+    #[serde(default)]
+    pub preset: Option<Preset>,
+    /// Mass (kg).
+    pub mass: Option<f32>,
+    /// Principal inertia (kg·m²).
+    pub inertia: Option<[f32; 3]>,
+    /// Rotor layout (`plus` or `x`); needs `arm_length` too if the preset's differs.
+    pub layout: Option<RotorLayout>,
+    /// Arm length, centre to rotor (m).
+    pub arm_length: Option<f32>,
+    /// Thrust coefficient (N·s²/rad²).
+    pub thrust_coeff: Option<f32>,
+    /// Thrust-to-torque ratio (m).
+    pub torque_ratio: Option<f32>,
+    /// Minimum thrust per rotor (N).
+    pub thrust_min: Option<f32>,
+    /// Maximum thrust per rotor (N).
+    pub thrust_max: Option<f32>,
+    /// Rotor lag time constant spinning up (s).
+    pub tau_up: Option<f32>,
+    /// Rotor lag time constant spinning down (s).
+    pub tau_down: Option<f32>,
+    /// Linear body drag (N·s/m).
+    pub drag: Option<[f32; 3]>,
+}
+
+/// Overrides of the preset's gains.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainOverrides {
+    /// Position P gain (1/s²).
+    pub kp_pos: Option<[f32; 3]>,
+    /// Velocity gain (1/s).
+    pub kd_pos: Option<[f32; 3]>,
+    /// Position I gain (1/s³).
+    pub ki_pos: Option<[f32; 3]>,
+    /// Integral limit (m·s).
+    pub i_limit: Option<[f32; 3]>,
+    /// Attitude P gain (1/s²).
+    pub kp_att: Option<[f32; 3]>,
+    /// Body-rate gain (1/s).
+    pub kd_att: Option<[f32; 3]>,
+}
+
+/// Simulation settings of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSpec {
+    /// Physics time step (s).
+    pub dt: f32,
+    /// Integrator (`euler`, `semi-implicit-euler`, `rk4`).
+    pub integrator: Integrator,
+    /// Controller every this many physics steps.
+    pub ctrl_decimation: u32,
+    /// Simulated duration (s).
+    pub duration: f32,
+    /// Settle band (m).
+    pub settle_band: f32,
+    /// Ground height (m); absent = no ground.
+    pub ground_z: Option<f32>,
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        let c = SimConfig::default();
+        SimSpec { dt: c.dt, integrator: c.integrator, ctrl_decimation: c.ctrl_decimation, duration: 5.0, settle_band: c.settle_band, ground_z: None }
+    }
+}
+
+/// Initial states: nominal values plus a uniform spread `± spread` per component.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Nominal position (m).
+    pub position: [f32; 3],
+    /// Half-width of the uniform position spread per axis (m).
+    pub position_spread: [f32; 3],
+    /// Half-width of the uniform velocity spread per axis (m/s).
+    pub velocity_spread: [f32; 3],
+    /// Half-width of the uniform yaw spread (rad).
+    pub yaw_spread: f32,
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        InitialSpec { position: [0.0, 0.0, 1.0], position_spread: [0.0; 3], velocity_spread: [0.0; 3], yaw_spread: 0.0 }
+    }
+}
+
+impl Default for Scenario {
+    /// The built-in default: 4096 Crazyflies scattered ±1 m around (0, 0, 1) with ±0.5 m/s
+    /// and ±0.5 rad of yaw, flying to (0, 0, 1) for 5 s (RK4, 500 Hz).
+    fn default() -> Self {
+        Scenario {
+            drones: default_drones(),
+            seed: 1,
+            backend: BackendKind::Cpu,
+            vehicle: VehicleSpec::default(),
+            gains: GainOverrides::default(),
+            sim: SimSpec::default(),
+            initial: InitialSpec { position: [0.0, 0.0, 1.0], position_spread: [1.0, 1.0, 0.5], velocity_spread: [0.5; 3], yaw_spread: 0.5 },
+            setpoint: Setpoint::at([0.0, 0.0, 1.0], 0.0),
+        }
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text; `path` is only used in errors.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let s: Scenario = toml::from_str(text).map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+        s.validate(path)?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Checks what the TOML types do not.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        let wrap = |e: Error| Error::Config { path: path.to_path_buf(), message: e.to_string() };
+        if self.drones == 0 {
+            return Err(wrap(Error::invalid("drones", 0, "at least 1")));
+        }
+        check_positive("sim.duration", self.sim.duration).map_err(wrap)?;
+        for k in 0..3 {
+            check_non_negative(&format!("initial.position_spread[{k}]"), self.initial.position_spread[k]).map_err(wrap)?;
+            check_non_negative(&format!("initial.velocity_spread[{k}]"), self.initial.velocity_spread[k]).map_err(wrap)?;
+        }
+        check_non_negative("initial.yaw_spread", self.initial.yaw_spread).map_err(wrap)?;
+        self.params().validate("vehicle").map_err(wrap)?;
+        self.gains().validate("gains").map_err(wrap)?;
+        self.config().validate().map_err(wrap)?;
+        self.setpoint.validate("setpoint").map_err(wrap)?;
+        Ok(())
+    }
+
+    /// The vehicle preset.
+    pub fn preset(&self) -> Preset {
+        self.vehicle.preset.unwrap_or(Preset::Crazyflie)
+    }
+
+    /// Physical parameters: the preset with the overrides applied.
+    pub fn params(&self) -> QuadParams {
+        let v = &self.vehicle;
+        let mut p = self.preset().params();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(x) = v.$f { p.$f = x; } )* };
+        }
+        set!(mass, inertia, thrust_coeff, torque_ratio, thrust_min, thrust_max, tau_up, tau_down, drag);
+        if v.layout.is_some() || v.arm_length.is_some() {
+            let preset_layout = match self.preset() {
+                Preset::Crazyflie => RotorLayout::X,
+                Preset::Hummingbird => RotorLayout::Plus,
+            };
+            let arm = p.rotors[0].position[0].hypot(p.rotors[0].position[1]);
+            p = p.with_layout(v.layout.unwrap_or(preset_layout), v.arm_length.unwrap_or(arm));
+        }
+        p
+    }
+
+    /// Gains: the preset's defaults with the overrides applied.
+    pub fn gains(&self) -> Gains {
+        let o = &self.gains;
+        let mut g = self.preset().gains();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(x) = o.$f { g.$f = x; } )* };
+        }
+        set!(kp_pos, kd_pos, ki_pos, i_limit, kp_att, kd_att);
+        g
+    }
+
+    /// The batch settings.
+    pub fn config(&self) -> SimConfig {
+        SimConfig {
+            dt: self.sim.dt,
+            integrator: self.sim.integrator,
+            ctrl_decimation: self.sim.ctrl_decimation,
+            settle_band: self.sim.settle_band,
+            ground_z: self.sim.ground_z,
+            ..SimConfig::default()
+        }
+    }
+
+    /// Number of physics steps in `sim.duration`.
+    pub fn steps(&self) -> u64 {
+        (self.sim.duration as f64 / self.sim.dt as f64).round().max(1.0) as u64
+    }
+
+    /// Initial states, drawn from the counter-based generator (stream 0–6).
+    pub fn initial_states(&self) -> Vec<InitialState> {
+        let s = &self.initial;
+        (0..self.drones)
+            .map(|i| {
+                let u = |stream: u32, half: f32| if half == 0.0 { 0.0 } else { uniform_range(self.seed, i as u32, 0, stream, -half, half) };
+                let yaw = u(6, s.yaw_spread) as f64;
+                InitialState {
+                    position: std::array::from_fn(|k| s.position[k] + u(k as u32, s.position_spread[k])),
+                    velocity: std::array::from_fn(|k| u(3 + k as u32, s.velocity_spread[k])),
+                    attitude: [0.0, 0.0, (0.5 * yaw).sin() as f32, (0.5 * yaw).cos() as f32],
+                    omega: [0.0; 3],
+                }
+            })
+            .collect()
+    }
+
+    /// A builder for this scenario (backend included).
+    pub fn builder(&self) -> SimBuilder {
+        Sim::builder(self.drones)
+            .params(self.params())
+            .gains(self.gains())
+            .config(self.config())
+            .setpoints(self.setpoint)
+            .initial(PerDrone::per_drone(self.initial_states()))
+            .backend(self.backend)
+    }
+}
+
+/// What `quadbatch run` reports.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Scenario file, or `<built-in>`.
+    pub scenario: PathBuf,
+    /// Backend that ran it and why.
+    pub backend: String,
+    /// Number of drones.
+    pub drones: usize,
+    /// Physics steps.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Integrator name.
+    pub integrator: String,
+    /// Drones running at the end within the settle band of their setpoint.
+    pub converged: usize,
+    /// Drones flagged diverged.
+    pub diverged: usize,
+    /// Drones flagged crashed.
+    pub crashed: usize,
+    /// Per-drone RMS position error over the run (m): mean.
+    pub rms_position_error_m: f64,
+    /// Per-drone RMS position error: 50th, 90th, 99th percentile and maximum (m).
+    pub rms_position_error_percentiles_m: Percentiles,
+    /// Final position error: 50th, 90th, 99th percentile and maximum (m).
+    pub final_position_error_percentiles_m: Percentiles,
+    /// Settle time: 50th, 90th, 99th percentile and maximum (s).
+    pub settle_time_percentiles_s: Percentiles,
+    /// Wall-clock time of the stepping (s), excluding setup.
+    pub wall_s: f64,
+    /// Drone-steps per second of wall-clock time.
+    pub drone_steps_per_s: f64,
+}
+
+/// Order statistics of a per-drone quantity.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles of `values` (NaN-free; empty gives zeros).
+    pub fn of(mut values: Vec<f64>) -> Self {
+        if values.is_empty() {
+            return Percentiles { p50: 0.0, p90: 0.0, p99: 0.0, max: 0.0 };
+        }
+        values.sort_by(f64::total_cmp);
+        let at = |q: f64| values[((q * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
+        Percentiles { p50: at(0.5), p90: at(0.9), p99: at(0.99), max: values[values.len() - 1] }
+    }
+}
+
+impl RunSummary {
+    /// Summarizes a finished run of setpoint tracking against `setpoint`s.
+    pub fn new(scenario: PathBuf, sim: &Sim, wall_s: f64) -> Self {
+        let n = sim.drones();
+        let state = sim.state();
+        let metrics = sim.metrics();
+        let refs = sim.batch().references();
+        let band = sim.config().settle_band as f64;
+        let mut rms = Vec::with_capacity(n);
+        let mut fin = Vec::with_capacity(n);
+        let mut settle = Vec::with_capacity(n);
+        let (mut converged, mut diverged, mut crashed) = (0, 0, 0);
+        for i in 0..n {
+            let r = &refs[i % refs.len()];
+            let e = (0..3).map(|k| (state.pos[k][i] as f64 - r.pos[k] as f64).powi(2)).sum::<f64>().sqrt();
+            match sim.status(i) {
+                Status::Diverged => diverged += 1,
+                Status::Crashed => crashed += 1,
+                _ => {
+                    if e < band {
+                        converged += 1;
+                    }
+                    rms.push(metrics.rms_error(i) as f64);
+                    fin.push(e);
+                    settle.push(metrics.settle_time[0][i] as f64);
+                }
+            }
+        }
+        let mean = if rms.is_empty() { 0.0 } else { rms.iter().sum::<f64>() / rms.len() as f64 };
+        let steps = sim.steps_taken();
+        RunSummary {
+            scenario,
+            backend: sim.backend_note().to_string(),
+            drones: n,
+            steps,
+            sim_time_s: sim.time(),
+            integrator: sim.config().integrator.name().to_string(),
+            converged,
+            diverged,
+            crashed,
+            rms_position_error_m: mean,
+            rms_position_error_percentiles_m: Percentiles::of(rms),
+            final_position_error_percentiles_m: Percentiles::of(fin),
+            settle_time_percentiles_s: Percentiles::of(settle),
+            wall_s,
+            drone_steps_per_s: n as f64 * steps as f64 / wall_s.max(1e-12),
+        }
+    }
+}
+
+/// Runs a scenario to its end, stepping in calls of at most `chunk` steps (the callback
+/// sees the progress after each), and summarizes it.
+pub fn run_scenario(scenario: &Scenario, name: PathBuf, chunk: u32, mut progress: impl FnMut(u64, u64)) -> Result<RunSummary> {
+    let mut sim = scenario.builder().build()?;
+    let total = scenario.steps();
+    let start = std::time::Instant::now();
+    let mut done = 0u64;
+    while done < total {
+        let k = (total - done).min(chunk.max(1) as u64) as u32;
+        sim.step(k)?;
+        done += k as u64;
+        progress(done, total);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    Ok(RunSummary::new(name, &sim, wall))
+}

@@ -51,6 +51,14 @@ impl Batch {
     pub fn steps_taken(&self) -> u64 {
         self.step
     }
+    /// Host memory of the batch (bytes): state, metrics and status, plus the per-drone
+    /// constants actually stored (1 or N of each).
+    pub fn memory_bytes(&self) -> usize {
+        self.drones * crate::batch::STATE_BYTES_PER_DRONE
+            + std::mem::size_of_val(self.models.as_slice())
+            + std::mem::size_of_val(self.gains.as_slice())
+            + std::mem::size_of_val(self.refs.as_slice())
+    }
 }
 
 /// Which compute backend runs the batch.

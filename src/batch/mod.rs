@@ -7,4 +7,4 @@ mod state;
 
 pub use config::{ControllerKind, SimConfig};
 pub use per_drone::PerDrone;
-pub use state::{InitialState, Metrics, QuadState, Status};
+pub use state::{InitialState, Metrics, QuadState, Status, STATE_BYTES_PER_DRONE};

@@ -98,7 +98,7 @@ soa_struct! {
 }
 
 /// Bytes of state, metrics and status per drone (excluding per-drone parameters).
-pub(crate) const STATE_BYTES_PER_DRONE: usize = 4 * (24 + 6 + 1);
+pub const STATE_BYTES_PER_DRONE: usize = 4 * (24 + 6 + 1);
 
 impl QuadState {
     /// `n` drones, all components zero (not a valid attitude: fill it in).

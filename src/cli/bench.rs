@@ -1,0 +1,128 @@
+//! `quadbatch bench`: headless throughput.
+
+use clap::Args;
+use quadbatch::{BackendKind, ControllerKind, InitialState, Integrator, PerDrone, Setpoint, Sim, SimConfig};
+use serde::Serialize;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Backends, comma-separated: cpu, gpu, auto.
+    #[arg(long, value_delimiter = ',', default_value = "cpu", value_parser = super::parse_backend)]
+    backend: Vec<BackendKind>,
+    /// Drone counts, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,1024,65536,1048576")]
+    drones: Vec<usize>,
+    /// Integrators, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "euler,rk4", value_parser = super::parse_integrator)]
+    integrator: Vec<Integrator>,
+    /// Physics steps per `step` call (the GPU runs them in one dispatch; the CPU keeps
+    /// each chunk of drones in cache for all of them). 1 = lockstep, as a learning loop
+    /// that reads every observation would run.
+    #[arg(long, default_value_t = 100)]
+    steps_per_call: u32,
+    /// Keep stepping until at least this much wall time has passed (s).
+    #[arg(long, default_value_t = 1.0)]
+    min_time: f64,
+    /// Run without the controller (rotor commands held): isolates the dynamics.
+    #[arg(long)]
+    no_controller: bool,
+    /// Print one JSON object per configuration instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct Record {
+    backend: String,
+    device: String,
+    drones: usize,
+    steps: u64,
+    steps_per_call: u32,
+    integrator: &'static str,
+    controller: &'static str,
+    rotor_lag: bool,
+    metrics: bool,
+    threads: usize,
+    wall_s: f64,
+    drone_steps_per_s: f64,
+    bytes_per_drone: f64,
+}
+
+pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    let mut rows = Vec::new();
+    for &backend in &args.backend {
+        for &integrator in &args.integrator {
+            for &n in &args.drones {
+                let r = measure(backend, integrator, n, &args)?;
+                if args.json {
+                    println!("{}", serde_json::to_string(&r)?);
+                } else {
+                    eprintln!("  {} {} N={} ... {} drone-steps/s", r.backend, r.integrator, r.drones, super::table::sci(r.drone_steps_per_s));
+                }
+                rows.push(r);
+            }
+        }
+    }
+    if !args.json {
+        let table: Vec<Vec<String>> = rows
+            .iter()
+            .map(|r| {
+                vec![
+                    r.backend.clone(),
+                    r.integrator.to_string(),
+                    r.controller.to_string(),
+                    r.drones.to_string(),
+                    r.steps.to_string(),
+                    format!("{:.3}", r.wall_s),
+                    super::table::sci(r.drone_steps_per_s),
+                    format!("{:.1}", 1e9 / r.drone_steps_per_s),
+                ]
+            })
+            .collect();
+        println!("{}", super::table::render(&["backend", "integrator", "controller", "drones", "steps", "wall s", "drone-steps/s", "ns/drone-step"], &table));
+        if let Some(r) = rows.first() {
+            println!("device: {}; {} steps per call; rotor lag and metrics on; {} bytes/drone of state", r.device, r.steps_per_call, r.bytes_per_drone);
+        }
+    }
+    Ok(())
+}
+
+fn measure(backend: BackendKind, integrator: Integrator, n: usize, args: &BenchArgs) -> anyhow::Result<Record> {
+    let controller = if args.no_controller { ControllerKind::Direct } else { ControllerKind::Cascaded };
+    let config = SimConfig { integrator, controller, ..SimConfig::default() };
+    // Every drone flies a 1 m step so the controller and the rotors are busy.
+    let mut sim = Sim::builder(n)
+        .initial(InitialState::at([0.0, 0.0, 0.0]))
+        .setpoints(PerDrone::shared(Setpoint::at([1.0, 0.0, 1.0], 0.5)))
+        .config(config)
+        .backend(backend)
+        .build()?;
+    let k = args.steps_per_call.max(1);
+    sim.step(k)?; // warm-up: caches, thread pool, GPU pipelines
+    let mut steps = 0u64;
+    let start = Instant::now();
+    loop {
+        sim.step(k)?;
+        steps += k as u64;
+        if start.elapsed().as_secs_f64() >= args.min_time {
+            break;
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    Ok(Record {
+        backend: sim.backend().name().to_string(),
+        device: sim.backend_note().to_string(),
+        drones: n,
+        steps,
+        steps_per_call: k,
+        integrator: integrator.name(),
+        controller: controller.name(),
+        rotor_lag: true,
+        metrics: true,
+        threads: rayon::current_num_threads(),
+        wall_s: wall,
+        drone_steps_per_s: n as f64 * steps as f64 / wall,
+        bytes_per_drone: sim.batch().memory_bytes() as f64 / n as f64,
+    })
+}

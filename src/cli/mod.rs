@@ -1,0 +1,41 @@
+//! Argument parsing and the subcommands.
+
+mod bench;
+mod run;
+mod table;
+
+use clap::{Parser, Subcommand};
+
+/// Batched quadrotor simulation on the CPU and GPU.
+#[derive(Parser, Debug)]
+#[command(name = "quadbatch", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Fly N drones from a TOML scenario (or the built-in default) and summarize.
+    Run(run::RunArgs),
+    /// Headless throughput: backends × integrators × drone counts.
+    Bench(bench::BenchArgs),
+}
+
+pub fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Bench(args) => bench::bench(args),
+    }
+}
+
+/// Parses a backend name.
+fn parse_backend(s: &str) -> Result<quadbatch::BackendKind, String> {
+    quadbatch::BackendKind::from_name(s).ok_or_else(|| format!("unknown backend `{s}`; expected cpu, gpu or auto"))
+}
+
+/// Parses an integrator name.
+fn parse_integrator(s: &str) -> Result<quadbatch::Integrator, String> {
+    quadbatch::Integrator::from_name(s).ok_or_else(|| format!("unknown integrator `{s}`; expected euler, semi-implicit-euler or rk4"))
+}
