@@ -29,7 +29,9 @@ fn step(c: &mut Criterion) {
             };
             let mut s = sim(n, integrator);
             group.throughput(Throughput::Elements(n as u64 * steps as u64));
-            group.bench_with_input(BenchmarkId::new(integrator.name(), n), &steps, |b, &steps| b.iter(|| s.step(steps).expect("step")));
+            group.bench_with_input(BenchmarkId::new(integrator.name(), n), &steps, |b, &steps| {
+                b.iter(|| s.step(steps).expect("step"))
+            });
         }
     }
     // Lockstep: one step per call, as a learning loop reading every observation runs.

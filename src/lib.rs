@@ -25,9 +25,9 @@
 pub mod batch;
 pub mod control;
 pub mod cpu;
+mod error;
 #[cfg(feature = "gpu")]
 pub mod gpu;
-mod error;
 pub mod math;
 pub mod model;
 pub mod rng;

@@ -116,7 +116,14 @@ pub struct SimSpec {
 impl Default for SimSpec {
     fn default() -> Self {
         let c = SimConfig::default();
-        SimSpec { dt: c.dt, integrator: c.integrator, ctrl_decimation: c.ctrl_decimation, duration: 5.0, settle_band: c.settle_band, ground_z: None }
+        SimSpec {
+            dt: c.dt,
+            integrator: c.integrator,
+            ctrl_decimation: c.ctrl_decimation,
+            duration: 5.0,
+            settle_band: c.settle_band,
+            ground_z: None,
+        }
     }
 }
 
@@ -151,7 +158,12 @@ impl Default for Scenario {
             vehicle: VehicleSpec::default(),
             gains: GainOverrides::default(),
             sim: SimSpec::default(),
-            initial: InitialSpec { position: [0.0, 0.0, 1.0], position_spread: [1.0, 1.0, 0.5], velocity_spread: [0.5; 3], yaw_spread: 0.5 },
+            initial: InitialSpec {
+                position: [0.0, 0.0, 1.0],
+                position_spread: [1.0, 1.0, 0.5],
+                velocity_spread: [0.5; 3],
+                yaw_spread: 0.5,
+            },
             setpoint: Setpoint::at([0.0, 0.0, 1.0], 0.0),
         }
     }
@@ -160,7 +172,8 @@ impl Default for Scenario {
 impl Scenario {
     /// Parses a scenario from TOML text; `path` is only used in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let s: Scenario = toml::from_str(text).map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
+        let s: Scenario = toml::from_str(text)
+            .map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
         s.validate(path)?;
         Ok(s)
     }
@@ -179,8 +192,10 @@ impl Scenario {
         }
         check_positive("sim.duration", self.sim.duration).map_err(wrap)?;
         for k in 0..3 {
-            check_non_negative(&format!("initial.position_spread[{k}]"), self.initial.position_spread[k]).map_err(wrap)?;
-            check_non_negative(&format!("initial.velocity_spread[{k}]"), self.initial.velocity_spread[k]).map_err(wrap)?;
+            check_non_negative(&format!("initial.position_spread[{k}]"), self.initial.position_spread[k])
+                .map_err(wrap)?;
+            check_non_negative(&format!("initial.velocity_spread[{k}]"), self.initial.velocity_spread[k])
+                .map_err(wrap)?;
         }
         check_non_negative("initial.yaw_spread", self.initial.yaw_spread).map_err(wrap)?;
         self.params().validate("vehicle").map_err(wrap)?;
@@ -247,7 +262,13 @@ impl Scenario {
         let s = &self.initial;
         (0..self.drones)
             .map(|i| {
-                let u = |stream: u32, half: f32| if half == 0.0 { 0.0 } else { uniform_range(self.seed, i as u32, 0, stream, -half, half) };
+                let u = |stream: u32, half: f32| {
+                    if half == 0.0 {
+                        0.0
+                    } else {
+                        uniform_range(self.seed, i as u32, 0, stream, -half, half)
+                    }
+                };
                 let yaw = u(6, s.yaw_spread) as f64;
                 InitialState {
                     position: std::array::from_fn(|k| s.position[k] + u(k as u32, s.position_spread[k])),
@@ -266,7 +287,7 @@ impl Scenario {
             .gains(self.gains())
             .config(self.config())
             .setpoints(self.setpoint)
-            .initial(PerDrone::per_drone(self.initial_states()))
+            .initial(PerDrone::each(self.initial_states()))
             .backend(self.backend)
     }
 }
@@ -383,7 +404,12 @@ impl RunSummary {
 
 /// Runs a scenario to its end, stepping in calls of at most `chunk` steps (the callback
 /// sees the progress after each), and summarizes it.
-pub fn run_scenario(scenario: &Scenario, name: PathBuf, chunk: u32, mut progress: impl FnMut(u64, u64)) -> Result<RunSummary> {
+pub fn run_scenario(
+    scenario: &Scenario,
+    name: PathBuf,
+    chunk: u32,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<RunSummary> {
     let mut sim = scenario.builder().build()?;
     let total = scenario.steps();
     let start = std::time::Instant::now();

@@ -217,7 +217,12 @@ impl SimBuilder {
             .map(|i| {
                 let field = indexed("params", i, self.params.len());
                 let (p, d) = (self.params.get(i).copied(), self.disturbances.get(i).copied());
-                DroneModel::new(&p.unwrap_or_else(|| Preset::Crazyflie.params()), &d.unwrap_or_default(), self.config.dt, &field)
+                DroneModel::new(
+                    &p.unwrap_or_else(|| Preset::Crazyflie.params()),
+                    &d.unwrap_or_default(),
+                    self.config.dt,
+                    &field,
+                )
             })
             .collect::<Result<Vec<_>>>()?;
         let gains = self.gains.try_map("gains", |g, f| g.validate(f).map(|_| *g))?.into_values();
@@ -231,7 +236,10 @@ impl SimBuilder {
             let init = self.initial.get(i).copied().unwrap_or_default();
             let m = &models[i % models.len()];
             let qn = init.attitude.iter().map(|x| x * x).sum::<f32>().sqrt();
-            let hover = speed_from_thrust(m.inv_k_f, (m.mass * crate::model::GRAVITY as f32 / 4.0).clamp(m.thrust_min, m.thrust_max));
+            let hover = speed_from_thrust(
+                m.inv_k_f,
+                (m.mass * crate::model::GRAVITY as f32 / 4.0).clamp(m.thrust_min, m.thrust_max),
+            );
             let s = QuadState {
                 pos: init.position,
                 vel: init.velocity,
@@ -261,7 +269,8 @@ impl SimBuilder {
     }
 
     fn make_engine(&self, batch: &Batch) -> Result<(Engine, String)> {
-        let cpu_note = || format!("cpu backend ({} lanes, {} threads)", self.cpu.simd().name(), rayon::current_num_threads());
+        let cpu_note =
+            || format!("cpu backend ({} lanes, {} threads)", self.cpu.simd().name(), rayon::current_num_threads());
         match self.backend {
             BackendKind::Cpu => Ok((Engine::Cpu(self.cpu), cpu_note())),
             #[cfg(feature = "gpu")]
@@ -275,14 +284,21 @@ impl SimBuilder {
                         let note = format!("gpu backend on {}", gpu.adapter_name());
                         Ok((Engine::Gpu(Box::new(gpu)), note))
                     }
-                    Err(e) if self.backend == BackendKind::Auto => Ok((Engine::Cpu(self.cpu), format!("{} (auto: no usable GPU: {e})", cpu_note()))),
+                    Err(e) if self.backend == BackendKind::Auto => {
+                        Ok((Engine::Cpu(self.cpu), format!("{} (auto: no usable GPU: {e})", cpu_note())))
+                    }
                     Err(e) => Err(e),
                 }
             }
             #[cfg(not(feature = "gpu"))]
-            BackendKind::Gpu => Err(Error::Backend { backend: "gpu".into(), message: "quadbatch was built without the `gpu` feature".into() }),
+            BackendKind::Gpu => Err(Error::Backend {
+                backend: "gpu".into(),
+                message: "quadbatch was built without the `gpu` feature".into(),
+            }),
             #[cfg(not(feature = "gpu"))]
-            BackendKind::Auto => Ok((Engine::Cpu(self.cpu), format!("{} (auto: built without the `gpu` feature)", cpu_note()))),
+            BackendKind::Auto => {
+                Ok((Engine::Cpu(self.cpu), format!("{} (auto: built without the `gpu` feature)", cpu_note())))
+            }
         }
     }
 }

@@ -104,10 +104,17 @@ pub fn step_drone<R: Real>(
         & new_body.pos.norm_sq().is_finite()
         & new_body.vel.norm_sq().is_finite()
         & (q.norm_sq() + w.norm_sq()).is_finite();
-    let in_bounds = new_body.pos.norm_sq().lt(k.max_position_sq) & w.x.abs().lt(k.max_rate) & w.y.abs().lt(k.max_rate) & w.z.abs().lt(k.max_rate);
+    let in_bounds = new_body.pos.norm_sq().lt(k.max_position_sq)
+        & w.x.abs().lt(k.max_rate)
+        & w.y.abs().lt(k.max_rate)
+        & w.z.abs().lt(k.max_rate);
     let diverged = !(finite & in_bounds);
     let crashed = new_body.pos.z.lt(k.ground_z) & !diverged;
-    let new_status = R::select(diverged, R::splat(Status::Diverged as u32 as f64), R::select(crashed, R::splat(Status::Crashed as u32 as f64), *status));
+    let new_status = R::select(
+        diverged,
+        R::splat(Status::Diverged as u32 as f64),
+        R::select(crashed, R::splat(Status::Crashed as u32 as f64), *status),
+    );
 
     // A drone that fails this step keeps its last good state; a frozen one keeps all.
     let keep_new_state = running & !diverged;

@@ -4,7 +4,11 @@ use std::process::Command;
 
 fn quadbatch(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_quadbatch")).args(args).output().expect("run quadbatch");
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -63,7 +67,18 @@ fn malformed_scenarios_name_the_key() {
 
 #[test]
 fn bench_json_has_the_documented_fields() {
-    let (code, out, err) = quadbatch(&["bench", "--backend", "cpu", "--drones", "64,1024", "--integrator", "rk4,euler", "--min-time", "0.05", "--json"]);
+    let (code, out, err) = quadbatch(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--drones",
+        "64,1024",
+        "--integrator",
+        "rk4,euler",
+        "--min-time",
+        "0.05",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 4);

@@ -2,7 +2,9 @@
 
 use crate::common::{wrap, yaw_of};
 use quadbatch::model::GRAVITY;
-use quadbatch::{Disturbance, Gains, InitialState, Integrator, PerDrone, Preset, QuadParams, Setpoint, Sim, SimConfig, Status};
+use quadbatch::{
+    Disturbance, Gains, InitialState, Integrator, PerDrone, Preset, QuadParams, Setpoint, Sim, SimConfig, Status,
+};
 
 #[test]
 fn one_metre_steps_and_yaw_step_settle_for_both_presets() {
@@ -16,7 +18,12 @@ fn one_metre_steps_and_yaw_step_settle_for_both_presets() {
             Setpoint::at(start, 1.0),
             Setpoint::at(start, -2.5),
         ];
-        let mut sim = Sim::builder(targets.len()).preset(preset).initial(InitialState::at(start)).setpoints(PerDrone::per_drone(targets.to_vec())).build().unwrap();
+        let mut sim = Sim::builder(targets.len())
+            .preset(preset)
+            .initial(InitialState::at(start))
+            .setpoints(PerDrone::each(targets.to_vec()))
+            .build()
+            .unwrap();
         sim.step(2500).unwrap(); // 5 s
         for (i, sp) in targets.iter().enumerate() {
             let s = sim.state().drone(i);
@@ -43,7 +50,12 @@ fn integral_term_removes_steady_state_error_under_a_constant_force() {
     let p = InitialState::at([0.0, 0.0, 1.0]);
     let mut with_i = preset.gains();
     with_i.ki_pos = [4.0, 4.0, 6.0];
-    let mut sim = Sim::builder(2).initial(p).disturbances(push).gains(PerDrone::per_drone(vec![preset.gains(), with_i])).build().unwrap();
+    let mut sim = Sim::builder(2)
+        .initial(p)
+        .disturbances(push)
+        .gains(PerDrone::each(vec![preset.gains(), with_i]))
+        .build()
+        .unwrap();
     sim.step(5000).unwrap(); // 10 s
     let err = |i: usize| {
         let s = sim.state().drone(i);
@@ -53,7 +65,8 @@ fn integral_term_removes_steady_state_error_under_a_constant_force() {
     let f = push.force;
     let g = preset.gains();
     let m = preset.params().mass;
-    let pd_offset = ((f[0] / m / g.kp_pos[0]).powi(2) + (f[1] / m / g.kp_pos[1]).powi(2) + (f[2] / m / g.kp_pos[2]).powi(2)).sqrt();
+    let pd_offset =
+        ((f[0] / m / g.kp_pos[0]).powi(2) + (f[1] / m / g.kp_pos[1]).powi(2) + (f[2] / m / g.kp_pos[2]).powi(2)).sqrt();
     assert!((err(0) - pd_offset).abs() < 0.1 * pd_offset, "PD offset {} vs predicted {pd_offset}", err(0));
     assert!(err(1) < 0.01 * pd_offset, "PID leaves {} m", err(1));
 }
@@ -105,7 +118,9 @@ mod reference {
         let k = skew(axis);
         let k2 = mat_mul(&k, &k);
         let (s, c) = angle.sin_cos();
-        std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 } + s * k[i][j] + (1.0 - c) * k2[i][j]))
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 } + s * k[i][j] + (1.0 - c) * k2[i][j])
+        })
     }
     fn orthonormalize(r: &M3) -> M3 {
         // Gram–Schmidt on the columns.
@@ -149,14 +164,20 @@ mod reference {
             let (g, pa) = (&self.gains, &self.params);
             let f = |a: [f32; 3]| a.map(|x| x as f64);
             let (kp, kd, kpa, kda) = (f(g.kp_pos), f(g.kd_pos), f(g.kp_att), f(g.kd_att));
-            let fd: [f64; 3] = std::array::from_fn(|k| if k == 2 { GRAVITY } else { 0.0 } - kp[k] * (s.p[k] - target[k]) - kd[k] * s.v[k]);
+            let fd: [f64; 3] = std::array::from_fn(
+                |k| if k == 2 { GRAVITY } else { 0.0 } - kp[k] * (s.p[k] - target[k]) - kd[k] * s.v[k],
+            );
             let z = [s.r[0][2], s.r[1][2], s.r[2][2]];
             let thrust = pa.mass as f64 * (fd[0] * z[0] + fd[1] * z[1] + fd[2] * z[2]);
             let nf = (fd[0] * fd[0] + fd[1] * fd[1] + fd[2] * fd[2]).sqrt();
             let zd = fd.map(|x| x / nf);
             let axis = cross([0.0, 0.0, 1.0], zd);
             let sn = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
-            let tilt = if sn < 1e-12 { rodrigues([1.0, 0.0, 0.0], 0.0) } else { rodrigues(axis.map(|x| x / sn), sn.atan2(zd[2])) };
+            let tilt = if sn < 1e-12 {
+                rodrigues([1.0, 0.0, 0.0], 0.0)
+            } else {
+                rodrigues(axis.map(|x| x / sn), sn.atan2(zd[2]))
+            };
             let rd = mat_mul(&tilt, &rodrigues([0.0, 0.0, 1.0], yaw));
             let m1 = mat_mul(&transpose(&rd), &s.r);
             let m2 = mat_mul(&transpose(&s.r), &rd);
@@ -179,7 +200,8 @@ mod reference {
             let drag_b: [f64; 3] = std::array::from_fn(|k| -(pa.drag[k] as f64) * rt_v[k]);
             let drag_w = mat_vec(&s.r, drag_b);
             let m = pa.mass as f64;
-            let acc: [f64; 3] = std::array::from_fn(|k| (s.r[k][2] * thrust + drag_w[k]) / m - if k == 2 { GRAVITY } else { 0.0 });
+            let acc: [f64; 3] =
+                std::array::from_fn(|k| (s.r[k][2] * thrust + drag_w[k]) / m - if k == 2 { GRAVITY } else { 0.0 });
             let rdot = mat_mul(&s.r, &skew(s.w));
             let j = pa.inertia.map(|x| x as f64);
             let jw = [j[0] * s.w[0], j[1] * s.w[1], j[2] * s.w[2]];
@@ -264,15 +286,29 @@ fn closed_loop_agrees_with_an_independent_f64_integration() {
             if step % 25 == 24 {
                 let d = sim.state().drone(0);
                 let dp = (0..3).map(|k| (d.pos[k] as f64 - s.p[k]).powi(2)).sum::<f64>().sqrt();
-                let q = quadbatch::math::Quat::new(d.quat[0] as f64, d.quat[1] as f64, d.quat[2] as f64, d.quat[3] as f64).to_matrix();
-                let dr = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| (q[i][j] - s.r[i][j]).abs()).fold(0.0, f64::max);
+                let q =
+                    quadbatch::math::Quat::new(d.quat[0] as f64, d.quat[1] as f64, d.quat[2] as f64, d.quat[3] as f64)
+                        .to_matrix();
+                let dr = (0..3)
+                    .flat_map(|i| (0..3).map(move |j| (i, j)))
+                    .map(|(i, j)| (q[i][j] - s.r[i][j]).abs())
+                    .fold(0.0, f64::max);
                 worst = (worst.0.max(dp), worst.1.max(dr));
-                assert!(dp < REFERENCE_POSITION_TOL_M, "{preset:?} t = {:.2} s: position differs by {dp} m ({:?} vs {:?})", sim.time(), d.pos, s.p);
+                assert!(
+                    dp < REFERENCE_POSITION_TOL_M,
+                    "{preset:?} t = {:.2} s: position differs by {dp} m ({:?} vs {:?})",
+                    sim.time(),
+                    d.pos,
+                    s.p
+                );
                 assert!(dr < REFERENCE_ATTITUDE_TOL, "{preset:?} t = {:.2} s: attitude differs by {dr}", sim.time());
             }
         }
         // The manoeuvre really happened (the comparison is not between two hovering drones).
         assert!((s.p[0] - 1.0).abs() < 0.02 && (s.p[2] - 1.6).abs() < 0.02, "{preset:?}: reference ended at {:?}", s.p);
-        eprintln!("{preset:?}: worst difference to the f64 reference: {:.2e} m, {:.2e} (rotation entries)", worst.0, worst.1);
+        eprintln!(
+            "{preset:?}: worst difference to the f64 reference: {:.2e} m, {:.2e} (rotation entries)",
+            worst.0, worst.1
+        );
     }
 }

@@ -45,7 +45,8 @@ fn identical_bits_at_1_and_2_threads() {
 
 #[test]
 fn identical_bits_on_every_instruction_set() {
-    let levels: Vec<SimdLevel> = [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    let levels: Vec<SimdLevel> =
+        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
     eprintln!("comparing instruction sets: {levels:?}");
     let reference = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
     for level in levels {

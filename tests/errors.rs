@@ -1,7 +1,9 @@
 //! Bad input gets a typed error naming the field; a diverging drone is flagged and the
 //! rest of the batch is unaffected.
 
-use quadbatch::{ControllerKind, Disturbance, Error, Gains, InitialState, PerDrone, Preset, QuadParams, Sim, SimConfig, Status};
+use quadbatch::{
+    ControllerKind, Disturbance, Error, Gains, InitialState, PerDrone, Preset, QuadParams, Sim, SimConfig, Status,
+};
 
 fn field_of(e: Error) -> String {
     match e {
@@ -38,7 +40,7 @@ fn bad_physical_parameters_name_the_field() {
     // Per drone: the index is in the name, and the message says what was expected.
     let mut list = vec![base; 4];
     list[2].mass = -1.0;
-    let e = Sim::builder(4).params(PerDrone::per_drone(list)).build().unwrap_err();
+    let e = Sim::builder(4).params(PerDrone::each(list)).build().unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("params[2].mass") && msg.contains("> 0"), "{msg}");
 }
@@ -49,7 +51,7 @@ fn bad_gains_and_settings_name_the_field() {
     assert_eq!(field_of(Sim::builder(2).gains(g).build().unwrap_err()), "gains.kp_pos[1]");
     let mut gs = vec![Preset::Crazyflie.gains(); 3];
     gs[1].kd_att[2] = -5.0;
-    assert_eq!(field_of(Sim::builder(3).gains(PerDrone::per_drone(gs)).build().unwrap_err()), "gains[1].kd_att[2]");
+    assert_eq!(field_of(Sim::builder(3).gains(PerDrone::each(gs)).build().unwrap_err()), "gains[1].kd_att[2]");
     let c = |config: SimConfig| field_of(Sim::builder(2).config(config).build().unwrap_err());
     assert_eq!(c(SimConfig { dt: 0.0, ..SimConfig::default() }), "config.dt");
     assert_eq!(c(SimConfig { dt: -1e-3, ..SimConfig::default() }), "config.dt");
@@ -61,13 +63,16 @@ fn bad_gains_and_settings_name_the_field() {
 
 #[test]
 fn wrong_lengths_are_errors() {
-    match Sim::builder(10).gains(PerDrone::per_drone(vec![Preset::Crazyflie.gains(); 3])).build().unwrap_err() {
+    match Sim::builder(10).gains(PerDrone::each(vec![Preset::Crazyflie.gains(); 3])).build().unwrap_err() {
         Error::PerDroneLength { field, got, drones } => assert_eq!((field.as_str(), got, drones), ("gains", 3, 10)),
         e => panic!("{e}"),
     }
-    let e = Sim::builder(10).initial(PerDrone::per_drone(vec![InitialState::default(); 11])).build().unwrap_err();
+    let e = Sim::builder(10).initial(PerDrone::each(vec![InitialState::default(); 11])).build().unwrap_err();
     assert!(e.to_string().contains("`initial` has 11 values; expected 1 (shared) or 10"), "{e}");
-    let mut sim = Sim::builder(3).config(SimConfig { controller: ControllerKind::Direct, ..SimConfig::default() }).build().unwrap();
+    let mut sim = Sim::builder(3)
+        .config(SimConfig { controller: ControllerKind::Direct, ..SimConfig::default() })
+        .build()
+        .unwrap();
     match sim.set_rotor_thrusts(&[0.1; 11]).unwrap_err() {
         Error::Length { got, expected, .. } => assert_eq!((got, expected), (11, 12)),
         e => panic!("{e}"),
@@ -91,7 +96,12 @@ fn a_diverging_drone_is_flagged_and_leaves_the_others_alone() {
     let mut pushes = vec![Disturbance::default(); n];
     pushes[37].force = [1e3, 0.0, 0.0];
     let build = |gains: Vec<Gains>, pushes: Vec<Disturbance>| {
-        Sim::builder(n).initial(PerDrone::per_drone(initial.clone())).gains(PerDrone::per_drone(gains)).disturbances(PerDrone::per_drone(pushes)).build().unwrap()
+        Sim::builder(n)
+            .initial(PerDrone::each(initial.clone()))
+            .gains(PerDrone::each(gains))
+            .disturbances(PerDrone::each(pushes))
+            .build()
+            .unwrap()
     };
     let mut sim = build(gains, pushes);
     let mut clean = build(vec![good; n], vec![Disturbance::default(); n]);
@@ -101,7 +111,10 @@ fn a_diverging_drone_is_flagged_and_leaves_the_others_alone() {
         if i == 5 || i == 37 {
             assert_eq!(sim.status(i), Status::Diverged, "drone {i}");
             let s = sim.state().drone(i);
-            assert!(s.pos.iter().chain(&s.quat).chain(&s.omega).all(|x| x.is_finite()), "frozen state of {i} must stay finite: {s:?}");
+            assert!(
+                s.pos.iter().chain(&s.quat).chain(&s.omega).all(|x| x.is_finite()),
+                "frozen state of {i} must stay finite: {s:?}"
+            );
             assert!(sim.metrics().drone(i).active_time[0] < 0.5, "drone {i} kept flying");
         } else {
             assert_eq!(sim.status(i), Status::Running, "drone {i}");
@@ -119,7 +132,7 @@ fn crashing_into_the_ground_is_flagged() {
     sim.step(1000).unwrap();
     assert_eq!(sim.status(0), Status::Crashed);
     assert_eq!(sim.status(1), Status::Running); // full thrust: climbs
-    // Frozen where it crashed: just below the ground, not falling on.
+                                                // Frozen where it crashed: just below the ground, not falling on.
     let z = sim.state().pos[2][0];
     assert!((-0.05..0.0).contains(&z), "crashed drone at z = {z}");
     let t = sim.metrics().drone(0).active_time[0];

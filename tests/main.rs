@@ -1,7 +1,8 @@
 //! One integration-test binary; each module is one area.
+#![allow(clippy::needless_range_loop)] // tests index several parallel arrays at once
 
-mod common;
 mod cli;
+mod common;
 mod control;
 mod determinism;
 mod errors;

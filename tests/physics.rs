@@ -39,7 +39,8 @@ fn ideal(preset: Preset) -> QuadParams {
 }
 
 fn rotors_off(integrator: Integrator, init: InitialState, params: QuadParams, dt: f32) -> Sim {
-    let config = SimConfig { dt, integrator, controller: ControllerKind::Direct, max_position: 1e6, ..SimConfig::default() };
+    let config =
+        SimConfig { dt, integrator, controller: ControllerKind::Direct, max_position: 1e6, ..SimConfig::default() };
     let mut sim = Sim::builder(1).params(params).initial(init).config(config).build().unwrap();
     sim.set_rotor_thrusts(&[0.0; 4]).unwrap();
     sim
@@ -49,7 +50,8 @@ fn rotors_off(integrator: Integrator, init: InitialState, params: QuadParams, dt
 fn free_fall_matches_closed_form_for_every_integrator() {
     let (p0, v0, dt, n) = ([1.0f64, -2.0, 50.0], [0.5f64, 0.25, 3.0], 0.01f32, 200u32);
     for integrator in Integrator::ALL {
-        let init = InitialState { position: p0.map(|x| x as f32), velocity: v0.map(|x| x as f32), ..Default::default() };
+        let init =
+            InitialState { position: p0.map(|x| x as f32), velocity: v0.map(|x| x as f32), ..Default::default() };
         let mut sim = rotors_off(integrator, init, ideal(Preset::Hummingbird), dt);
         sim.step(n).unwrap();
         let s = sim.state().drone(0);
@@ -102,7 +104,8 @@ fn torque_free_spin_conserves_energy_and_momentum() {
                 max_orth_err = max_orth_err.max((rtr - if a == b { 1.0 } else { 0.0 }).abs());
             }
         }
-        let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+        let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+            + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
         assert!((det - 1.0).abs() < 1e-5, "det R = {det}");
     }
     assert!(max_orth_err < 1e-5, "R^T R deviates from I by {max_orth_err}");
@@ -127,17 +130,24 @@ fn mixer_round_trip_and_clamping() {
         let mixer = params.mixer().unwrap();
         for i in 0..200u32 {
             // A wrench inside the limits: that of random admissible rotor thrusts.
-            let t: [f64; 4] = std::array::from_fn(|r| uniform_range(1, i, 0, r as u32, params.thrust_min, params.thrust_max) as f64);
+            let t: [f64; 4] =
+                std::array::from_fn(|r| uniform_range(1, i, 0, r as u32, params.thrust_min, params.thrust_max) as f64);
             let w = mixer.wrench(t);
             let back = mixer.wrench(mixer.allocate(w));
             for k in 0..4 {
                 assert!((back[k] - w[k]).abs() < 1e-12 * (1.0 + w[k].abs()), "{layout:?}: B(B^-1 w) != w");
             }
             // The f32 step path allocates the same thrusts, unclamped, unsaturated.
-            let (thr, sat, fin) = allocate(w[0] as f32, quadbatch::math::Vec3::new(w[1] as f32, w[2] as f32, w[3] as f32), &m);
+            let (thr, sat, fin) =
+                allocate(w[0] as f32, quadbatch::math::Vec3::new(w[1] as f32, w[2] as f32, w[3] as f32), &m);
             assert!(!sat && fin);
             for r in 0..4 {
-                assert!((thr[r] as f64 - t[r]).abs() < 1e-4 * params.thrust_max as f64, "{layout:?} rotor {r}: {} vs {}", thr[r], t[r]);
+                assert!(
+                    (thr[r] as f64 - t[r]).abs() < 1e-4 * params.thrust_max as f64,
+                    "{layout:?} rotor {r}: {} vs {}",
+                    thr[r],
+                    t[r]
+                );
             }
         }
         // Beyond the limits every rotor clamps and saturation is flagged.

@@ -16,7 +16,7 @@ impl<T> PerDrone<T> {
     }
 
     /// One value per drone (checked against the batch size when the batch is built).
-    pub fn per_drone(values: Vec<T>) -> Self {
+    pub fn each(values: Vec<T>) -> Self {
         PerDrone(values)
     }
 
@@ -80,6 +80,6 @@ impl<T> From<T> for PerDrone<T> {
 
 impl<T> From<Vec<T>> for PerDrone<T> {
     fn from(values: Vec<T>) -> Self {
-        PerDrone::per_drone(values)
+        PerDrone::each(values)
     }
 }

@@ -129,7 +129,15 @@ impl QuadState {
 
 impl QuadState<()> {
     fn shape() -> Self {
-        QuadState { pos: [(); 3], vel: [(); 3], quat: [(); 4], omega: [(); 3], rotor_speed: [(); 4], rotor_cmd: [(); 4], pos_int: [(); 3] }
+        QuadState {
+            pos: [(); 3],
+            vel: [(); 3],
+            quat: [(); 4],
+            omega: [(); 3],
+            rotor_speed: [(); 4],
+            rotor_cmd: [(); 4],
+            pos_int: [(); 3],
+        }
     }
 }
 
@@ -260,7 +268,11 @@ impl InitialState {
         }
         let n: f32 = self.attitude.iter().map(|x| x * x).sum();
         if n < 1e-12 {
-            return Err(crate::Error::invalid(format!("{field}.attitude"), "[0, 0, 0, 0]", "a non-zero quaternion [x, y, z, w]"));
+            return Err(crate::Error::invalid(
+                format!("{field}.attitude"),
+                "[0, 0, 0, 0]",
+                "a non-zero quaternion [x, y, z, w]",
+            ));
         }
         Ok(())
     }

@@ -58,7 +58,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 if args.json {
                     println!("{}", serde_json::to_string(&r)?);
                 } else {
-                    eprintln!("  {} {} N={} ... {} drone-steps/s", r.backend, r.integrator, r.drones, super::table::sci(r.drone_steps_per_s));
+                    eprintln!(
+                        "  {} {} N={} ... {} drone-steps/s",
+                        r.backend,
+                        r.integrator,
+                        r.drones,
+                        super::table::sci(r.drone_steps_per_s)
+                    );
                 }
                 rows.push(r);
             }
@@ -80,9 +86,18 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 ]
             })
             .collect();
-        println!("{}", super::table::render(&["backend", "integrator", "controller", "drones", "steps", "wall s", "drone-steps/s", "ns/drone-step"], &table));
+        println!(
+            "{}",
+            super::table::render(
+                &["backend", "integrator", "controller", "drones", "steps", "wall s", "drone-steps/s", "ns/drone-step"],
+                &table
+            )
+        );
         if let Some(r) = rows.first() {
-            println!("device: {}; {} steps per call; rotor lag and metrics on; {} bytes/drone of state", r.device, r.steps_per_call, r.bytes_per_drone);
+            println!(
+                "device: {}; {} steps per call; rotor lag and metrics on; {} bytes/drone of state",
+                r.device, r.steps_per_call, r.bytes_per_drone
+            );
         }
     }
     Ok(())

@@ -37,5 +37,6 @@ fn parse_backend(s: &str) -> Result<quadbatch::BackendKind, String> {
 
 /// Parses an integrator name.
 fn parse_integrator(s: &str) -> Result<quadbatch::Integrator, String> {
-    quadbatch::Integrator::from_name(s).ok_or_else(|| format!("unknown integrator `{s}`; expected euler, semi-implicit-euler or rk4"))
+    quadbatch::Integrator::from_name(s)
+        .ok_or_else(|| format!("unknown integrator `{s}`; expected euler, semi-implicit-euler or rk4"))
 }

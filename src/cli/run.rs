@@ -70,7 +70,15 @@ fn print_summary(s: &RunSummary) {
     println!("backend    {}", s.backend);
     println!("drones     {} for {:.2} s ({} steps, {})", s.drones, s.sim_time_s, s.steps, s.integrator);
     println!("converged  {} / {}   diverged {}   crashed {}", s.converged, s.drones, s.diverged, s.crashed);
-    let row = |name: &str, p: &quadbatch::scenario::Percentiles, unit: &str| vec![format!("{name} ({unit})"), format!("{:.4}", p.p50), format!("{:.4}", p.p90), format!("{:.4}", p.p99), format!("{:.4}", p.max)];
+    let row = |name: &str, p: &quadbatch::scenario::Percentiles, unit: &str| {
+        vec![
+            format!("{name} ({unit})"),
+            format!("{:.4}", p.p50),
+            format!("{:.4}", p.p90),
+            format!("{:.4}", p.p99),
+            format!("{:.4}", p.max),
+        ]
+    };
     println!();
     println!(
         "{}",

@@ -166,11 +166,19 @@ pub struct ControlOutput<R: Real> {
 /// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_d` (m/s²) and the updated, clamped
 /// error integral.
 #[inline(always)]
-pub fn position_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gains: &Gains<R>, pos_int: Vec3<R>, dt_ctrl: R) -> (Vec3<R>, Vec3<R>) {
+pub fn position_control<R: Real>(
+    body: &RigidBody<R>,
+    reference: &Reference<R>,
+    gains: &Gains<R>,
+    pos_int: Vec3<R>,
+    dt_ctrl: R,
+) -> (Vec3<R>, Vec3<R>) {
     let e_p = body.pos - Vec3::from_array(reference.pos);
     let e_v = body.vel - Vec3::from_array(reference.vel);
     let pos_int = (pos_int + e_p.scale(dt_ctrl)).clamp_abs(Vec3::from_array(gains.i_limit));
-    let f_d = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY)) - e_p.mul_elem(Vec3::from_array(gains.kp_pos)) - e_v.mul_elem(Vec3::from_array(gains.kd_pos))
+    let f_d = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY))
+        - e_p.mul_elem(Vec3::from_array(gains.kp_pos))
+        - e_v.mul_elem(Vec3::from_array(gains.kd_pos))
         - pos_int.mul_elem(Vec3::from_array(gains.ki_pos))
         + Vec3::from_array(reference.acc);
     (f_d, pos_int)
@@ -229,12 +237,23 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 /// The whole cascaded controller: position loop, thrust `T = m f_d · (R e3)`, desired
 /// attitude, SO(3) error, attitude loop, allocation with clamping.
 #[inline(always)]
-pub fn cascaded_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gains: &Gains<R>, model: &DroneModel<R>, pos_int: Vec3<R>, dt_ctrl: R) -> ControlOutput<R> {
+pub fn cascaded_control<R: Real>(
+    body: &RigidBody<R>,
+    reference: &Reference<R>,
+    gains: &Gains<R>,
+    model: &DroneModel<R>,
+    pos_int: Vec3<R>,
+    dt_ctrl: R,
+) -> ControlOutput<R> {
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
     let thrust = model.mass * f_d.dot(body.quat.body_z());
     let norm = f_d.norm();
     let has_dir = norm.gt(R::splat(1e-6));
-    let z_d = Vec3::select(has_dir, f_d.scale(R::one() / R::select(has_dir, norm, R::one())), Vec3::new(R::zero(), R::zero(), R::one()));
+    let z_d = Vec3::select(
+        has_dir,
+        f_d.scale(R::one() / R::select(has_dir, norm, R::one())),
+        Vec3::new(R::zero(), R::zero(), R::one()),
+    );
     let quat_d = desired_attitude(z_d, reference.yaw_cos_half, reference.yaw_sin_half);
     let e_r = attitude_error(body.quat, quat_d);
     let torque = attitude_control(e_r, body.omega, gains, model);
@@ -248,10 +267,12 @@ mod tests {
 
     #[test]
     fn desired_attitude_points_body_z_along_z_d_with_yaw() {
-        for &(zx, zy, zz, yaw) in &[(0.3f64, -0.2, 0.9, 0.7f64), (0.0, 0.0, 1.0, -2.0), (0.9, 0.1, -0.3, 1.0), (0.0, 0.0, -1.0, 0.4)] {
+        for &(zx, zy, zz, yaw) in
+            &[(0.3f64, -0.2, 0.9, 0.7f64), (0.0, 0.0, 1.0, -2.0), (0.9, 0.1, -0.3, 1.0), (0.0, 0.0, -1.0, 0.4)]
+        {
             let n = (zx * zx + zy * zy + zz * zz).sqrt();
             let z = Vec3::new(zx / n, zy / n, zz / n);
-            let q = desired_attitude(z, (0.5 * yaw as f64).cos(), (0.5 * yaw as f64).sin());
+            let q = desired_attitude(z, (0.5 * yaw).cos(), (0.5 * yaw).sin());
             let bz = q.body_z();
             assert!((bz - z).norm() < 1e-12, "z_d {z:?} -> {bz:?}");
             assert!((q.norm_sq() - 1.0).abs() < 1e-12);

@@ -2,4 +2,7 @@
 
 mod cascaded;
 
-pub use cascaded::{allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, ControlOutput, Gains, Reference, Setpoint};
+pub use cascaded::{
+    allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, ControlOutput,
+    Gains, Reference, Setpoint,
+};

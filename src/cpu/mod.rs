@@ -42,7 +42,11 @@ impl SimdLevel {
     fn best_supported() -> SimdLevel {
         #[cfg(target_arch = "x86_64")]
         {
-            if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") && is_x86_feature_detected!("avx512dq") && is_x86_feature_detected!("avx512bw") {
+            if is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512vl")
+                && is_x86_feature_detected!("avx512dq")
+                && is_x86_feature_detected!("avx512bw")
+            {
                 return SimdLevel::Avx512;
             }
             if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
@@ -54,12 +58,12 @@ impl SimdLevel {
 
     /// Whether this processor can run code compiled for `self`.
     pub fn is_supported(self) -> bool {
-        match (self, Self::best_supported()) {
-            (SimdLevel::Portable, _) => true,
-            (SimdLevel::Avx2, SimdLevel::Avx2 | SimdLevel::Avx512) => true,
-            (SimdLevel::Avx512, SimdLevel::Avx512) => true,
-            _ => false,
-        }
+        matches!(
+            (self, Self::best_supported()),
+            (SimdLevel::Portable, _)
+                | (SimdLevel::Avx2, SimdLevel::Avx2 | SimdLevel::Avx512)
+                | (SimdLevel::Avx512, SimdLevel::Avx512)
+        )
     }
 
     /// Lower-case name.
@@ -186,7 +190,17 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
-            step_drone(&mut state, &mut metrics, &mut status, &model, &gains, &reference, &sh.k, sh.config.is_control_step(step), time_after);
+            step_drone(
+                &mut state,
+                &mut metrics,
+                &mut status,
+                &model,
+                &gains,
+                &reference,
+                &sh.k,
+                sh.config.is_control_step(step),
+                time_after,
+            );
         }
         chunk.state.zip_with(&state, |dst, v| v.store(&mut dst[off..]));
         chunk.metrics.zip_with(&metrics, |dst, v| v.store(&mut dst[off..]));

@@ -1,4 +1,5 @@
 //! [`Lanes`]: 16 `f32` values, one per drone, operated on element-wise.
+#![allow(clippy::needless_range_loop)] // index loops over lanes are what LLVM vectorizes predictably
 //!
 //! The operations are plain loops over a `[f32; 16]`. Inlined into a function compiled
 //! with AVX-512 (or AVX2) enabled, LLVM turns each into one (or two) vector

@@ -84,9 +84,44 @@ pub trait Real:
 #[macro_export]
 #[doc(hidden)]
 macro_rules! unroll {
-    (1, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } }};
-    (3, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } { let $i = 1usize; $body; } { let $i = 2usize; $body; } }};
-    (4, |$i:ident| $body:expr) => {{ { let $i = 0usize; $body; } { let $i = 1usize; $body; } { let $i = 2usize; $body; } { let $i = 3usize; $body; } }};
+    (1, |$i:ident| $body:expr) => {{
+        {
+            let $i = 0usize;
+            $body;
+        }
+    }};
+    (3, |$i:ident| $body:expr) => {{
+        {
+            let $i = 0usize;
+            $body;
+        }
+        {
+            let $i = 1usize;
+            $body;
+        }
+        {
+            let $i = 2usize;
+            $body;
+        }
+    }};
+    (4, |$i:ident| $body:expr) => {{
+        {
+            let $i = 0usize;
+            $body;
+        }
+        {
+            let $i = 1usize;
+            $body;
+        }
+        {
+            let $i = 2usize;
+            $body;
+        }
+        {
+            let $i = 3usize;
+            $body;
+        }
+    }};
 }
 
 macro_rules! impl_real_for_float {

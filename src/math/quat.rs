@@ -39,7 +39,8 @@ impl<R: Real> Quat<R> {
     pub fn conjugate(self) -> Self {
         Quat::new(-self.x, -self.y, -self.z, self.w)
     }
-    /// Hamilton product `self ⊗ o` (apply `o` first, then `self`).
+    /// Hamilton product `self ⊗ o` (apply `o` first, then `self`). WGSL twin: `quat_mul`.
+    #[allow(clippy::should_implement_trait)] // a named method, like its WGSL twin
     #[inline(always)]
     pub fn mul(self, o: Self) -> Self {
         Quat::new(
@@ -66,6 +67,8 @@ impl<R: Real> Quat<R> {
         Quat::new(self.x * s, self.y * s, self.z * s, self.w * s)
     }
     /// Component-wise sum (for integrators; the result is not a rotation until normalized).
+    /// WGSL twin: `quat_add`.
+    #[allow(clippy::should_implement_trait)] // a named method, like its WGSL twin
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
         Quat::new(self.x + o.x, self.y + o.y, self.z + o.z, self.w + o.w)

@@ -48,11 +48,7 @@ impl<R: Real> Vec3<R> {
     /// Cross product `self × o`.
     #[inline(always)]
     pub fn cross(self, o: Self) -> Self {
-        Vec3::new(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
+        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
     }
     /// Squared Euclidean norm.
     #[inline(always)]
@@ -82,11 +78,7 @@ impl<R: Real> Vec3<R> {
     /// Component-wise clamp of every component to `[-limit, limit]`.
     #[inline(always)]
     pub fn clamp_abs(self, limit: Self) -> Self {
-        Vec3::new(
-            self.x.clamp(-limit.x, limit.x),
-            self.y.clamp(-limit.y, limit.y),
-            self.z.clamp(-limit.z, limit.z),
-        )
+        Vec3::new(self.x.clamp(-limit.x, limit.x), self.y.clamp(-limit.y, limit.y), self.z.clamp(-limit.z, limit.z))
     }
 }
 

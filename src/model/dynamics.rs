@@ -107,14 +107,25 @@ fn advance<R: Real>(body: &RigidBody<R>, d: &BodyDerivative<R>, h: R) -> RigidBo
 /// Advances the rigid body by `dt` (s) under a wrench held constant over the step, then
 /// renormalizes the quaternion.
 #[inline(always)]
-pub fn integrate<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>, dt: R, integrator: Integrator) -> RigidBody<R> {
+pub fn integrate<R: Real>(
+    body: &RigidBody<R>,
+    wrench: &Wrench<R>,
+    model: &DroneModel<R>,
+    dt: R,
+    integrator: Integrator,
+) -> RigidBody<R> {
     let mut next = match integrator {
         Integrator::Euler => advance(body, &derivative(body, wrench, model), dt),
         Integrator::SemiImplicitEuler => {
             let d = derivative(body, wrench, model);
             let vel = body.vel + d.vel.scale(dt);
             let omega = body.omega + d.omega.scale(dt);
-            RigidBody { pos: body.pos + vel.scale(dt), vel, quat: body.quat.add(body.quat.derivative(omega).scale(dt)), omega }
+            RigidBody {
+                pos: body.pos + vel.scale(dt),
+                vel,
+                quat: body.quat.add(body.quat.derivative(omega).scale(dt)),
+                omega,
+            }
         }
         Integrator::Rk4 => {
             let half = dt * R::splat(0.5);

@@ -47,12 +47,9 @@ impl RotorLayout {
     /// (m, centre to rotor axis).
     pub fn rotors(self, arm: f32) -> [([f32; 2], Spin); 4] {
         match self {
-            RotorLayout::Plus => [
-                ([arm, 0.0], Spin::Cw),
-                ([0.0, arm], Spin::Ccw),
-                ([-arm, 0.0], Spin::Cw),
-                ([0.0, -arm], Spin::Ccw),
-            ],
+            RotorLayout::Plus => {
+                [([arm, 0.0], Spin::Cw), ([0.0, arm], Spin::Ccw), ([-arm, 0.0], Spin::Cw), ([0.0, -arm], Spin::Ccw)]
+            }
             RotorLayout::X => {
                 let a = arm * std::f32::consts::FRAC_1_SQRT_2;
                 [([a, -a], Spin::Ccw), ([-a, -a], Spin::Cw), ([-a, a], Spin::Ccw), ([a, a], Spin::Cw)]
@@ -153,9 +150,9 @@ mod tests {
         let m = Mixer::new(&RotorLayout::Plus.rotors(d), k, "p").unwrap();
         let (d, k) = (d as f64, k as f64);
         let notes = [[1.0, 1.0, 1.0, 1.0], [0.0, d, 0.0, -d], [-d, 0.0, d, 0.0], [k, -k, k, -k]];
-        for r in 0..4 {
-            for c in 0..4 {
-                assert!((m.matrix[r][c] - notes[r][c]).abs() < 1e-7, "B[{r}][{c}]");
+        for (r, (row, expect)) in m.matrix.iter().zip(&notes).enumerate() {
+            for (c, (b, e)) in row.iter().zip(expect).enumerate() {
+                assert!((b - e).abs() < 1e-7, "B[{r}][{c}]");
             }
         }
     }

@@ -36,9 +36,15 @@ pub fn randomized(preset: Preset, n: usize, seed: u64) -> SimBuilder {
             }
         })
         .collect();
-    let initial: Vec<InitialState> = (0..n).map(|i| InitialState::at([u(i, 20, -1.0, 1.0), u(i, 21, -1.0, 1.0), 1.0 + u(i, 22, -1.0, 1.0)])).collect();
+    let initial: Vec<InitialState> = (0..n)
+        .map(|i| InitialState::at([u(i, 20, -1.0, 1.0), u(i, 21, -1.0, 1.0), 1.0 + u(i, 22, -1.0, 1.0)]))
+        .collect();
     let setpoints: Vec<Setpoint> = (0..n).map(|i| Setpoint::at([0.0, 0.0, 1.0], u(i, 23, -1.0, 1.0))).collect();
-    SimBuilder::new(n).params(PerDrone::per_drone(params)).gains(PerDrone::per_drone(gains)).initial(PerDrone::per_drone(initial)).setpoints(PerDrone::per_drone(setpoints))
+    SimBuilder::new(n)
+        .params(PerDrone::each(params))
+        .gains(PerDrone::each(gains))
+        .initial(PerDrone::each(initial))
+        .setpoints(PerDrone::each(setpoints))
 }
 
 /// Yaw (rad) of a quaternion `[x, y, z, w]`.
