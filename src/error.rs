@@ -62,6 +62,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// A controller design (LQR, pole placement) has no valid solution.
+    #[error("{method}: {message}")]
+    Design {
+        /// The design method, e.g. `lqr`.
+        method: String,
+        /// Why it failed.
+        message: String,
+    },
     /// A compute backend could not be created or failed during a run.
     #[error("backend `{backend}`: {message}")]
     Backend {

@@ -28,6 +28,7 @@ pub mod cpu;
 mod error;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod rng;

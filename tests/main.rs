@@ -7,4 +7,5 @@ mod control;
 mod determinism;
 mod errors;
 mod gpu;
+mod lqr;
 mod physics;

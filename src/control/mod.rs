@@ -1,6 +1,7 @@
 //! Controllers (pure math, generic over [`Real`](crate::math::Real)).
 
 mod cascaded;
+pub mod lqr;
 
 pub use cascaded::{
     allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, ControlOutput,
