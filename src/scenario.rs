@@ -1,7 +1,8 @@
 //! Scenarios: a TOML description of a run (vehicle, gains, settings, initial spread,
 //! setpoint), validated into a [`SimBuilder`], and the [`RunSummary`] of a finished run.
 
-use crate::batch::{InitialState, PerDrone, SimConfig, Status};
+use crate::batch::{ControllerKind, InitialState, PerDrone, SimConfig, Status};
+use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Setpoint};
 use crate::error::{check_non_negative, check_positive, Error, Result};
 use crate::model::presets::Preset;
@@ -40,6 +41,19 @@ pub struct Scenario {
     /// The setpoint every drone flies to.
     #[serde(default)]
     pub setpoint: Setpoint,
+    /// LQR weights, for `sim.controller = "lqr"` (default: Bryson's rule).
+    #[serde(default)]
+    pub lqr: Option<LqrSpec>,
+}
+
+/// Diagonal LQR weights.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LqrSpec {
+    /// Diagonal of Q: 12 state weights `[p, v, θ, ω]`.
+    pub q_diag: Vec<f64>,
+    /// Diagonal of R: 4 input weights `[T − m g, τx, τy, τz]`.
+    pub r_diag: Vec<f64>,
 }
 
 fn default_drones() -> usize {
@@ -103,6 +117,8 @@ pub struct SimSpec {
     pub dt: f32,
     /// Integrator (`euler`, `semi-implicit-euler`, `rk4`).
     pub integrator: Integrator,
+    /// Controller (`cascaded`, `lqr`, `direct`).
+    pub controller: ControllerKind,
     /// Controller every this many physics steps.
     pub ctrl_decimation: u32,
     /// Simulated duration (s).
@@ -119,6 +135,7 @@ impl Default for SimSpec {
         SimSpec {
             dt: c.dt,
             integrator: c.integrator,
+            controller: c.controller,
             ctrl_decimation: c.ctrl_decimation,
             duration: 5.0,
             settle_band: c.settle_band,
@@ -165,6 +182,7 @@ impl Default for Scenario {
                 yaw_spread: 0.5,
             },
             setpoint: Setpoint::at([0.0, 0.0, 1.0], 0.0),
+            lqr: None,
         }
     }
 }
@@ -202,6 +220,7 @@ impl Scenario {
         self.gains().validate("gains").map_err(wrap)?;
         self.config().validate().map_err(wrap)?;
         self.setpoint.validate("setpoint").map_err(wrap)?;
+        self.lqr_gain().map_err(wrap)?;
         Ok(())
     }
 
@@ -245,6 +264,7 @@ impl Scenario {
         SimConfig {
             dt: self.sim.dt,
             integrator: self.sim.integrator,
+            controller: self.sim.controller,
             ctrl_decimation: self.sim.ctrl_decimation,
             settle_band: self.sim.settle_band,
             ground_z: self.sim.ground_z,
@@ -280,9 +300,25 @@ impl Scenario {
             .collect()
     }
 
+    /// The LQR gain of `[lqr]`, if given (designed for the scenario's vehicle).
+    pub fn lqr_gain(&self) -> Result<Option<LqrGain>> {
+        match &self.lqr {
+            None => Ok(None),
+            Some(spec) => LqrGain::design(&self.params(), &spec.q_diag, &spec.r_diag).map(|(g, _)| Some(g)).map_err(|e| match e {
+                Error::Length { field, got, expected } => Error::Length { field: format!("lqr.{field}"), got, expected },
+                other => other,
+            }),
+        }
+    }
+
     /// A builder for this scenario (backend included).
     pub fn builder(&self) -> SimBuilder {
-        Sim::builder(self.drones)
+        let builder = Sim::builder(self.drones);
+        let builder = match self.lqr_gain() {
+            Ok(Some(g)) => builder.lqr_gains(g),
+            _ => builder,
+        };
+        builder
             .params(self.params())
             .gains(self.gains())
             .config(self.config())

@@ -1,7 +1,8 @@
 //! [`Sim`]: the library's front door. Build a batch with [`SimBuilder`], advance it with
 //! [`Sim::step`], read state, status and metrics.
 
-use crate::batch::{InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
+use crate::batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
+use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference, Setpoint};
 use crate::cpu::CpuBackend;
 use crate::error::{Error, Result};
@@ -15,6 +16,7 @@ pub struct Batch {
     pub(crate) drones: usize,
     pub(crate) models: Vec<DroneModel>,
     pub(crate) gains: Vec<Gains>,
+    pub(crate) lqr: Vec<LqrGain>,
     pub(crate) refs: Vec<Reference>,
     pub(crate) config: SimConfig,
     pub(crate) state: QuadState,
@@ -39,6 +41,10 @@ impl Batch {
     pub fn gains(&self) -> &[Gains] {
         &self.gains
     }
+    /// Per-drone LQR gains (1 or N; empty unless the controller is LQR).
+    pub fn lqr_gains(&self) -> &[LqrGain] {
+        &self.lqr
+    }
     /// Per-drone references (1 or N).
     pub fn references(&self) -> &[Reference] {
         &self.refs
@@ -57,6 +63,7 @@ impl Batch {
         self.drones * crate::batch::STATE_BYTES_PER_DRONE
             + std::mem::size_of_val(self.models.as_slice())
             + std::mem::size_of_val(self.gains.as_slice())
+            + std::mem::size_of_val(self.lqr.as_slice())
             + std::mem::size_of_val(self.refs.as_slice())
     }
 }
@@ -104,6 +111,7 @@ pub struct SimBuilder {
     drones: usize,
     params: PerDrone<QuadParams>,
     gains: PerDrone<Gains>,
+    lqr: Option<PerDrone<LqrGain>>,
     setpoints: PerDrone<Setpoint>,
     initial: PerDrone<InitialState>,
     disturbances: PerDrone<Disturbance>,
@@ -121,6 +129,7 @@ impl SimBuilder {
             drones,
             params: Preset::Crazyflie.params().into(),
             gains: Preset::Crazyflie.gains().into(),
+            lqr: None,
             setpoints: Setpoint::at([0.0, 0.0, 1.0], 0.0).into(),
             initial: InitialState::at([0.0, 0.0, 1.0]).into(),
             disturbances: Disturbance::default().into(),
@@ -162,6 +171,14 @@ impl SimBuilder {
     /// Controller gains (shared or per drone).
     pub fn gains(mut self, gains: impl Into<PerDrone<Gains>>) -> Self {
         self.gains = gains.into();
+        self
+    }
+
+    /// LQR gains (shared or per drone), used with
+    /// [`ControllerKind::Lqr`](crate::ControllerKind::Lqr). Without them, each parameter set
+    /// gets [`LqrGain::default_for`].
+    pub fn lqr_gains(mut self, gains: impl Into<PerDrone<LqrGain>>) -> Self {
+        self.lqr = Some(gains.into());
         self
     }
 
@@ -226,6 +243,14 @@ impl SimBuilder {
             })
             .collect::<Result<Vec<_>>>()?;
         let gains = self.gains.try_map("gains", |g, f| g.validate(f).map(|_| *g))?.into_values();
+        let lqr = match (&self.lqr, self.config.controller) {
+            (Some(l), _) => {
+                l.check_len("lqr_gains", n)?;
+                l.try_map("lqr_gains", |g, f| g.validate(f).map(|_| *g))?.into_values()
+            }
+            (None, ControllerKind::Lqr) => self.params.try_map("params", |p, _| LqrGain::default_for(p))?.into_values(),
+            (None, _) => Vec::new(),
+        };
         let refs = self.setpoints.try_map("setpoints", |s, f| s.validate(f).map(|_| s.reference()))?.into_values();
         for (k, s) in self.initial.values().iter().enumerate() {
             s.validate(&indexed("initial", k, self.initial.len()))?;
@@ -256,6 +281,7 @@ impl SimBuilder {
             drones: n,
             models,
             gains,
+            lqr,
             refs,
             config: self.config,
             state,

@@ -5,6 +5,7 @@
 //! WGSL twin is `step_drone` in `shaders/`.
 
 use crate::batch::{Metrics, QuadState, SimConfig, Status};
+use crate::control::lqr::{lqr_control, LqrGain};
 use crate::control::{cascaded_control, Gains, Reference};
 use crate::math::{Real, Vec3};
 use crate::model::{integrate, rotor_lag, speed_from_thrust, thrust_from_speed, DroneModel, Integrator, Wrench};
@@ -43,6 +44,17 @@ impl<R: Real> StepConstants<R> {
     }
 }
 
+/// The controller of a batch with the gains it reads for this drone (or lane group).
+#[derive(Clone, Copy, Debug)]
+pub enum Controller<'a, R> {
+    /// Cascaded position/attitude control.
+    Cascaded(&'a Gains<R>),
+    /// LQR about hover.
+    Lqr(&'a LqrGain<R>),
+    /// Rotor commands held as set by the host.
+    Direct,
+}
+
 /// Advances one drone (or one lane group) by one step.
 ///
 /// `status` holds the [`Status`] code as a real number (0 = running). A drone that is not
@@ -55,7 +67,7 @@ pub fn step_drone<R: Real>(
     metrics: &mut Metrics<R>,
     status: &mut R,
     model: &DroneModel<R>,
-    gains: &Gains<R>,
+    controller: Controller<'_, R>,
     reference: &Reference<R>,
     k: &StepConstants<R>,
     run_controller: bool,
@@ -68,8 +80,13 @@ pub fn step_drone<R: Real>(
     let mut command_finite = R::mask_splat(true);
 
     // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
-    if run_controller {
-        let out = cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl);
+    let output = match controller {
+        _ if !run_controller => None,
+        Controller::Cascaded(gains) => Some(cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl)),
+        Controller::Lqr(gain) => Some(lqr_control(&body, reference, gain, model)),
+        Controller::Direct => None,
+    };
+    if let Some(out) = output {
         crate::unroll!(4, |i| next.rotor_cmd[i] = speed_from_thrust(model.inv_k_f, out.thrusts[i]));
         next.pos_int = out.pos_int.to_array();
         m.sat_time[0] += R::select(out.saturated, k.dt_ctrl, R::zero());

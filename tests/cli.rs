@@ -93,3 +93,48 @@ fn bench_json_has_the_documented_fields() {
     assert_eq!(lines[3]["integrator"], "euler");
     assert_eq!(lines[1]["drones"], 1024);
 }
+
+#[test]
+fn lqr_prints_gain_and_hurwitz_eigenvalues() {
+    let (code, out, err) = quadbatch(&[
+        "lqr", "--vehicle", "quadrotor", "--preset", "crazyflie", "--mass", "0.027", "--inertia", "1.4e-5,1.4e-5,2.17e-5",
+        "--q-diag", "1,1,1,1,1,1,1,1,1,1,1,1", "--r-diag", "1,1,1,1", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let k = v["K"].as_array().unwrap();
+    assert_eq!((k.len(), k[0].as_array().unwrap().len()), (4, 12));
+    // With Q = I, R = I the altitude gain on z is sqrt(q/r) = 1 (a decoupled double
+    // integrator through 1/m: K_z = sqrt(q_z/r) exactly).
+    assert!((k[0][2].as_f64().unwrap() - 1.0).abs() < 1e-9, "{}", k[0][2]);
+    let ev = v["eigenvalues"].as_array().unwrap();
+    assert_eq!(ev.len(), 12);
+    assert!(ev.iter().all(|e| e[0].as_f64().unwrap() < 0.0));
+    let (code, out, err) = quadbatch(&["lqr", "--vehicle", "planar", "--mass", "0.5", "--inertia", "0.01", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["K"].as_array().unwrap().len(), 2);
+    assert_eq!(v["eigenvalues"].as_array().unwrap().len(), 6);
+    let (code, _, err) = quadbatch(&["lqr", "--q-diag", "1,1,1", "--json"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--q-diag takes 12 values"), "{err}");
+    let (code, _, err) = quadbatch(&["lqr", "--r-diag", "1,1,0,1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("positive definite"), "{err}");
+}
+
+#[test]
+fn scenarios_can_pick_the_lqr_controller() {
+    let dir = std::env::temp_dir().join(format!("quadbatch-cli-lqr-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("lqr.toml");
+    std::fs::write(&path, "drones = 32\n[sim]\ncontroller = \"lqr\"\nduration = 6.0\n[initial]\nposition_spread = [0.5, 0.5, 0.5]\n").unwrap();
+    let (code, out, err) = quadbatch(&["run", path.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["converged"], 32, "{v}");
+    std::fs::write(&path, "[sim]\ncontroller = \"lqr\"\n[lqr]\nq_diag = [1.0, 1.0]\nr_diag = [1.0, 1.0, 1.0, 1.0]\n").unwrap();
+    let (code, _, err) = quadbatch(&["run", path.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("lqr.q_diag"), "{err}");
+}

@@ -174,3 +174,92 @@ fn ill_posed_designs_are_typed_errors() {
         e => panic!("{e}"),
     }
 }
+
+mod closed_loop {
+    use super::*;
+    use crate::common::{wrap, yaw_of};
+    use quadbatch::{ControllerKind, InitialState, PerDrone, QuadParams, Setpoint, Sim, SimConfig, Status};
+
+    fn lqr_config() -> SimConfig {
+        SimConfig { controller: ControllerKind::Lqr, ..SimConfig::default() }
+    }
+
+    #[test]
+    fn lqr_flies_steps_with_default_weights() {
+        for preset in Preset::ALL {
+            let targets = vec![Setpoint::at([1.0, 0.0, 1.0], 0.0), Setpoint::at([0.0, -1.0, 2.0], 0.0), Setpoint::at([0.0, 0.0, 1.0], 0.7)];
+            let mut sim = Sim::builder(3)
+                .preset(preset)
+                .initial(InitialState::at([0.0, 0.0, 1.0]))
+                .setpoints(PerDrone::each(targets.clone()))
+                .config(lqr_config())
+                .build()
+                .unwrap();
+            sim.step(3000).unwrap(); // 6 s
+            for (i, sp) in targets.iter().enumerate() {
+                let s = sim.state().drone(i);
+                let err = (0..3).map(|k| (s.pos[k] - sp.position[k]).powi(2)).sum::<f32>().sqrt();
+                assert_eq!(sim.status(i), Status::Running);
+                assert!(err < 0.01, "{preset:?} target {i}: final error {err} m");
+                assert!(wrap(yaw_of(s.quat) - sp.yaw as f64).abs() < 0.01, "{preset:?} target {i}: yaw");
+                assert!(sim.metrics().drone(i).settle_time[0] < 5.0, "{preset:?} target {i}: settle time");
+            }
+        }
+    }
+
+    /// For a 2 cm / 0.02 rad step the nonlinear closed loop stays within 3 % of the step
+    /// size of the linear response `exp((A − BK) t) x0`: the neglected terms are second
+    /// order in the deviation (≈ 2 % here) plus f32 rounding.
+    const LINEAR_RESPONSE_FRACTION: f64 = 0.03;
+
+    #[test]
+    fn small_steps_follow_the_linear_closed_loop_response() {
+        for preset in Preset::ALL {
+            // No rotor lag: it is not part of the linear model.
+            let params = QuadParams { tau_up: 0.0, tau_down: 0.0, ..preset.params() };
+            let gain = LqrGain::default_for(&params).unwrap();
+            let (a, b) = quadrotor_linearization(&params);
+            let k = Matrix::from_rows(&gain.k.iter().map(|r| r.iter().map(|&x| x as f64).collect()).collect::<Vec<_>>());
+            let acl = &a - &(&b * &k);
+            let step = 0.02;
+            let yaw = 0.02f32;
+            let mut sim = Sim::builder(1)
+                .params(params)
+                .lqr_gains(gain)
+                .initial(InitialState::at([0.0, 0.0, 1.0]))
+                .setpoints(Setpoint::at([step as f32, -step as f32, 1.0 + step as f32], yaw))
+                .config(lqr_config())
+                .build()
+                .unwrap();
+            // Linear state of the error: x0 = [−step, +step, −step, 0, 0, 0, 0, 0, −yaw, 0, 0, 0]
+            // (in the yaw frame of the setpoint: rotate the position error by −yaw).
+            let (c, s) = ((yaw as f64).cos(), (yaw as f64).sin());
+            let e = [-step, step, -step];
+            let mut x = vec![c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2], 0.0, 0.0, 0.0, 0.0, 0.0, -(yaw as f64), 0.0, 0.0, 0.0];
+            let f = |x: &Vec<f64>| -> Vec<f64> { (0..12).map(|i| (0..12).map(|j| acl[(i, j)] * x[j]).sum()).collect() };
+            let h = 1e-4;
+            let mut worst = 0.0f64;
+            for t in 0..1500 {
+                for _ in 0..20 {
+                    let k1 = f(&x);
+                    let k2 = f(&x.iter().zip(&k1).map(|(a, b)| a + 0.5 * h * b).collect());
+                    let k3 = f(&x.iter().zip(&k2).map(|(a, b)| a + 0.5 * h * b).collect());
+                    let k4 = f(&x.iter().zip(&k3).map(|(a, b)| a + h * b).collect());
+                    for i in 0..12 {
+                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                    }
+                }
+                sim.step(1).unwrap();
+                let d = sim.state().drone(0);
+                // Back to world-frame position: p = p_d + R_z(yaw) e'.
+                let p_lin = [step + c * x[0] - s * x[1], -step + s * x[0] + c * x[1], 1.0 + step + x[2]];
+                let dp = (0..3).map(|k| (d.pos[k] as f64 - p_lin[k]).powi(2)).sum::<f64>().sqrt();
+                worst = worst.max(dp);
+                assert!(dp < LINEAR_RESPONSE_FRACTION * step, "{preset:?} t = {:.3}: {:?} vs linear {p_lin:?}", (t + 1) as f64 * 0.002, d.pos);
+            }
+            // The response is not trivial: the linear model moved most of the way.
+            assert!(x[..3].iter().map(|v| v.abs()).fold(0.0, f64::max) < 0.2 * step, "{preset:?}: linear response did not settle");
+            eprintln!("{preset:?}: worst deviation from the linear response {worst:.2e} m for a {step} m step");
+        }
+    }
+}

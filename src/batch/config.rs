@@ -11,6 +11,8 @@ pub enum ControllerKind {
     /// The cascaded position/attitude controller (notes §2.3).
     #[default]
     Cascaded,
+    /// Linear-quadratic regulator about hover (notes §2.4), one gain matrix per drone.
+    Lqr,
     /// No controller: rotors follow the commands set with
     /// [`Sim::set_rotor_thrusts`](crate::Sim::set_rotor_thrusts) (e.g. a learning policy's
     /// actions), held until changed.
@@ -22,6 +24,7 @@ impl ControllerKind {
     pub fn name(self) -> &'static str {
         match self {
             ControllerKind::Cascaded => "cascaded",
+            ControllerKind::Lqr => "lqr",
             ControllerKind::Direct => "direct",
         }
     }
@@ -89,7 +92,7 @@ impl SimConfig {
 
     /// True if the controller runs on global step `step`.
     pub fn is_control_step(&self, step: u64) -> bool {
-        self.controller == ControllerKind::Cascaded && step % self.ctrl_decimation as u64 == 0
+        self.controller != ControllerKind::Direct && step % self.ctrl_decimation as u64 == 0
     }
 
     /// Control period (s): `dt · ctrl_decimation`.

@@ -1,6 +1,7 @@
 //! Argument parsing and the subcommands.
 
 mod bench;
+mod lqr;
 mod run;
 mod table;
 
@@ -20,6 +21,8 @@ enum Command {
     Run(run::RunArgs),
     /// Headless throughput: backends × integrators × drone counts.
     Bench(bench::BenchArgs),
+    /// Design an LQR controller at hover: print K and the closed-loop eigenvalues.
+    Lqr(lqr::LqrArgs),
 }
 
 pub fn main() -> anyhow::Result<()> {
@@ -27,6 +30,7 @@ pub fn main() -> anyhow::Result<()> {
     match cli.command {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
+        Command::Lqr(args) => lqr::run(args),
     }
 }
 

@@ -7,9 +7,11 @@
 //! polished with Newton–Kleinman steps (each a Lyapunov equation solved in Kronecker
 //! form; the sizes here are at most 12 states).
 
+use crate::control::{allocate, ControlOutput, Reference};
 use crate::error::{Error, Result};
 use crate::linalg::Matrix;
-use crate::model::{QuadParams, GRAVITY};
+use crate::math::{Lanes, Quat, Real, Vec3};
+use crate::model::{DroneModel, QuadParams, RigidBody, GRAVITY};
 
 /// States of the quadrotor linearization: position (m), velocity (m/s), attitude
 /// deviation as a small rotation vector (rad), body rates (rad/s).
@@ -247,14 +249,15 @@ fn lyapunov(a: &Matrix, c: &Matrix) -> Result<Matrix> {
 
 /// `u = −K x` gains of the quadrotor LQR controller for one drone, as the batch stores
 /// them: `k[input][state]`, inputs `[T − m g, τx, τy, τz]`, states `[p, v, θ, ω]`.
+/// Generic like [`DroneModel`] so the CPU backend can hold one per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-pub struct LqrGain {
+pub struct LqrGain<R = f32> {
     /// Row-major 4 × 12 gain matrix.
-    pub k: [[f32; QUAD_STATES]; QUAD_INPUTS],
+    pub k: [[R; QUAD_STATES]; QUAD_INPUTS],
 }
 
-impl LqrGain {
+impl LqrGain<f32> {
     /// The gain of an LQR design for `params` with diagonal weights `q_diag` (12) and
     /// `r_diag` (4).
     pub fn design(params: &QuadParams, q_diag: &[f64], r_diag: &[f64]) -> Result<(Self, LqrSolution)> {
@@ -270,6 +273,26 @@ impl LqrGain {
         Ok((LqrGain { k }, sol))
     }
 
+    /// Bryson's-rule weights for `params`: `q = 1/x_max²` with 0.2 m, 1 m/s, 0.3 rad
+    /// (yaw 0.5 rad) and 3 rad/s, `r = 1/u_max²` with half the hover thrust and half the
+    /// torque the rotors can add at hover.
+    pub fn default_weights(params: &QuadParams) -> ([f64; QUAD_STATES], [f64; QUAD_INPUTS]) {
+        let sq = |x: f64| 1.0 / (x * x);
+        let hover = params.mass as f64 * GRAVITY;
+        let margin = (params.thrust_max as f64 - hover / 4.0).min(hover / 4.0 - params.thrust_min as f64).max(1e-9);
+        let arm = params.rotors.iter().map(|r| r.position[0].abs().max(r.position[1].abs()) as f64).fold(0.0, f64::max);
+        let q = [sq(0.2), sq(0.2), sq(0.2), sq(1.0), sq(1.0), sq(1.0), sq(0.3), sq(0.3), sq(0.5), sq(3.0), sq(3.0), sq(3.0)];
+        let tau_xy = 0.5 * 2.0 * arm * margin;
+        let tau_z = 0.5 * 4.0 * params.torque_ratio as f64 * margin;
+        (q, [sq(0.5 * hover), sq(tau_xy), sq(tau_xy), sq(tau_z.max(1e-12))])
+    }
+
+    /// [`LqrGain::design`] with [`LqrGain::default_weights`].
+    pub fn default_for(params: &QuadParams) -> Result<Self> {
+        let (q, r) = Self::default_weights(params);
+        Self::design(params, &q, &r).map(|(g, _)| g)
+    }
+
     /// Checks that every entry is finite.
     pub fn validate(&self, field: &str) -> Result<()> {
         for (i, row) in self.k.iter().enumerate() {
@@ -279,6 +302,46 @@ impl LqrGain {
         }
         Ok(())
     }
+
+    /// Gathers the gains of drones `start .. start + 16` (read as `gains[i % len]`).
+    #[inline(always)]
+    pub fn gather(gains: &[LqrGain<f32>], start: usize) -> LqrGain<Lanes> {
+        let len = gains.len();
+        LqrGain { k: std::array::from_fn(|i| std::array::from_fn(|j| Lanes::from_fn(|l| gains[(start + l) % len].k[i][j]))) }
+    }
+}
+
+/// The LQR state error `[e_p, e_v, θ, ω]` in the reference's yaw frame: position and
+/// velocity errors rotated by `R_z(ψ_d)ᵀ`, and `θ = 2 sign(w) v` of
+/// `q_e = q_yaw* ⊗ q = (v, w)` (the rotation vector to first order; bounded for large
+/// errors).
+#[inline(always)]
+pub fn lqr_state_error<R: Real>(body: &RigidBody<R>, reference: &Reference<R>) -> [R; QUAD_STATES] {
+    let q_yaw = Quat::new(R::zero(), R::zero(), reference.yaw_sin_half, reference.yaw_cos_half);
+    let e_p = q_yaw.rotate_inv(body.pos - Vec3::from_array(reference.pos));
+    let e_v = q_yaw.rotate_inv(body.vel - Vec3::from_array(reference.vel));
+    let q_e = q_yaw.conjugate().mul(body.quat);
+    let two = R::select(q_e.w.lt(R::zero()), R::splat(-2.0), R::splat(2.0));
+    let w = body.omega;
+    [e_p.x, e_p.y, e_p.z, e_v.x, e_v.y, e_v.z, q_e.x * two, q_e.y * two, q_e.z * two, w.x, w.y, w.z]
+}
+
+/// `u_i = −Σ_j K_ij x_j` for one input row, written out for the vectorizer.
+#[inline(always)]
+fn lqr_row<R: Real>(k: &[R; QUAD_STATES], x: &[R; QUAD_STATES]) -> R {
+    -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3] + k[4] * x[4] + k[5] * x[5] + k[6] * x[6] + k[7] * x[7] + k[8] * x[8] + k[9] * x[9] + k[10] * x[10] + k[11] * x[11])
+}
+
+/// The LQR controller: `u = −K x` on [`lqr_state_error`], thrust `T = m g + u₀`
+/// (hover thrust as feed-forward), torques `u₁..₃`, then the usual allocation with
+/// clamping.
+#[inline(always)]
+pub fn lqr_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gain: &LqrGain<R>, model: &DroneModel<R>) -> ControlOutput<R> {
+    let x = lqr_state_error(body, reference);
+    let thrust = model.mass * R::splat(GRAVITY) + lqr_row(&gain.k[0], &x);
+    let torque = Vec3::new(lqr_row(&gain.k[1], &x), lqr_row(&gain.k[2], &x), lqr_row(&gain.k[3], &x));
+    let (thrusts, saturated, finite) = allocate(thrust, torque, model);
+    ControlOutput { thrusts, saturated, finite, pos_int: Vec3::zero() }
 }
 
 #[cfg(test)]

@@ -10,7 +10,9 @@ use crate::control::{Gains, Reference};
 use crate::math::{Lanes, Real, LANES};
 use crate::model::DroneModel;
 use crate::sim::Batch;
-use crate::step::{step_drone, StepConstants};
+use crate::batch::ControllerKind;
+use crate::control::lqr::LqrGain;
+use crate::step::{step_drone, Controller, StepConstants};
 use rayon::prelude::*;
 
 /// Drones per rayon task (a multiple of [`LANES`]).
@@ -104,6 +106,7 @@ impl CpuBackend {
         let shared = Shared {
             models: &batch.models,
             gains: &batch.gains,
+            lqr: &batch.lqr,
             refs: &batch.refs,
             k: StepConstants::new(&batch.config),
             first_step: batch.step,
@@ -134,6 +137,7 @@ impl CpuBackend {
 struct Shared<'a> {
     models: &'a [DroneModel],
     gains: &'a [Gains],
+    lqr: &'a [LqrGain],
     refs: &'a [Reference],
     k: StepConstants<Lanes>,
     first_step: u64,
@@ -185,7 +189,19 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         let codes = &chunk.status[off..];
         let mut status = Lanes::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
         let model = DroneModel::gather(sh.models, start);
-        let gains = Gains::gather(sh.gains, start);
+        // Only the running controller's gains are gathered.
+        let (gains, lqr);
+        let controller = match sh.config.controller {
+            ControllerKind::Cascaded => {
+                gains = Gains::gather(sh.gains, start);
+                Controller::Cascaded(&gains)
+            }
+            ControllerKind::Lqr => {
+                lqr = LqrGain::gather(sh.lqr, start);
+                Controller::Lqr(&lqr)
+            }
+            ControllerKind::Direct => Controller::Direct,
+        };
         let reference = Reference::gather(sh.refs, start);
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
@@ -195,7 +211,7 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
                 &mut metrics,
                 &mut status,
                 &model,
-                &gains,
+                controller,
                 &reference,
                 &sh.k,
                 sh.config.is_control_step(step),
