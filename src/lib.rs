@@ -35,6 +35,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sim;
 pub mod step;
+pub mod trajectory;
 
 pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
 pub use control::{Gains, Setpoint};

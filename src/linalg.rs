@@ -1,5 +1,6 @@
 //! Small dense `f64` matrices for host-side design work (LQR, linearization): products,
 //! inverses, and the eigenvalues of a general real matrix. Sizes here are ≤ 24 × 24.
+#![allow(clippy::needless_range_loop)] // index loops read like the textbook algorithms
 
 use crate::error::{Error, Result};
 use std::ops::{Add, Index, IndexMut, Mul, Sub};
@@ -95,7 +96,9 @@ impl Matrix {
 
     /// `‖A − Aᵀ‖_max`.
     pub fn asymmetry(&self) -> f64 {
-        (0..self.rows).flat_map(|r| (0..self.cols).map(move |c| (r, c))).fold(0.0, |m, (r, c)| m.max((self[(r, c)] - self[(c, r)]).abs()))
+        (0..self.rows)
+            .flat_map(|r| (0..self.cols).map(move |c| (r, c)))
+            .fold(0.0, |m, (r, c)| m.max((self[(r, c)] - self[(c, r)]).abs()))
     }
 
     /// The sub-matrix of rows `r0..r0+nr`, columns `c0..c0+nc`.
@@ -128,7 +131,11 @@ impl Matrix {
     pub fn solve(&self, b: &Matrix, what: &str) -> Result<Matrix> {
         let n = self.rows;
         if self.cols != n || b.rows != n {
-            return Err(Error::invalid(what, format!("{}×{}", self.rows, self.cols), "a square matrix matching the right-hand side"));
+            return Err(Error::invalid(
+                what,
+                format!("{}×{}", self.rows, self.cols),
+                "a square matrix matching the right-hand side",
+            ));
         }
         let mut a = self.clone();
         let mut x = b.clone();
@@ -176,7 +183,14 @@ impl Matrix {
         let n = self.rows;
         let mut a: Vec<Vec<f64>> = self.to_rows();
         hessenberg(&mut a);
-        hqr(&mut a).ok_or_else(|| Error::invalid("eigenvalues", "no convergence after 60 iterations", "a matrix whose QR iteration converges"))
+        hqr(&mut a)
+            .ok_or_else(|| {
+                Error::invalid(
+                    "eigenvalues",
+                    "no convergence after 60 iterations",
+                    "a matrix whose QR iteration converges",
+                )
+            })
             .map(|mut ev| {
                 ev.truncate(n);
                 ev
@@ -372,7 +386,7 @@ fn hqr(a: &mut [Vec<f64>]) -> Option<Vec<(f64, f64)>> {
                 }
             }
             let mut k = m;
-            while k + 1 <= nu {
+            while k < nu {
                 if k != m {
                     p = a[k][k - 1];
                     q = a[k + 1][k - 1];
@@ -445,7 +459,12 @@ mod tests {
         assert!((ev[0].0).abs() < 1e-12 && (ev[0].1 + 2.0).abs() < 1e-12, "{ev:?}");
         assert!((ev[1].0 + 3.0).abs() < 1e-12 && ev[1].1 == 0.0, "{ev:?}");
         // Companion matrix of (x-1)(x-2)(x-3)(x+4): eigenvalues are the roots.
-        let c = Matrix::from_rows(&[vec![2.0, 13.0, -38.0, 24.0], vec![1.0, 0.0, 0.0, 0.0], vec![0.0, 1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0, 0.0]]);
+        let c = Matrix::from_rows(&[
+            vec![2.0, 13.0, -38.0, 24.0],
+            vec![1.0, 0.0, 0.0, 0.0],
+            vec![0.0, 1.0, 0.0, 0.0],
+            vec![0.0, 0.0, 1.0, 0.0],
+        ]);
         let mut roots: Vec<f64> = c.eigenvalues().unwrap().iter().map(|e| e.0).collect();
         roots.sort_by(f64::total_cmp);
         for (r, e) in roots.iter().zip([-4.0, 1.0, 2.0, 3.0]) {

@@ -304,10 +304,14 @@ impl Scenario {
     pub fn lqr_gain(&self) -> Result<Option<LqrGain>> {
         match &self.lqr {
             None => Ok(None),
-            Some(spec) => LqrGain::design(&self.params(), &spec.q_diag, &spec.r_diag).map(|(g, _)| Some(g)).map_err(|e| match e {
-                Error::Length { field, got, expected } => Error::Length { field: format!("lqr.{field}"), got, expected },
-                other => other,
-            }),
+            Some(spec) => {
+                LqrGain::design(&self.params(), &spec.q_diag, &spec.r_diag).map(|(g, _)| Some(g)).map_err(|e| match e {
+                    Error::Length { field, got, expected } => {
+                        Error::Length { field: format!("lqr.{field}"), got, expected }
+                    }
+                    other => other,
+                })
+            }
         }
     }
 

@@ -82,7 +82,9 @@ pub fn step_drone<R: Real>(
     // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
     let output = match controller {
         _ if !run_controller => None,
-        Controller::Cascaded(gains) => Some(cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl)),
+        Controller::Cascaded(gains) => {
+            Some(cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl))
+        }
         Controller::Lqr(gain) => Some(lqr_control(&body, reference, gain, model)),
         Controller::Direct => None,
     };

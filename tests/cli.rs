@@ -97,8 +97,20 @@ fn bench_json_has_the_documented_fields() {
 #[test]
 fn lqr_prints_gain_and_hurwitz_eigenvalues() {
     let (code, out, err) = quadbatch(&[
-        "lqr", "--vehicle", "quadrotor", "--preset", "crazyflie", "--mass", "0.027", "--inertia", "1.4e-5,1.4e-5,2.17e-5",
-        "--q-diag", "1,1,1,1,1,1,1,1,1,1,1,1", "--r-diag", "1,1,1,1", "--json",
+        "lqr",
+        "--vehicle",
+        "quadrotor",
+        "--preset",
+        "crazyflie",
+        "--mass",
+        "0.027",
+        "--inertia",
+        "1.4e-5,1.4e-5,2.17e-5",
+        "--q-diag",
+        "1,1,1,1,1,1,1,1,1,1,1,1",
+        "--r-diag",
+        "1,1,1,1",
+        "--json",
     ]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
@@ -128,12 +140,17 @@ fn scenarios_can_pick_the_lqr_controller() {
     let dir = std::env::temp_dir().join(format!("quadbatch-cli-lqr-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("lqr.toml");
-    std::fs::write(&path, "drones = 32\n[sim]\ncontroller = \"lqr\"\nduration = 6.0\n[initial]\nposition_spread = [0.5, 0.5, 0.5]\n").unwrap();
+    std::fs::write(
+        &path,
+        "drones = 32\n[sim]\ncontroller = \"lqr\"\nduration = 6.0\n[initial]\nposition_spread = [0.5, 0.5, 0.5]\n",
+    )
+    .unwrap();
     let (code, out, err) = quadbatch(&["run", path.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(v["converged"], 32, "{v}");
-    std::fs::write(&path, "[sim]\ncontroller = \"lqr\"\n[lqr]\nq_diag = [1.0, 1.0]\nr_diag = [1.0, 1.0, 1.0, 1.0]\n").unwrap();
+    std::fs::write(&path, "[sim]\ncontroller = \"lqr\"\n[lqr]\nq_diag = [1.0, 1.0]\nr_diag = [1.0, 1.0, 1.0, 1.0]\n")
+        .unwrap();
     let (code, _, err) = quadbatch(&["run", path.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("lqr.q_diag"), "{err}");

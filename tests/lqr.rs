@@ -11,7 +11,12 @@ fn body_of(x: &[f64]) -> RigidBody<f64> {
     let th = Vec3::new(x[6], x[7], x[8]);
     let angle = th.norm();
     let quat = if angle < 1e-300 { Quat::identity() } else { Quat::<f64>::from_axis_angle([th.x, th.y, th.z], angle) };
-    RigidBody { pos: Vec3::new(x[0], x[1], x[2]), vel: Vec3::new(x[3], x[4], x[5]), quat, omega: Vec3::new(x[9], x[10], x[11]) }
+    RigidBody {
+        pos: Vec3::new(x[0], x[1], x[2]),
+        vel: Vec3::new(x[3], x[4], x[5]),
+        quat,
+        omega: Vec3::new(x[9], x[10], x[11]),
+    }
 }
 
 #[test]
@@ -44,7 +49,9 @@ fn quadrotor_linearization_matches_finite_differences() {
             let w = Wrench { thrust: hover + u[0], torque: Vec3::new(u[1], u[2], u[3]) };
             let d = derivative(&b, &w, &model);
             let th = d.quat.vector().scale(2.0);
-            vec![d.pos.x, d.pos.y, d.pos.z, d.vel.x, d.vel.y, d.vel.z, th.x, th.y, th.z, d.omega.x, d.omega.y, d.omega.z]
+            vec![
+                d.pos.x, d.pos.y, d.pos.z, d.vel.x, d.vel.y, d.vel.z, th.x, th.y, th.z, d.omega.x, d.omega.y, d.omega.z,
+            ]
         };
         let (a, b) = quadrotor_linearization(&params);
         let (x0, u0) = (vec![0.0; 12], vec![0.0; 4]);
@@ -56,7 +63,11 @@ fn quadrotor_linearization_matches_finite_differences() {
             let (fp, fm) = (f(&xp, &u0), f(&xm, &u0));
             for i in 0..12 {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);
-                assert!((fd - a[(i, j)]).abs() < 1e-5 * (1.0 + a[(i, j)].abs()), "{preset:?} A[{i}][{j}]: fd {fd} vs {}", a[(i, j)]);
+                assert!(
+                    (fd - a[(i, j)]).abs() < 1e-5 * (1.0 + a[(i, j)].abs()),
+                    "{preset:?} A[{i}][{j}]: fd {fd} vs {}",
+                    a[(i, j)]
+                );
             }
         }
         for j in 0..4 {
@@ -187,7 +198,11 @@ mod closed_loop {
     #[test]
     fn lqr_flies_steps_with_default_weights() {
         for preset in Preset::ALL {
-            let targets = vec![Setpoint::at([1.0, 0.0, 1.0], 0.0), Setpoint::at([0.0, -1.0, 2.0], 0.0), Setpoint::at([0.0, 0.0, 1.0], 0.7)];
+            let targets = vec![
+                Setpoint::at([1.0, 0.0, 1.0], 0.0),
+                Setpoint::at([0.0, -1.0, 2.0], 0.0),
+                Setpoint::at([0.0, 0.0, 1.0], 0.7),
+            ];
             let mut sim = Sim::builder(3)
                 .preset(preset)
                 .initial(InitialState::at([0.0, 0.0, 1.0]))
@@ -219,7 +234,8 @@ mod closed_loop {
             let params = QuadParams { tau_up: 0.0, tau_down: 0.0, ..preset.params() };
             let gain = LqrGain::default_for(&params).unwrap();
             let (a, b) = quadrotor_linearization(&params);
-            let k = Matrix::from_rows(&gain.k.iter().map(|r| r.iter().map(|&x| x as f64).collect()).collect::<Vec<_>>());
+            let k =
+                Matrix::from_rows(&gain.k.iter().map(|r| r.iter().map(|&x| x as f64).collect()).collect::<Vec<_>>());
             let acl = &a - &(&b * &k);
             let step = 0.02;
             let yaw = 0.02f32;
@@ -235,7 +251,20 @@ mod closed_loop {
             // (in the yaw frame of the setpoint: rotate the position error by −yaw).
             let (c, s) = ((yaw as f64).cos(), (yaw as f64).sin());
             let e = [-step, step, -step];
-            let mut x = vec![c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2], 0.0, 0.0, 0.0, 0.0, 0.0, -(yaw as f64), 0.0, 0.0, 0.0];
+            let mut x = vec![
+                c * e[0] + s * e[1],
+                -s * e[0] + c * e[1],
+                e[2],
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                -(yaw as f64),
+                0.0,
+                0.0,
+                0.0,
+            ];
             let f = |x: &Vec<f64>| -> Vec<f64> { (0..12).map(|i| (0..12).map(|j| acl[(i, j)] * x[j]).sum()).collect() };
             let h = 1e-4;
             let mut worst = 0.0f64;
@@ -255,10 +284,18 @@ mod closed_loop {
                 let p_lin = [step + c * x[0] - s * x[1], -step + s * x[0] + c * x[1], 1.0 + step + x[2]];
                 let dp = (0..3).map(|k| (d.pos[k] as f64 - p_lin[k]).powi(2)).sum::<f64>().sqrt();
                 worst = worst.max(dp);
-                assert!(dp < LINEAR_RESPONSE_FRACTION * step, "{preset:?} t = {:.3}: {:?} vs linear {p_lin:?}", (t + 1) as f64 * 0.002, d.pos);
+                assert!(
+                    dp < LINEAR_RESPONSE_FRACTION * step,
+                    "{preset:?} t = {:.3}: {:?} vs linear {p_lin:?}",
+                    (t + 1) as f64 * 0.002,
+                    d.pos
+                );
             }
             // The response is not trivial: the linear model moved most of the way.
-            assert!(x[..3].iter().map(|v| v.abs()).fold(0.0, f64::max) < 0.2 * step, "{preset:?}: linear response did not settle");
+            assert!(
+                x[..3].iter().map(|v| v.abs()).fold(0.0, f64::max) < 0.2 * step,
+                "{preset:?}: linear response did not settle"
+            );
             eprintln!("{preset:?}: worst deviation from the linear response {worst:.2e} m for a {step} m step");
         }
     }

@@ -39,7 +39,10 @@ pub struct LqrArgs {
 }
 
 fn parse_preset(s: &str) -> Result<Preset, String> {
-    Preset::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| format!("unknown preset `{s}`; expected crazyflie or hummingbird"))
+    Preset::ALL
+        .into_iter()
+        .find(|p| p.name() == s)
+        .ok_or_else(|| format!("unknown preset `{s}`; expected crazyflie or hummingbird"))
 }
 
 #[derive(Serialize)]
@@ -69,7 +72,9 @@ pub fn run(args: LqrArgs) -> anyhow::Result<()> {
             p.validate("vehicle")?;
             let (a, b) = quadrotor_linearization(&p);
             let (q, r) = LqrGain::default_weights(&p);
-            let states = vec!["px", "py", "pz", "vx", "vy", "vz", "theta_x", "theta_y", "theta_z", "omega_x", "omega_y", "omega_z"];
+            let states = vec![
+                "px", "py", "pz", "vx", "vy", "vz", "theta_x", "theta_y", "theta_z", "omega_x", "omega_y", "omega_z",
+            ];
             (a, b, states, vec!["T - m g", "tau_x", "tau_y", "tau_z"], q.to_vec(), r.to_vec(), "quadrotor")
         }
         Vehicle::Planar => {

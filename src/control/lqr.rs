@@ -6,6 +6,7 @@
 //! iteration with determinant scaling), whose stable invariant subspace gives `P`, then
 //! polished with Newton–Kleinman steps (each a Lyapunov equation solved in Kronecker
 //! form; the sizes here are at most 12 states).
+#![allow(clippy::needless_range_loop)] // index loops read like the textbook algorithms
 
 use crate::control::{allocate, ControlOutput, Reference};
 use crate::error::{Error, Result};
@@ -138,7 +139,7 @@ pub fn lqr(a: &Matrix, b: &Matrix, q: &Matrix, r: &Matrix) -> Result<LqrSolution
     let k = &(&r_inv * &b.t()) * &p;
     let closed = a - &(b * &k);
     let eigenvalues = closed.eigenvalues()?;
-    if let Some(&(re, im)) = eigenvalues.iter().find(|e| !(e.0 < 0.0)) {
+    if let Some(&(re, im)) = eigenvalues.iter().find(|e| e.0 >= 0.0 || e.0.is_nan()) {
         return Err(design_error(format!(
             "A − BK is not Hurwitz (eigenvalue {re:.3e} {im:+.3e}i): (A, B) is not stabilizable or (A, Q) not detectable"
         )));
@@ -161,7 +162,7 @@ fn check_symmetric_definite(m: &Matrix, name: &str, strict: bool) -> Result<()> 
     }
     let ev = m.eigenvalues()?;
     let min = ev.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
-    let bad = if strict { !(min > 1e-14 * scale) } else { min < -1e-12 * scale };
+    let bad = if strict { min <= 1e-14 * scale || min.is_nan() } else { min < -1e-12 * scale || min.is_nan() };
     if bad {
         let kind = if strict { "positive definite" } else { "positive semidefinite" };
         return Err(design_error(format!("{name} must be {kind} (smallest eigenvalue {min:.3e})")));
@@ -281,7 +282,20 @@ impl LqrGain<f32> {
         let hover = params.mass as f64 * GRAVITY;
         let margin = (params.thrust_max as f64 - hover / 4.0).min(hover / 4.0 - params.thrust_min as f64).max(1e-9);
         let arm = params.rotors.iter().map(|r| r.position[0].abs().max(r.position[1].abs()) as f64).fold(0.0, f64::max);
-        let q = [sq(0.2), sq(0.2), sq(0.2), sq(1.0), sq(1.0), sq(1.0), sq(0.3), sq(0.3), sq(0.5), sq(3.0), sq(3.0), sq(3.0)];
+        let q = [
+            sq(0.2),
+            sq(0.2),
+            sq(0.2),
+            sq(1.0),
+            sq(1.0),
+            sq(1.0),
+            sq(0.3),
+            sq(0.3),
+            sq(0.5),
+            sq(3.0),
+            sq(3.0),
+            sq(3.0),
+        ];
         let tau_xy = 0.5 * 2.0 * arm * margin;
         let tau_z = 0.5 * 4.0 * params.torque_ratio as f64 * margin;
         (q, [sq(0.5 * hover), sq(tau_xy), sq(tau_xy), sq(tau_z.max(1e-12))])
@@ -307,7 +321,9 @@ impl LqrGain<f32> {
     #[inline(always)]
     pub fn gather(gains: &[LqrGain<f32>], start: usize) -> LqrGain<Lanes> {
         let len = gains.len();
-        LqrGain { k: std::array::from_fn(|i| std::array::from_fn(|j| Lanes::from_fn(|l| gains[(start + l) % len].k[i][j]))) }
+        LqrGain {
+            k: std::array::from_fn(|i| std::array::from_fn(|j| Lanes::from_fn(|l| gains[(start + l) % len].k[i][j]))),
+        }
     }
 }
 
@@ -329,14 +345,30 @@ pub fn lqr_state_error<R: Real>(body: &RigidBody<R>, reference: &Reference<R>) -
 /// `u_i = −Σ_j K_ij x_j` for one input row, written out for the vectorizer.
 #[inline(always)]
 fn lqr_row<R: Real>(k: &[R; QUAD_STATES], x: &[R; QUAD_STATES]) -> R {
-    -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3] + k[4] * x[4] + k[5] * x[5] + k[6] * x[6] + k[7] * x[7] + k[8] * x[8] + k[9] * x[9] + k[10] * x[10] + k[11] * x[11])
+    -(k[0] * x[0]
+        + k[1] * x[1]
+        + k[2] * x[2]
+        + k[3] * x[3]
+        + k[4] * x[4]
+        + k[5] * x[5]
+        + k[6] * x[6]
+        + k[7] * x[7]
+        + k[8] * x[8]
+        + k[9] * x[9]
+        + k[10] * x[10]
+        + k[11] * x[11])
 }
 
 /// The LQR controller: `u = −K x` on [`lqr_state_error`], thrust `T = m g + u₀`
 /// (hover thrust as feed-forward), torques `u₁..₃`, then the usual allocation with
 /// clamping.
 #[inline(always)]
-pub fn lqr_control<R: Real>(body: &RigidBody<R>, reference: &Reference<R>, gain: &LqrGain<R>, model: &DroneModel<R>) -> ControlOutput<R> {
+pub fn lqr_control<R: Real>(
+    body: &RigidBody<R>,
+    reference: &Reference<R>,
+    gain: &LqrGain<R>,
+    model: &DroneModel<R>,
+) -> ControlOutput<R> {
     let x = lqr_state_error(body, reference);
     let thrust = model.mass * R::splat(GRAVITY) + lqr_row(&gain.k[0], &x);
     let torque = Vec3::new(lqr_row(&gain.k[1], &x), lqr_row(&gain.k[2], &x), lqr_row(&gain.k[3], &x));

@@ -5,13 +5,13 @@
 //! not depend on the split) and whatever instruction set is dispatched to (no operation
 //! is fused; see [`SimdLevel`]).
 
+use crate::batch::ControllerKind;
 use crate::batch::{Metrics, QuadState};
+use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::math::{Lanes, Real, LANES};
 use crate::model::DroneModel;
 use crate::sim::Batch;
-use crate::batch::ControllerKind;
-use crate::control::lqr::LqrGain;
 use crate::step::{step_drone, Controller, StepConstants};
 use rayon::prelude::*;
 
