@@ -5,7 +5,7 @@
 //! `tests/gpu/` parses the shaders with naga and checks both sides agree (values, struct
 //! member offsets and sizes).
 
-use crate::batch::{Metrics, QuadState, Status};
+use crate::batch::{ControllerKind, Metrics, QuadState, Status};
 use crate::control::{Gains, Reference};
 use crate::model::{DroneModel, Integrator};
 
@@ -42,11 +42,53 @@ pub fn integrator_code(integrator: Integrator) -> u32 {
     }
 }
 
+/// Name of the pipeline-overridable constant that selects the controller.
+pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
+
+/// The controller kind's code, the value of the WGSL override `CONTROLLER` (WGSL:
+/// `CONTROLLER_CASCADED`, `CONTROLLER_DIRECT`); `None` for a controller the WGSL program
+/// does not implement.
+pub fn controller_code(controller: ControllerKind) -> Option<u32> {
+    #[allow(unreachable_patterns)] // controllers the shaders do not have yet
+    match controller {
+        ControllerKind::Cascaded => Some(0),
+        ControllerKind::Direct => Some(1),
+        _ => None,
+    }
+}
+
+/// The WGSL constant naming each controller code.
+pub const CONTROLLER_CONSTANTS: [(&str, ControllerKind); 2] =
+    [("CONTROLLER_CASCADED", ControllerKind::Cascaded), ("CONTROLLER_DIRECT", ControllerKind::Direct)];
+
 /// The WGSL constant naming each integrator code.
 pub const INTEGRATOR_CONSTANTS: [(&str, Integrator); 3] = [
     ("INTEGRATOR_EULER", Integrator::Euler),
     ("INTEGRATOR_SEMI_IMPLICIT_EULER", Integrator::SemiImplicitEuler),
     ("INTEGRATOR_RK4", Integrator::Rk4),
+];
+
+/// How the step accesses a binding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BindingKind {
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<storage, read>`.
+    StorageRead,
+    /// `var<storage, read_write>`.
+    StorageReadWrite,
+}
+
+/// The bindings of group 0, in binding order: `(binding, WGSL variable, access)`
+/// (see `shaders/README.md` for the buffers and Rust types behind them).
+pub const BINDINGS: [(u32, &str, BindingKind); 7] = [
+    (0, "params", BindingKind::Uniform),
+    (1, "model_buf", BindingKind::StorageRead),
+    (2, "gains_buf", BindingKind::StorageRead),
+    (3, "ref_buf", BindingKind::StorageRead),
+    (4, "state_buf", BindingKind::StorageReadWrite),
+    (5, "metrics_buf", BindingKind::StorageReadWrite),
+    (6, "status_buf", BindingKind::StorageReadWrite),
 ];
 
 /// Where each [`QuadState`] component lives in the state buffer: component index `c`,
@@ -75,7 +117,8 @@ pub const STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
 ];
 
 /// Where each [`Metrics`] component lives in the metrics buffer (WGSL: `METRIC_*`).
-pub const METRIC_INDEX: Metrics<u32> = Metrics { active_time: [0], err_sq_int: [1], err_max: [2], effort: [3], sat_time: [4], settle_time: [5] };
+pub const METRIC_INDEX: Metrics<u32> =
+    Metrics { active_time: [0], err_sq_int: [1], err_max: [2], effort: [3], sat_time: [4], settle_time: [5] };
 
 /// The WGSL constant naming each metric component, with its index in [`METRIC_INDEX`].
 pub const METRIC_CONSTANTS: [(&str, u32); 6] = [
@@ -106,10 +149,11 @@ pub struct StepUniforms {
     pub ctrl_phase: u32,
     /// The controller runs every `ctrl_decimation` steps.
     pub ctrl_decimation: u32,
-    /// Low 32 bits of the global step counter before this dispatch.
-    pub step_lo: u32,
-    /// High 32 bits of the global step counter before this dispatch.
-    pub step_hi: u32,
+    /// Low 32 bits of `first_step + 1` (`first_step`: the global step counter before
+    /// this dispatch); step `s` of the dispatch ends at `(first_step + 1 + s) · dt`.
+    pub time_step_lo: u32,
+    /// High 32 bits of `first_step + 1`.
+    pub time_step_hi: u32,
     /// Unused; keeps the struct 64 bytes.
     pub pad: u32,
     /// Physics time step (s).
@@ -118,7 +162,8 @@ pub struct StepUniforms {
     pub dt_ctrl: f32,
     /// Settle band (m).
     pub settle_band: f32,
-    /// Ground height (m); `f32::MIN` when disabled.
+    /// Ground height (m); `f32::MIN` when disabled (the CPU's −∞: no finite height is
+    /// below either).
     pub ground_z: f32,
     /// Divergence bound on ‖p‖² (m²).
     pub max_position_sq: f32,
@@ -130,16 +175,19 @@ pub struct StepUniforms {
 pub const STEP_UNIFORMS_BYTES: usize = 64;
 const _: () = assert!(std::mem::size_of::<StepUniforms>() == STEP_UNIFORMS_BYTES);
 
+/// Number of `f32` in a [`DroneModel`] (WGSL: `DRONE_MODEL_FLOATS`).
+pub const DRONE_MODEL_FLOATS: usize = 55;
 /// Number of `f32` in a [`Gains`].
 pub const GAINS_FLOATS: usize = 18;
 /// Number of `f32` in a [`Reference`].
 pub const REFERENCE_FLOATS: usize = 11;
-const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == crate::model::DRONE_MODEL_FLOATS * 4);
+const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == DRONE_MODEL_FLOATS * 4);
 const _: () = assert!(std::mem::size_of::<Gains<f32>>() == GAINS_FLOATS * 4);
 const _: () = assert!(std::mem::size_of::<Reference<f32>>() == REFERENCE_FLOATS * 4);
 const _: () = assert!(std::mem::align_of::<DroneModel<f32>>() == 4 && std::mem::align_of::<Gains<f32>>() == 4);
 const _: () = assert!(std::mem::align_of::<Reference<f32>>() == 4 && std::mem::align_of::<StepUniforms>() == 4);
-const _: () = assert!(STATE_INDEX.pos_int[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
+const _: () =
+    assert!(STATE_INDEX.pos_int[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
 
 // SAFETY: `DroneModel<f32>`, `Gains<f32>` and `Reference<f32>` are `#[repr(C)]` structs
 // of `f32`s and `[f32; K]` arrays only (sizes asserted above: no padding), so every bit

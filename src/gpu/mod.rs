@@ -1,48 +1,62 @@
-//! The GPU backend: WGSL compute shaders run through wgpu (stub: filled in by the GPU
-//! backend work).
+//! The GPU backend: the WGSL compute shaders of `shaders/`, run through wgpu.
+//!
+//! - [`GpuContext`]: adapter, device and queue (created here, or handed in by the
+//!   embedding program with [`GpuContext::from_device`]), and the compiled pipelines —
+//!   one per integrator and controller kind, chosen with WGSL pipeline-overridable
+//!   constants, never per drone.
+//! - [`GpuBackend`]: the device-resident copy of a [`Batch`](crate::sim::Batch). One
+//!   invocation per drone loads its state into registers, runs many steps in a loop and
+//!   writes back once; the host uploads constants when they change and reads state,
+//!   metrics and status back with one wait per sync.
+//! - [`layout`]: the `#[repr(C)]` host ↔ WGSL types and the constants both sides share.
+//! - [`shader`]: the WGSL sources.
+//!
+//! Buffer layout (see `shaders/README.md` for the binding table): state and metrics are
+//! structure-of-arrays, component `c` of drone `i` at `[c * n + i]` within a sub-batch of
+//! `n` drones; per-drone constants are arrays of structs read as `x[i % len]`.
 
-use crate::error::{Error, Result};
-use crate::sim::Batch;
-use std::sync::Arc;
+mod backend;
+mod context;
+pub mod layout;
+pub mod shader;
 
-/// A wgpu device and queue, created by the library or handed in by the embedding program.
-#[derive(Debug)]
-pub struct GpuContext {
-    _private: (),
+pub use backend::GpuBackend;
+pub use context::GpuContext;
+pub use layout::{METRIC_COMPONENTS, STATE_COMPONENTS, WORKGROUP_SIZE};
+/// The wgpu this crate is built against, for embedding programs that hand in their own
+/// device ([`GpuContext::from_device`]) and must use the same version.
+pub use wgpu;
+
+use crate::error::Error;
+
+/// Tuning of how a batch is laid out and dispatched on the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GpuOptions {
+    /// Upper bound on one storage binding (bytes); the device's
+    /// `max_storage_buffer_binding_size` when `None` (or when lower). A batch whose
+    /// buffers would exceed it is split into sub-batches.
+    pub max_binding_bytes: Option<u64>,
+    /// Upper bound on workgroups per dispatch dimension; the device's
+    /// `max_compute_workgroups_per_dimension` (65 535 on most) when `None` (or when
+    /// lower). A sub-batch that needs more is dispatched as a 2-D grid.
+    pub max_workgroups_per_dimension: Option<u32>,
+    /// Drone-steps per dispatch (the widest sub-batch's drones × steps): longer runs
+    /// are split into several submissions so that no single dispatch runs long enough to
+    /// trip a driver's watchdog. At least one step is always dispatched.
+    pub max_drone_steps_per_dispatch: u64,
 }
 
-impl GpuContext {
-    /// Finds an adapter and creates a device.
-    pub fn new() -> Result<Self> {
-        Err(Error::Backend { backend: "gpu".into(), message: "GPU backend not implemented yet".into() })
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            max_binding_bytes: None,
+            max_workgroups_per_dimension: None,
+            max_drone_steps_per_dispatch: 1 << 29,
+        }
     }
 }
 
-/// Device-resident copy of a batch and the pipelines that advance it.
-#[derive(Debug)]
-pub struct GpuBackend {
-    _context: Arc<GpuContext>,
-}
-
-impl GpuBackend {
-    /// Creates buffers and pipelines for `batch` on `context`.
-    pub fn new(context: Arc<GpuContext>, _batch: &Batch) -> Result<Self> {
-        Ok(GpuBackend { _context: context })
-    }
-
-    /// Name of the adapter.
-    pub fn adapter_name(&self) -> String {
-        String::new()
-    }
-
-    /// Advances `batch` by `steps` on the device; reads results back into `batch` if
-    /// `readback`.
-    pub fn advance(&mut self, _batch: &mut Batch, _steps: u32, _readback: bool) -> Result<()> {
-        Err(Error::Backend { backend: "gpu".into(), message: "not implemented".into() })
-    }
-
-    /// Copies device state, metrics and status into `batch`.
-    pub fn read_back(&mut self, _batch: &mut Batch) -> Result<()> {
-        Ok(())
-    }
+/// An [`Error::Backend`] of the GPU backend.
+pub(crate) fn gpu_error(message: impl Into<String>) -> Error {
+    Error::Backend { backend: "gpu".into(), message: message.into() }
 }

@@ -12,7 +12,16 @@ macro_rules! shader_files {
     };
 }
 
-shader_files!("math.wgsl", "quat.wgsl", "rotor.wgsl", "model.wgsl", "dynamics.wgsl", "cascaded.wgsl", "step.wgsl", "main.wgsl");
+shader_files!(
+    "math.wgsl",
+    "quat.wgsl",
+    "rotor.wgsl",
+    "model.wgsl",
+    "dynamics.wgsl",
+    "cascaded.wgsl",
+    "step.wgsl",
+    "main.wgsl"
+);
 
 /// The files a WGSL source says it requires on its first line
 /// (`// requires: a.wgsl b.wgsl`, or `// requires: (none)`).

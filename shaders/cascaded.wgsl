@@ -1,0 +1,135 @@
+// requires: math.wgsl quat.wgsl model.wgsl dynamics.wgsl
+//
+// Twin of `src/control/cascaded.rs`: the cascaded position → attitude controller
+// (notes §2.2–2.3, eq. 11–13, with the corrections listed in the Rust module).
+
+/// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
+/// for position and `[roll, pitch, yaw]` (body axes) for attitude. Same layout as Rust's
+/// `#[repr(C)] Gains<f32>`: 18 `f32`s.
+struct Gains {
+    /// Position proportional gain (1/s²).
+    kp_pos: array<f32, 3>,
+    /// Velocity (position derivative) gain (1/s).
+    kd_pos: array<f32, 3>,
+    /// Position integral gain (1/s³); 0 disables the integral term.
+    ki_pos: array<f32, 3>,
+    /// Anti-windup limit on the position error integral (m·s).
+    i_limit: array<f32, 3>,
+    /// Attitude proportional gain (1/s²): `α = −kp_att ∘ e_R − kd_att ∘ ω`.
+    kp_att: array<f32, 3>,
+    /// Body-rate gain (1/s).
+    kd_att: array<f32, 3>,
+}
+
+/// What the controller tracks at one instant. Same layout as Rust's
+/// `#[repr(C)] Reference<f32>`: 11 `f32`s.
+struct Reference {
+    /// Desired position, world frame (m).
+    pos: array<f32, 3>,
+    /// Desired velocity, world frame (m/s).
+    vel: array<f32, 3>,
+    /// Feed-forward acceleration, world frame (m/s²).
+    acc: array<f32, 3>,
+    /// `cos(ψ_d / 2)`.
+    yaw_cos_half: f32,
+    /// `sin(ψ_d / 2)`.
+    yaw_sin_half: f32,
+}
+
+/// Result of the position loop: the Rust twin returns the tuple `(f_d, pos_int)`.
+struct PositionOutput {
+    /// Desired acceleration `f_d` (m/s²).
+    f_d: vec3<f32>,
+    /// Updated, clamped position-error integral (m·s).
+    pos_int: vec3<f32>,
+}
+
+/// Result of the allocation: the Rust twin returns `(thrusts, saturated, finite)`.
+struct Allocation {
+    /// Rotor thrusts after clamping (N).
+    thrusts: vec4<f32>,
+    /// True if at least one rotor command was clamped.
+    saturated: bool,
+    /// True if every rotor command was finite before clamping.
+    finite: bool,
+}
+
+/// Result of one controller update (`ControlOutput`).
+struct ControlOutput {
+    /// Commanded rotor thrusts after clamping to `[thrust_min, thrust_max]` (N).
+    thrusts: vec4<f32>,
+    /// True if at least one rotor command was clamped.
+    saturated: bool,
+    /// False if the controller produced a non-finite command (a diverging drone).
+    finite: bool,
+    /// Updated position-error integral (m·s).
+    pos_int: vec3<f32>,
+}
+
+/// Position loop (notes eq. 11, 13): the desired acceleration
+/// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_d` (m/s²) and the updated, clamped
+/// error integral.
+fn position_control(body: RigidBody, reference: Reference, gains: Gains, pos_int: vec3<f32>, dt_ctrl: f32) -> PositionOutput {
+    let e_p = body.pos - vec3_from_array(reference.pos);
+    let e_v = body.vel - vec3_from_array(reference.vel);
+    let new_int = vec3_clamp_abs(pos_int + e_p * dt_ctrl, vec3_from_array(gains.i_limit));
+    let f_d = vec3<f32>(0.0, 0.0, GRAVITY) - e_p * vec3_from_array(gains.kp_pos) - e_v * vec3_from_array(gains.kd_pos)
+        - new_int * vec3_from_array(gains.ki_pos)
+        + vec3_from_array(reference.acc);
+    return PositionOutput(f_d, new_int);
+}
+
+/// Desired attitude from the desired thrust direction `z_d` (unit) and yaw:
+/// `q_d = q_tilt ⊗ q_yaw`, where `q_tilt` is the shortest rotation taking `e3` to `z_d`,
+/// `(e3 × z_d, 1 + e3·z_d) / ‖·‖ = (−z_y, z_x, 0, 1 + z_z) / sqrt(2 (1 + z_z))`, and
+/// `q_yaw = (0, 0, sin(ψ/2), cos(ψ/2))`. For `z_d = −e3` the tilt is π about body x.
+fn desired_attitude(z_d: vec3<f32>, yaw_cos_half: f32, yaw_sin_half: f32) -> vec4<f32> {
+    let one_plus = 1.0 + z_d.z;
+    let upright = one_plus > 1e-6;
+    let safe = select(1.0, one_plus, upright);
+    let inv = 1.0 / sqrt(2.0 * safe);
+    let tilt = select(vec4<f32>(1.0, 0.0, 0.0, 0.0), vec4<f32>(-z_d.y * inv, z_d.x * inv, 0.0, one_plus * inv), upright);
+    return quat_mul(tilt, vec4<f32>(0.0, 0.0, yaw_sin_half, yaw_cos_half));
+}
+
+/// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:
+/// with `q_e = q_d* ⊗ q = (v, w)`, `e_R = 2 w v` (rad for small errors).
+fn attitude_error(quat: vec4<f32>, quat_d: vec4<f32>) -> vec3<f32> {
+    let q_e = quat_mul(quat_conjugate(quat_d), quat);
+    return quat_vector(q_e) * (2.0 * q_e.w);
+}
+
+/// Attitude loop: `α = −K_P,τ e_R − K_D,τ ω`, then `τ = J α − (J ω) × ω` (N·m).
+fn attitude_control(e_r: vec3<f32>, omega: vec3<f32>, gains: Gains, model: DroneModel) -> vec3<f32> {
+    let alpha = -(e_r * vec3_from_array(gains.kp_att)) - omega * vec3_from_array(gains.kd_att);
+    let j = vec3_from_array(model.inertia);
+    return alpha * j - vec3_cross(omega * j, omega);
+}
+
+/// Allocation: rotor thrusts `B⁻¹ [T, τ]`, clamped to the per-rotor limits. Returns the
+/// clamped thrusts, whether any was clamped, and whether all were finite before clamping.
+fn allocate(thrust: f32, torque: vec3<f32>, model: DroneModel) -> Allocation {
+    let raw = thrusts_from_wrench(model, thrust, torque);
+    let lo = model.thrust_min;
+    let hi = model.thrust_max;
+    let saturated = any(raw < vec4<f32>(lo)) | any(raw > vec4<f32>(hi));
+    let finite = real_is_finite(raw.x) & real_is_finite(raw.y) & real_is_finite(raw.z) & real_is_finite(raw.w);
+    let clamped = vec4<f32>(real_clamp(raw.x, lo, hi), real_clamp(raw.y, lo, hi), real_clamp(raw.z, lo, hi), real_clamp(raw.w, lo, hi));
+    return Allocation(clamped, saturated, finite);
+}
+
+/// The whole cascaded controller: position loop, thrust `T = m f_d · (R e3)`, desired
+/// attitude, SO(3) error, attitude loop, allocation with clamping.
+fn cascaded_control(body: RigidBody, reference: Reference, gains: Gains, model: DroneModel, pos_int: vec3<f32>, dt_ctrl: f32) -> ControlOutput {
+    let pc = position_control(body, reference, gains, pos_int, dt_ctrl);
+    let f_d = pc.f_d;
+    let thrust = model.mass * vec3_dot(f_d, quat_body_z(body.quat));
+    let norm = vec3_norm(f_d);
+    let has_dir = norm > 1e-6;
+    let z_d = select(vec3<f32>(0.0, 0.0, 1.0), f_d * (1.0 / select(1.0, norm, has_dir)), has_dir);
+    let quat_d = desired_attitude(z_d, reference.yaw_cos_half, reference.yaw_sin_half);
+    let e_r = attitude_error(body.quat, quat_d);
+    let torque = attitude_control(e_r, body.omega, gains, model);
+    let a = allocate(thrust, torque, model);
+    return ControlOutput(a.thrusts, a.saturated, a.finite, pc.pos_int);
+}

@@ -1,0 +1,103 @@
+// requires: math.wgsl quat.wgsl model.wgsl
+//
+// Twin of `src/model/dynamics.rs`: rigid-body dynamics of the quadrotor (notes §1.3.3,
+// eq. 9–10) and the three integrators.
+
+/// Standard gravity (m/s²); the world's gravity vector is `[0, 0, −GRAVITY]` (z up).
+const GRAVITY: f32 = 9.81;
+
+/// `Integrator::Euler` (the value of the pipeline constant `INTEGRATOR`).
+const INTEGRATOR_EULER: u32 = 0u;
+/// `Integrator::SemiImplicitEuler`.
+const INTEGRATOR_SEMI_IMPLICIT_EULER: u32 = 1u;
+/// `Integrator::Rk4`.
+const INTEGRATOR_RK4: u32 = 2u;
+
+/// The rigid-body part of a drone's state.
+struct RigidBody {
+    /// Position, world frame (m).
+    pos: vec3<f32>,
+    /// Velocity, world frame (m/s).
+    vel: vec3<f32>,
+    /// Attitude, body → world, unit quaternion `(x, y, z, w)`.
+    quat: vec4<f32>,
+    /// Angular velocity, body frame (rad/s).
+    omega: vec3<f32>,
+}
+
+/// Time derivative of a `RigidBody`.
+struct BodyDerivative {
+    /// `ṗ = v` (m/s).
+    pos: vec3<f32>,
+    /// `v̇` (m/s²).
+    vel: vec3<f32>,
+    /// `q̇` (1/s).
+    quat: vec4<f32>,
+    /// `ω̇` (rad/s²).
+    omega: vec3<f32>,
+}
+
+/// The wrench the rotors apply, held constant over one step.
+struct Wrench {
+    /// Collective thrust along body +z (N).
+    thrust: f32,
+    /// Torque, body frame (N·m).
+    torque: vec3<f32>,
+}
+
+/// The right-hand side of notes eq. 9 with linear body drag and disturbances:
+/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext`, `q̇ = ½ q ⊗ ω`,
+/// `J ω̇ = (J ω) × ω + τ + τ_ext`.
+fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {
+    let q = body.quat;
+    let drag_body = -(quat_rotate_inv(q, body.vel) * vec3_from_array(model.drag));
+    let force = quat_body_z(q) * wrench.thrust + quat_rotate(q, drag_body) + vec3_from_array(model.ext_force);
+    let accel = force * model.inv_mass + vec3<f32>(0.0, 0.0, -GRAVITY);
+    let j = vec3_from_array(model.inertia);
+    let j_omega = body.omega * j;
+    let torque = vec3_cross(j_omega, body.omega) + wrench.torque + vec3_from_array(model.ext_torque);
+    return BodyDerivative(body.vel, accel, quat_derivative(q, body.omega), torque * vec3_from_array(model.inv_inertia));
+}
+
+/// `body + h · d`, component by component (the Euler update inside every integrator).
+fn advance(body: RigidBody, d: BodyDerivative, h: f32) -> RigidBody {
+    return RigidBody(body.pos + d.pos * h, body.vel + d.vel * h, quat_add(body.quat, quat_scale(d.quat, h)), body.omega + d.omega * h);
+}
+
+/// `(a + 2b + 2c + d) · dt/6`, the RK4 combination.
+fn rk4_sum(two: f32, sixth: f32, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+    return (a + b * two + c * two + d) * sixth;
+}
+
+/// Advances the rigid body by `dt` (s) under a wrench held constant over the step, then
+/// renormalizes the quaternion. `integrator` is one of the `INTEGRATOR_*` codes; the
+/// step passes the pipeline constant `INTEGRATOR`, so the branch is resolved when the
+/// pipeline is compiled, never per drone.
+fn integrate(body: RigidBody, wrench: Wrench, model: DroneModel, dt: f32, integrator: u32) -> RigidBody {
+    var next: RigidBody;
+    if integrator == INTEGRATOR_EULER {
+        next = advance(body, derivative(body, wrench, model), dt);
+    } else if integrator == INTEGRATOR_SEMI_IMPLICIT_EULER {
+        let d = derivative(body, wrench, model);
+        let vel = body.vel + d.vel * dt;
+        let omega = body.omega + d.omega * dt;
+        next = RigidBody(body.pos + vel * dt, vel, quat_add(body.quat, quat_scale(quat_derivative(body.quat, omega), dt)), omega);
+    } else {
+        let half = dt * 0.5;
+        let k1 = derivative(body, wrench, model);
+        let k2 = derivative(advance(body, k1, half), wrench, model);
+        let k3 = derivative(advance(body, k2, half), wrench, model);
+        let k4 = derivative(advance(body, k3, dt), wrench, model);
+        let two = 2.0;
+        let sixth = dt * (1.0 / 6.0);
+        let qsum = quat_add(quat_add(quat_add(k1.quat, quat_scale(k2.quat, two)), quat_scale(k3.quat, two)), k4.quat);
+        next = RigidBody(
+            body.pos + rk4_sum(two, sixth, k1.pos, k2.pos, k3.pos, k4.pos),
+            body.vel + rk4_sum(two, sixth, k1.vel, k2.vel, k3.vel, k4.vel),
+            quat_add(body.quat, quat_scale(qsum, sixth)),
+            body.omega + rk4_sum(two, sixth, k1.omega, k2.omega, k3.omega, k4.omega),
+        );
+    }
+    next.quat = quat_normalize(next.quat);
+    return next;
+}

@@ -1,0 +1,79 @@
+// requires: math.wgsl
+//
+// Twin of `src/math/quat.rs`. A `Quat<f32>` is a `vec4<f32>` `(x, y, z, w)` (glam's
+// order): attitude is the rotation body → world.
+
+/// The identity rotation (`Quat::identity`).
+fn quat_identity() -> vec4<f32> {
+    return vec4<f32>(0.0, 0.0, 0.0, 1.0);
+}
+
+/// The vector part `(x, y, z)` (`Quat::vector`).
+fn quat_vector(q: vec4<f32>) -> vec3<f32> {
+    return q.xyz;
+}
+
+/// The conjugate `(−v, w)`: the inverse rotation of a unit quaternion (`Quat::conjugate`).
+fn quat_conjugate(q: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(-q.x, -q.y, -q.z, q.w);
+}
+
+/// Hamilton product `s ⊗ o` (apply `o` first, then `s`) (`Quat::mul`).
+fn quat_mul(s: vec4<f32>, o: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        s.w * o.x + s.x * o.w + s.y * o.z - s.z * o.y,
+        s.w * o.y - s.x * o.z + s.y * o.w + s.z * o.x,
+        s.w * o.z + s.x * o.y - s.y * o.x + s.z * o.w,
+        s.w * o.w - s.x * o.x - s.y * o.y - s.z * o.z,
+    );
+}
+
+/// Squared norm (`Quat::norm_sq`).
+fn quat_norm_sq(q: vec4<f32>) -> f32 {
+    return q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+}
+
+/// Every component times `s` (`Quat::scale`).
+fn quat_scale(q: vec4<f32>, s: f32) -> vec4<f32> {
+    return q * s;
+}
+
+/// Component-wise sum (for integrators; the result is not a rotation until normalized)
+/// (`Quat::add`).
+fn quat_add(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
+    return a + b;
+}
+
+/// The quaternion scaled to unit norm (`Quat::normalize`).
+fn quat_normalize(q: vec4<f32>) -> vec4<f32> {
+    let inv = 1.0 / sqrt(quat_norm_sq(q));
+    return quat_scale(q, inv);
+}
+
+/// `R v`: rotates a body-frame vector into the world frame (`Quat::rotate`):
+/// `v' = v + 2 w (u × v) + 2 u × (u × v)`, with `u` the vector part.
+fn quat_rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let u = quat_vector(q);
+    let t = vec3_cross(u, v) * 2.0;
+    return v + t * q.w + vec3_cross(u, t);
+}
+
+/// `Rᵀ v`: rotates a world-frame vector into the body frame (`Quat::rotate_inv`).
+fn quat_rotate_inv(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    return quat_rotate(quat_conjugate(q), v);
+}
+
+/// `R e3`: the body z axis (thrust direction) in the world frame (`Quat::body_z`).
+fn quat_body_z(q: vec4<f32>) -> vec3<f32> {
+    return vec3<f32>(
+        2.0 * (q.x * q.z + q.w * q.y),
+        2.0 * (q.y * q.z - q.w * q.x),
+        1.0 - 2.0 * (q.x * q.x + q.y * q.y),
+    );
+}
+
+/// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
+/// (the quaternion form of `Ṙ = R S(ω)`, notes eq. 9) (`Quat::derivative`).
+fn quat_derivative(q: vec4<f32>, omega: vec3<f32>) -> vec4<f32> {
+    return quat_scale(quat_mul(q, vec4<f32>(omega, 0.0)), 0.5);
+}

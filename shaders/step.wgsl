@@ -1,0 +1,181 @@
+// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl
+//
+// Twin of `src/step.rs`: one physics step of one drone, in the order DESIGN.md fixes for
+// both backends: reference → controller (every `ctrl_decimation` steps) → allocation →
+// rotor lag → wrench → integration → metrics and status.
+
+/// `Status::Running`: flying normally.
+const STATUS_RUNNING: u32 = 0u;
+/// `Status::Diverged`: a state or command became non-finite, or exceeded the bounds.
+const STATUS_DIVERGED: u32 = 1u;
+/// `Status::Crashed`: went below the ground plane.
+const STATUS_CRASHED: u32 = 2u;
+/// `Status::Done`: finished its episode (set by the host).
+const STATUS_DONE: u32 = 3u;
+
+/// The integrator of this pipeline, one of the `INTEGRATOR_*` codes: a pipeline-
+/// overridable constant, so that each integrator is its own compiled pipeline and no
+/// drone branches on it. (Rust: the `integrator` field of `StepConstants`.)
+override INTEGRATOR: u32 = INTEGRATOR_RK4;
+
+/// `ControllerKind::Cascaded`: the cascaded controller of `cascaded.wgsl`.
+const CONTROLLER_CASCADED: u32 = 0u;
+/// `ControllerKind::Direct`: no controller; rotors hold the commands the host set.
+const CONTROLLER_DIRECT: u32 = 1u;
+
+/// The controller of this pipeline, one of the `CONTROLLER_*` codes (a pipeline-
+/// overridable constant, like `INTEGRATOR`).
+override CONTROLLER: u32 = CONTROLLER_CASCADED;
+
+/// The state of one drone, in registers (Rust: `QuadState<f32>`).
+struct QuadState {
+    /// Position, world frame (m).
+    pos: vec3<f32>,
+    /// Velocity, world frame (m/s).
+    vel: vec3<f32>,
+    /// Attitude body → world, unit quaternion `(x, y, z, w)`.
+    quat: vec4<f32>,
+    /// Angular velocity, body frame (rad/s).
+    omega: vec3<f32>,
+    /// Actual rotor speeds (rad/s), after the first-order lag.
+    rotor_speed: vec4<f32>,
+    /// Commanded rotor speeds (rad/s), held between controller updates.
+    rotor_cmd: vec4<f32>,
+    /// Integral of the position error (m·s), for the controller's I term.
+    pos_int: vec3<f32>,
+}
+
+/// The metrics of one drone, in registers (Rust: `Metrics<f32>`).
+struct Metrics {
+    /// Time flown while running (s).
+    active_time: f32,
+    /// `∫ ‖p − p_d‖² dt` (m²·s).
+    err_sq_int: f32,
+    /// Largest position error seen (m).
+    err_max: f32,
+    /// Control effort `∫ Σ_i T_i² dt` over the actual rotor thrusts (N²·s).
+    effort: f32,
+    /// Time during which a rotor command was clamped at a limit (s).
+    sat_time: f32,
+    /// End of the last step whose position error exceeded the settle band (s).
+    settle_time: f32,
+}
+
+/// The batch-wide settings of a step, in the form the step reads them (Rust:
+/// `StepConstants<f32>`; its `integrator` is the pipeline constant `INTEGRATOR` here).
+struct StepConstants {
+    /// Physics time step (s).
+    dt: f32,
+    /// Control period (s).
+    dt_ctrl: f32,
+    /// Settle band (m).
+    settle_band: f32,
+    /// Ground height (m); the most negative `f32` when disabled (the Rust twin uses −∞:
+    /// both compare false for every finite height).
+    ground_z: f32,
+    /// Divergence bound on ‖p‖² (m²).
+    max_position_sq: f32,
+    /// Divergence bound on |ω| per axis (rad/s).
+    max_rate: f32,
+}
+
+/// The rigid-body part of a drone's state (`QuadState::body`).
+fn quad_state_body(s: QuadState) -> RigidBody {
+    return RigidBody(s.pos, s.vel, s.quat, s.omega);
+}
+
+/// Replaces the rigid-body part (`QuadState::set_body`).
+fn quad_state_set_body(s: ptr<function, QuadState>, b: RigidBody) {
+    (*s).pos = b.pos;
+    (*s).vel = b.vel;
+    (*s).quat = b.quat;
+    (*s).omega = b.omega;
+}
+
+/// Advances one drone by one step.
+///
+/// `status` holds the status code (`STATUS_*`). A drone that is not running is left
+/// untouched. `run_controller` is true on control steps; `time_after` is the simulated
+/// time at the end of this step (s).
+fn step_drone(
+    state: ptr<function, QuadState>,
+    metrics: ptr<function, Metrics>,
+    status: ptr<function, u32>,
+    model: DroneModel,
+    gains: Gains,
+    reference: Reference,
+    k: StepConstants,
+    run_controller: bool,
+    time_after: f32,
+) {
+    let running = *status == STATUS_RUNNING;
+    let body = quad_state_body(*state);
+    var next = *state;
+    var m = *metrics;
+    var command_finite = true;
+
+    // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
+    if run_controller {
+        let out = cascaded_control(body, reference, gains, model, (*state).pos_int, k.dt_ctrl);
+        next.rotor_cmd = vec4<f32>(
+            speed_from_thrust(model.inv_k_f, out.thrusts.x),
+            speed_from_thrust(model.inv_k_f, out.thrusts.y),
+            speed_from_thrust(model.inv_k_f, out.thrusts.z),
+            speed_from_thrust(model.inv_k_f, out.thrusts.w),
+        );
+        next.pos_int = out.pos_int;
+        m.sat_time += select(0.0, k.dt_ctrl, out.saturated);
+        command_finite = out.finite;
+    }
+
+    // 4. Rotor lag toward the commanded speeds, then 5. the wrench of the actual thrusts.
+    let speed = (*state).rotor_speed;
+    next.rotor_speed = vec4<f32>(
+        rotor_lag(speed.x, next.rotor_cmd.x, model.lag_up, model.lag_down),
+        rotor_lag(speed.y, next.rotor_cmd.y, model.lag_up, model.lag_down),
+        rotor_lag(speed.z, next.rotor_cmd.z, model.lag_up, model.lag_down),
+        rotor_lag(speed.w, next.rotor_cmd.w, model.lag_up, model.lag_down),
+    );
+    let thrusts = vec4<f32>(
+        thrust_from_speed(model.k_f, next.rotor_speed.x),
+        thrust_from_speed(model.k_f, next.rotor_speed.y),
+        thrust_from_speed(model.k_f, next.rotor_speed.z),
+        thrust_from_speed(model.k_f, next.rotor_speed.w),
+    );
+    let w = wrench_from_thrusts(model, thrusts);
+    let wrench = Wrench(w.x, w.yzw);
+
+    // 6. Integration (drag and the constant disturbance are inside the derivative).
+    let new_body = integrate(body, wrench, model, k.dt, INTEGRATOR);
+    quad_state_set_body(&next, new_body);
+
+    // 7. Metrics and status.
+    let err = vec3_norm(new_body.pos - vec3_from_array(reference.pos));
+    m.active_time += k.dt;
+    m.err_sq_int += err * err * k.dt;
+    m.err_max = real_max(m.err_max, err);
+    let t_sq = thrusts.x * thrusts.x + thrusts.y * thrusts.y + thrusts.z * thrusts.z + thrusts.w * thrusts.w;
+    m.effort += t_sq * k.dt;
+    m.settle_time = select(m.settle_time, time_after, err > k.settle_band);
+
+    let om = new_body.omega;
+    let q = new_body.quat;
+    let pos_sq = vec3_norm_sq(new_body.pos);
+    let finite = command_finite
+        & real_is_finite(pos_sq)
+        & real_is_finite(vec3_norm_sq(new_body.vel))
+        & real_is_finite(quat_norm_sq(q) + vec3_norm_sq(om));
+    let in_bounds = (pos_sq < k.max_position_sq) & (abs(om.x) < k.max_rate) & (abs(om.y) < k.max_rate) & (abs(om.z) < k.max_rate);
+    let diverged = !(finite & in_bounds);
+    let crashed = (new_body.pos.z < k.ground_z) & !diverged;
+    let new_status = select(select(*status, STATUS_CRASHED, crashed), STATUS_DIVERGED, diverged);
+
+    // A drone that fails this step keeps its last good state; a frozen one keeps all.
+    if running & !diverged {
+        *state = next;
+        *metrics = m;
+    }
+    if running {
+        *status = new_status;
+    }
+}

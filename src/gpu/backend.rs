@@ -1,0 +1,588 @@
+//! [`GpuBackend`]: the device-resident copy of a batch, split into sub-batches ("slabs")
+//! that each fit the device's storage-binding limit, and the dispatches that advance it.
+
+use super::context::{GpuContext, PipelineKey};
+use super::layout::{StepUniforms, METRIC_COMPONENTS, METRIC_INDEX, STATE_COMPONENTS, STATE_INDEX, WORKGROUP_SIZE};
+use super::{gpu_error, GpuOptions};
+use crate::batch::{Metrics, QuadState};
+use crate::error::Result;
+use crate::sim::Batch;
+use std::sync::Arc;
+
+/// Bytes per drone that a readback copies: state, metrics and status.
+const READBACK_BYTES_PER_DRONE: u64 = 4 * (STATE_COMPONENTS + METRIC_COMPONENTS + 1) as u64;
+
+/// Device-resident copy of a batch and the pipeline that advances it.
+///
+/// The batch is split into slabs of consecutive drones, each with its own buffers and
+/// bind group, so that no binding exceeds the device's `max_storage_buffer_binding_size`;
+/// each slab's dispatch is two-dimensional when it needs more workgroups than one
+/// dimension allows. Steps are split into dispatches of at most
+/// [`GpuOptions::max_drone_steps_per_dispatch`] drone-steps.
+pub struct GpuBackend {
+    context: Arc<GpuContext>,
+    key: PipelineKey,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    options: GpuOptions,
+    drones: usize,
+    /// Lengths of the per-drone constant arrays the slabs were built for.
+    lens: [usize; 3],
+    slabs: Vec<Slab>,
+    /// `host_version` of the batch at the last upload; `None` forces a full upload.
+    uploaded_version: Option<u64>,
+    /// Device state is ahead of the host (steps ran without readback).
+    host_stale: bool,
+    /// The step count the host state belongs to.
+    host_step: u64,
+}
+
+impl std::fmt::Debug for GpuBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuBackend")
+            .field("adapter", &self.context.adapter_name())
+            .field("drones", &self.drones)
+            .field("slabs", &self.slabs.len())
+            .field("host_stale", &self.host_stale)
+            .finish_non_exhaustive()
+    }
+}
+
+/// One sub-batch: drones `start .. start + drones`, with its own buffers.
+struct Slab {
+    start: usize,
+    drones: usize,
+    lens: [usize; 3],
+    uniform: wgpu::Buffer,
+    constants: [wgpu::Buffer; 3],
+    state: wgpu::Buffer,
+    metrics: wgpu::Buffer,
+    status: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Created on the first readback.
+    staging: Option<wgpu::Buffer>,
+    /// Workgroups in x and y.
+    grid: (u32, u32),
+}
+
+impl Slab {
+    fn state_bytes(&self) -> u64 {
+        (STATE_COMPONENTS as usize * self.drones * 4) as u64
+    }
+    fn metrics_bytes(&self) -> u64 {
+        (METRIC_COMPONENTS as usize * self.drones * 4) as u64
+    }
+    fn status_bytes(&self) -> u64 {
+        (self.drones * 4) as u64
+    }
+}
+
+impl GpuBackend {
+    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch, with
+    /// the context's [`GpuOptions`].
+    pub fn new(context: Arc<GpuContext>, batch: &Batch) -> Result<Self> {
+        let options = context.options();
+        let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
+        let pipeline = context.pipeline(key)?;
+        let layout = context.bind_group_layout()?;
+        let mut backend = GpuBackend {
+            context,
+            key,
+            pipeline,
+            layout,
+            options,
+            drones: batch.drones,
+            lens: constant_lens(batch),
+            slabs: Vec::new(),
+            uploaded_version: None,
+            host_stale: false,
+            host_step: batch.step,
+        };
+        backend.build_slabs()?;
+        backend.upload(batch)?;
+        Ok(backend)
+    }
+
+    /// Name of the adapter.
+    pub fn adapter_name(&self) -> String {
+        self.context.adapter_name()
+    }
+
+    /// The context this backend runs on.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        &self.context
+    }
+
+    /// Number of sub-batches the batch is split into (1 unless it exceeds the storage
+    /// binding limit).
+    pub fn slab_count(&self) -> usize {
+        self.slabs.len()
+    }
+
+    /// The dispatch grid `(x, y)` in workgroups of each sub-batch.
+    pub fn dispatch_grids(&self) -> Vec<(u32, u32)> {
+        self.slabs.iter().map(|s| s.grid).collect()
+    }
+
+    /// Advances `batch` by `steps` on the device; reads results back into `batch` if
+    /// `readback`.
+    ///
+    /// Constants (and, when the host is current, the state) are uploaded first if the
+    /// host changed them since the last upload. Without `readback` the host state,
+    /// metrics and status are stale until [`GpuBackend::read_back`], but the step counter
+    /// advances. On error (validation error, device lost) the host state is left as it
+    /// was at the last readback, the step counter is reset to match it, and the next call
+    /// uploads the host state again.
+    pub fn advance(&mut self, batch: &mut Batch, steps: u32, readback: bool) -> Result<()> {
+        let result = self.advance_inner(batch, steps, readback);
+        if result.is_err() {
+            self.uploaded_version = None;
+            self.host_stale = false;
+            batch.step = self.host_step;
+        }
+        result
+    }
+
+    fn advance_inner(&mut self, batch: &mut Batch, steps: u32, readback: bool) -> Result<()> {
+        if batch.drones != self.drones {
+            return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
+        }
+        let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
+        if key != self.key {
+            self.pipeline = self.context.pipeline(key)?;
+            self.key = key;
+        }
+        if constant_lens(batch) != self.lens {
+            // The shape of the per-drone constants changed: rebuild the slabs. If the
+            // device is ahead, bring its state to the host first (constants are never
+            // read back, so the host's new constants survive).
+            if self.host_stale {
+                self.read_back_inner(batch)?;
+            }
+            self.lens = constant_lens(batch);
+            self.build_slabs()?;
+            self.uploaded_version = None;
+        }
+        if self.uploaded_version != Some(batch.host_version) {
+            self.upload(batch)?;
+        }
+        if steps > 0 {
+            self.dispatch(batch, steps)?;
+            batch.step += steps as u64;
+            self.host_stale = true;
+        }
+        if readback {
+            self.read_back_inner(batch)?;
+        }
+        Ok(())
+    }
+
+    /// Copies device state, metrics and status into `batch` (one submission, one wait for
+    /// all slabs). Does nothing if the host is already current.
+    pub fn read_back(&mut self, batch: &mut Batch) -> Result<()> {
+        let result = self.read_back_inner(batch);
+        if result.is_err() {
+            self.uploaded_version = None;
+            self.host_stale = false;
+            batch.step = self.host_step;
+        }
+        result
+    }
+
+    /// Splits the batch into slabs and creates their buffers and bind groups.
+    fn build_slabs(&mut self) -> Result<()> {
+        let limits = self.context.limits();
+        let binding_limit = self
+            .options
+            .max_binding_bytes
+            .map_or(limits.max_storage_buffer_binding_size, |b| b.min(limits.max_storage_buffer_binding_size));
+        let buffer_limit = limits.max_buffer_size;
+        let per_drone = |len: usize, bytes: usize| if len == 1 { 0 } else { bytes as u64 };
+        let widest = [
+            STATE_COMPONENTS as u64 * 4,
+            per_drone(self.lens[0], std::mem::size_of::<crate::model::DroneModel>()),
+            per_drone(self.lens[1], std::mem::size_of::<crate::control::Gains>()),
+            per_drone(self.lens[2], std::mem::size_of::<crate::control::Reference>()),
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(1);
+        let fit = (binding_limit.min(buffer_limit) / widest).min(buffer_limit / READBACK_BYTES_PER_DRONE);
+        if fit == 0 {
+            return Err(gpu_error(format!(
+                "one drone needs {widest} bytes per binding, the device allows {binding_limit}"
+            )));
+        }
+        let max_x =
+            self.options.max_workgroups_per_dimension.map_or(limits.max_compute_workgroups_per_dimension, |m| {
+                m.clamp(1, limits.max_compute_workgroups_per_dimension)
+            });
+        // A square grid of max_x² workgroups is the most one dispatch covers.
+        let grid_fit = (max_x as u64).pow(2) * WORKGROUP_SIZE as u64;
+        let per_slab = fit.min(grid_fit).min(self.drones as u64) as usize;
+        let device = self.context.device();
+        let slabs = self.context.scoped("creating the batch's buffers", || {
+            let mut slabs = Vec::new();
+            let mut start = 0;
+            while start < self.drones {
+                let n = per_slab.min(self.drones - start);
+                let workgroups = n.div_ceil(WORKGROUP_SIZE as usize) as u64;
+                let x = workgroups.min(max_x as u64);
+                let y = workgroups.div_ceil(x);
+                let lens = self.lens.map(|len| if len == 1 { 1 } else { n });
+                let storage = |label: &str, bytes: u64, extra: wgpu::BufferUsages| {
+                    device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some(label),
+                        size: bytes.max(4),
+                        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
+                        mapped_at_creation: false,
+                    })
+                };
+                let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("quadbatch uniforms"),
+                    size: std::mem::size_of::<StepUniforms>() as u64,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let constants = [
+                    storage(
+                        "quadbatch models",
+                        (lens[0] * std::mem::size_of::<crate::model::DroneModel>()) as u64,
+                        wgpu::BufferUsages::empty(),
+                    ),
+                    storage(
+                        "quadbatch gains",
+                        (lens[1] * std::mem::size_of::<crate::control::Gains>()) as u64,
+                        wgpu::BufferUsages::empty(),
+                    ),
+                    storage(
+                        "quadbatch references",
+                        (lens[2] * std::mem::size_of::<crate::control::Reference>()) as u64,
+                        wgpu::BufferUsages::empty(),
+                    ),
+                ];
+                let src = wgpu::BufferUsages::COPY_SRC;
+                let state = storage("quadbatch state", (STATE_COMPONENTS as usize * n * 4) as u64, src);
+                let metrics = storage("quadbatch metrics", (METRIC_COMPONENTS as usize * n * 4) as u64, src);
+                let status = storage("quadbatch status", (n * 4) as u64, src);
+                let buffers = [&uniform, &constants[0], &constants[1], &constants[2], &state, &metrics, &status];
+                let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+                    .iter()
+                    .enumerate()
+                    .map(|(b, buf)| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
+                    .collect();
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("quadbatch slab"),
+                    layout: &self.layout,
+                    entries: &entries,
+                });
+                slabs.push(Slab {
+                    start,
+                    drones: n,
+                    lens,
+                    uniform,
+                    constants,
+                    state,
+                    metrics,
+                    status,
+                    bind_group,
+                    staging: None,
+                    grid: (x as u32, y as u32),
+                });
+                start += n;
+            }
+            Ok(slabs)
+        })?;
+        self.slabs = slabs;
+        Ok(())
+    }
+
+    /// Uploads the per-drone constants, and the state, metrics and status unless the
+    /// device is ahead of the host (then the device keeps its own, newer state).
+    fn upload(&mut self, batch: &Batch) -> Result<()> {
+        let upload_state = !self.host_stale;
+        let context = self.context.clone();
+        let queue = context.queue();
+        context.scoped("uploading the batch", || {
+            for slab in &self.slabs {
+                write_constants(queue, &slab.constants[0], &batch.models, slab);
+                write_constants(queue, &slab.constants[1], &batch.gains, slab);
+                write_constants(queue, &slab.constants[2], &batch.refs, slab);
+                if upload_state {
+                    write_soa(queue, &slab.state, slab, &batch.state, &STATE_INDEX)?;
+                    write_soa(queue, &slab.metrics, slab, &batch.metrics, &METRIC_INDEX)?;
+                    queue.write_buffer(
+                        &slab.status,
+                        0,
+                        bytemuck::cast_slice(&batch.status[slab.start..slab.start + slab.drones]),
+                    );
+                }
+            }
+            queue.submit([]);
+            Ok(())
+        })?;
+        if upload_state {
+            self.host_step = batch.step;
+        }
+        self.uploaded_version = Some(batch.host_version);
+        Ok(())
+    }
+
+    /// Records and submits the dispatches for `steps` steps starting at `batch.step`.
+    fn dispatch(&mut self, batch: &Batch, steps: u32) -> Result<()> {
+        let config = &batch.config;
+        let widest = self.slabs.iter().map(|s| s.drones).max().unwrap_or(1) as u64;
+        let per_dispatch = (self.options.max_drone_steps_per_dispatch / widest).clamp(1, u32::MAX as u64) as u32;
+        let decimation = config.ctrl_decimation.max(1);
+        // The CPU backend's constants, so that both read the same bits.
+        let k = crate::step::StepConstants::<f32>::new(config);
+        let context = self.context.clone();
+        let (device, queue) = (context.device(), context.queue());
+        context.scoped("advancing the batch", || {
+            let mut done = 0u32;
+            while done < steps {
+                let first = batch.step + done as u64;
+                let time_step = first + 1;
+                // Keep `time_step_lo + s` (s < chunk) from wrapping inside one dispatch.
+                let room = (u32::MAX - time_step as u32) as u64 + 1;
+                let chunk = (steps - done).min(per_dispatch).min(room.min(u32::MAX as u64) as u32);
+                for slab in &self.slabs {
+                    let u = StepUniforms {
+                        drones: slab.drones as u32,
+                        model_len: slab.lens[0] as u32,
+                        gains_len: slab.lens[1] as u32,
+                        ref_len: slab.lens[2] as u32,
+                        steps: chunk,
+                        ctrl_phase: (first % decimation as u64) as u32,
+                        ctrl_decimation: decimation,
+                        time_step_lo: time_step as u32,
+                        time_step_hi: (time_step >> 32) as u32,
+                        pad: 0,
+                        dt: k.dt,
+                        dt_ctrl: k.dt_ctrl,
+                        settle_band: k.settle_band,
+                        ground_z: k.ground_z.max(f32::MIN),
+                        max_position_sq: k.max_position_sq,
+                        max_rate: k.max_rate,
+                    };
+                    queue.write_buffer(&slab.uniform, 0, bytemuck::bytes_of(&u));
+                }
+                let mut encoder =
+                    device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("quadbatch advance") });
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("quadbatch advance"),
+                        timestamp_writes: None,
+                    });
+                    pass.set_pipeline(&self.pipeline);
+                    for slab in &self.slabs {
+                        pass.set_bind_group(0, &slab.bind_group, &[]);
+                        pass.dispatch_workgroups(slab.grid.0, slab.grid.1, 1);
+                    }
+                }
+                queue.submit([encoder.finish()]);
+                done += chunk;
+            }
+            Ok(())
+        })
+    }
+
+    fn read_back_inner(&mut self, batch: &mut Batch) -> Result<()> {
+        if !self.host_stale {
+            return Ok(());
+        }
+        let context = self.context.clone();
+        let (device, queue) = (context.device(), context.queue());
+        context.scoped("reading the batch back", || {
+            for slab in &mut self.slabs {
+                if slab.staging.is_none() {
+                    slab.staging = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("quadbatch readback"),
+                        size: READBACK_BYTES_PER_DRONE * slab.drones as u64,
+                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    }));
+                }
+            }
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("quadbatch readback") });
+            for slab in &self.slabs {
+                if let Some(staging) = &slab.staging {
+                    let (s, m, st) = (slab.state_bytes(), slab.metrics_bytes(), slab.status_bytes());
+                    encoder.copy_buffer_to_buffer(&slab.state, 0, staging, 0, s);
+                    encoder.copy_buffer_to_buffer(&slab.metrics, 0, staging, s, m);
+                    encoder.copy_buffer_to_buffer(&slab.status, 0, staging, s + m, st);
+                }
+            }
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })?;
+
+        // Map every slab's staging buffer, then wait once.
+        let (tx, rx) = std::sync::mpsc::channel();
+        for (k, slab) in self.slabs.iter().enumerate() {
+            if let Some(staging) = &slab.staging {
+                let tx = tx.clone();
+                staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                    let _ = tx.send((k, r));
+                });
+            }
+        }
+        drop(tx);
+        let polled = device.poll(wgpu::PollType::wait_indefinitely());
+        let mut mapped = vec![false; self.slabs.len()];
+        let mut failure = polled.err().map(|e| format!("waiting for the device failed: {e}"));
+        for (k, r) in rx.try_iter() {
+            match r {
+                Ok(()) => mapped[k] = true,
+                Err(e) => failure = Some(format!("mapping the readback buffer failed: {e}")),
+            }
+        }
+        if failure.is_none() && mapped.iter().any(|m| !m) {
+            failure = Some("the readback buffer was never mapped".into());
+        }
+        if let Some(why) = failure {
+            self.unmap_all(&mapped);
+            let lost = context.lost_reason().map(|l| format!(" ({l})")).unwrap_or_default();
+            return Err(gpu_error(format!("reading the batch back: {why}{lost}")));
+        }
+
+        // Copy into the host only once every slab is mapped: the host state changes all at
+        // once or not at all.
+        let mut views = Vec::with_capacity(self.slabs.len());
+        for slab in &self.slabs {
+            let Some(staging) = &slab.staging else { continue };
+            match staging.slice(..).get_mapped_range() {
+                Ok(view) => views.push(view),
+                Err(e) => {
+                    drop(views);
+                    self.unmap_all(&mapped);
+                    return Err(gpu_error(format!("reading the batch back: {e}")));
+                }
+            }
+        }
+        for (slab, view) in self.slabs.iter().zip(&views) {
+            let bytes: &[u8] = view;
+            let (s, m) = (slab.state_bytes() as usize, slab.metrics_bytes() as usize);
+            read_soa(&bytes[..s], slab, &mut batch.state, &STATE_INDEX);
+            read_soa(&bytes[s..s + m], slab, &mut batch.metrics, &METRIC_INDEX);
+            read_u32s(&mut batch.status[slab.start..slab.start + slab.drones], &bytes[s + m..]);
+        }
+        drop(views);
+        self.unmap_all(&mapped);
+        self.host_stale = false;
+        self.host_step = batch.step;
+        Ok(())
+    }
+
+    fn unmap_all(&self, mapped: &[bool]) {
+        for (slab, &m) in self.slabs.iter().zip(mapped) {
+            if let (Some(staging), true) = (&slab.staging, m) {
+                staging.unmap();
+            }
+        }
+    }
+}
+
+/// Lengths of the models, gains and references arrays (1 or N each).
+fn constant_lens(batch: &Batch) -> [usize; 3] {
+    [batch.models.len(), batch.gains.len(), batch.refs.len()]
+}
+
+/// Writes a slab's share of a per-drone constant array: the one shared value, or the
+/// slab's values (`values[(start + i) % len]` for `i` in the slab).
+fn write_constants<T: bytemuck::Pod>(queue: &wgpu::Queue, buffer: &wgpu::Buffer, values: &[T], slab: &Slab) {
+    let (len, start, n) = (values.len(), slab.start, slab.drones);
+    if len == 1 {
+        queue.write_buffer(buffer, 0, bytemuck::cast_slice(values));
+    } else if start + n <= len {
+        queue.write_buffer(buffer, 0, bytemuck::cast_slice(&values[start..start + n]));
+    } else if len > 0 {
+        let wrapped: Vec<T> = (0..n).map(|i| values[(start + i) % len]).collect();
+        queue.write_buffer(buffer, 0, bytemuck::cast_slice(&wrapped));
+    }
+}
+
+/// Writes a slab's share of SoA host arrays into a device buffer laid out
+/// `[component * n + i]`.
+fn write_soa<S>(queue: &wgpu::Queue, buffer: &wgpu::Buffer, slab: &Slab, host: &S, index: &S::Index) -> Result<()>
+where
+    S: SoaComponents,
+{
+    let n = slab.drones;
+    let Some(size) = wgpu::BufferSize::new((S::COMPONENTS * n * 4) as u64) else { return Ok(()) };
+    let Some(mut view) = queue.write_buffer_with(buffer, 0, size) else {
+        return Err(gpu_error("the queue refused a buffer write"));
+    };
+    S::each(host, index, |c, values| {
+        view.slice(c * n * 4..(c + 1) * n * 4)
+            .copy_from_slice(bytemuck::cast_slice(&values[slab.start..slab.start + n]));
+    });
+    Ok(())
+}
+
+/// Reads a slab's share of SoA host arrays from `[component * n + i]` bytes.
+fn read_soa<S: SoaComponents>(bytes: &[u8], slab: &Slab, host: &mut S, index: &S::Index) {
+    let n = slab.drones;
+    S::each_mut(host, index, |c, values| {
+        read_f32s(&mut values[slab.start..slab.start + n], &bytes[c * n * 4..(c + 1) * n * 4])
+    });
+}
+
+/// Copies little-endian `f32`s into `dst`, without assuming `src` is 4-byte aligned.
+fn read_f32s(dst: &mut [f32], src: &[u8]) {
+    match bytemuck::try_cast_slice::<u8, f32>(&src[..dst.len() * 4]) {
+        Ok(s) => dst.copy_from_slice(s),
+        Err(_) => {
+            dst.iter_mut().zip(src.chunks_exact(4)).for_each(|(d, b)| *d = f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        }
+    }
+}
+
+/// Copies little-endian `u32`s into `dst`, without assuming `src` is 4-byte aligned.
+fn read_u32s(dst: &mut [u32], src: &[u8]) {
+    match bytemuck::try_cast_slice::<u8, u32>(&src[..dst.len() * 4]) {
+        Ok(s) => dst.copy_from_slice(s),
+        Err(_) => {
+            dst.iter_mut().zip(src.chunks_exact(4)).for_each(|(d, b)| *d = u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        }
+    }
+}
+
+/// The host SoA structs, component by component with their buffer index.
+trait SoaComponents {
+    /// The struct of component indices.
+    type Index;
+    /// Components per drone.
+    const COMPONENTS: usize;
+    /// Calls `f(index, values)` for every component.
+    fn each(&self, index: &Self::Index, f: impl FnMut(usize, &[f32]));
+    /// Calls `f(index, values)` for every component, mutably.
+    fn each_mut(&mut self, index: &Self::Index, f: impl FnMut(usize, &mut [f32]));
+}
+
+impl SoaComponents for QuadState {
+    type Index = QuadState<u32>;
+    const COMPONENTS: usize = STATE_COMPONENTS as usize;
+    fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
+        for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
+            f(c as usize, values);
+        }
+    }
+    fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
+        self.zip_with(index, |values, &c| f(c as usize, values));
+    }
+}
+
+impl SoaComponents for Metrics {
+    type Index = Metrics<u32>;
+    const COMPONENTS: usize = METRIC_COMPONENTS as usize;
+    fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
+        for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
+            f(c as usize, values);
+        }
+    }
+    fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
+        self.zip_with(index, |values, &c| f(c as usize, values));
+    }
+}

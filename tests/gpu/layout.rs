@@ -1,0 +1,270 @@
+//! CPU-only: every WGSL file parses and validates with naga, the program builds for every
+//! integrator and controller, and the host ↔ WGSL layouts and shared constants agree
+//! with the Rust definitions. No adapter needed.
+
+use quadbatch::batch::ControllerKind;
+use quadbatch::control::{Gains, Reference};
+use quadbatch::gpu::layout::{self, BindingKind, StepUniforms, BINDINGS};
+use quadbatch::gpu::shader::{requires, PROGRAM, SOURCES};
+use quadbatch::gpu::wgpu::naga;
+use quadbatch::model::{DroneModel, Integrator};
+use std::collections::BTreeSet;
+use std::mem::{offset_of, size_of};
+
+fn parse(what: &str, source: &str) -> naga::Module {
+    naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{what} does not parse:\n{}", e.emit_to_string(source)))
+}
+
+fn validate(what: &str, module: &naga::Module) -> naga::valid::ModuleInfo {
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+        .validate(module)
+        .unwrap_or_else(|e| panic!("{what} does not validate: {e:?}"))
+}
+
+fn shader_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
+}
+
+/// The file and, recursively, everything it requires, in `SOURCES` order.
+fn with_requirements(name: &str) -> String {
+    let mut needed = BTreeSet::new();
+    let mut todo = vec![name.to_string()];
+    while let Some(f) = todo.pop() {
+        if needed.insert(f.clone()) {
+            let (_, src) =
+                SOURCES.iter().find(|(n, _)| *n == f).unwrap_or_else(|| panic!("`{f}` is required but not in SOURCES"));
+            todo.extend(requires(src).into_iter().map(String::from));
+        }
+    }
+    SOURCES.iter().filter(|(n, _)| needed.contains(*n)).map(|(_, s)| *s).collect::<Vec<_>>().join("\n")
+}
+
+#[test]
+fn every_shader_file_parses_and_validates_with_its_requirements() {
+    let on_disk: BTreeSet<String> = std::fs::read_dir(shader_dir())
+        .expect("shaders/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".wgsl"))
+        .collect();
+    assert!(!on_disk.is_empty(), "no .wgsl files found in shaders/");
+    let compiled: BTreeSet<String> = SOURCES.iter().map(|(n, _)| n.to_string()).collect();
+    assert_eq!(on_disk, compiled, "every file in shaders/ must be part of the program (gpu::shader::SOURCES)");
+    for (name, source) in SOURCES {
+        let disk = std::fs::read_to_string(shader_dir().join(name)).expect("read");
+        assert_eq!(&disk, source, "{name}: stale copy compiled into the library");
+        assert!(source.starts_with("// requires:"), "{name}: first line must say `// requires: …`");
+        let unit = with_requirements(name);
+        let module = parse(name, &unit);
+        validate(name, &module);
+    }
+}
+
+/// The program specialized for every integrator and controller validates and translates
+/// to SPIR-V (what the Vulkan backend does with it).
+#[test]
+fn program_builds_for_every_integrator_and_controller() {
+    let module = parse("the program", PROGRAM);
+    let info = validate("the program", &module);
+    let overrides: BTreeSet<&str> = module.overrides.iter().filter_map(|(_, o)| o.name.as_deref()).collect();
+    assert_eq!(overrides, BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]));
+    for integrator in Integrator::ALL {
+        for (_, controller) in layout::CONTROLLER_CONSTANTS {
+            let mut constants = naga::back::PipelineConstants::default();
+            constants.insert(layout::INTEGRATOR_OVERRIDE.to_string(), layout::integrator_code(integrator) as f64);
+            constants.insert(
+                layout::CONTROLLER_OVERRIDE.to_string(),
+                layout::controller_code(controller).expect("code") as f64,
+            );
+            let entry = Some((naga::ShaderStage::Compute, layout::ENTRY_POINT));
+            let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, entry, &constants)
+                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: {e:?}"));
+            let pipeline = naga::back::spv::PipelineOptions {
+                shader_stage: naga::ShaderStage::Compute,
+                entry_point: layout::ENTRY_POINT.into(),
+            };
+            let spv = naga::back::spv::write_vec(&m, &i, &naga::back::spv::Options::default(), Some(&pipeline))
+                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: SPIR-V: {e:?}"));
+            assert!(spv.len() > 1000, "{integrator:?}/{controller:?}: suspiciously small SPIR-V");
+        }
+    }
+}
+
+fn constant(module: &naga::Module, name: &str) -> naga::Literal {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("WGSL has no constant `{name}`"));
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(l) => l,
+        ref other => panic!("`{name}` is not a literal: {other:?}"),
+    }
+}
+
+fn constant_u32(module: &naga::Module, name: &str) -> u32 {
+    match constant(module, name) {
+        naga::Literal::U32(v) => v,
+        other => panic!("`{name}` is not a u32: {other:?}"),
+    }
+}
+
+#[test]
+fn shared_constants_match_rust() {
+    let module = parse("the program", PROGRAM);
+    assert_eq!(constant_u32(&module, "WORKGROUP_SIZE"), layout::WORKGROUP_SIZE);
+    let ep = module.entry_points.iter().find(|e| e.name == layout::ENTRY_POINT).expect("entry point");
+    assert_eq!(ep.stage, naga::ShaderStage::Compute);
+    assert_eq!(ep.workgroup_size, [layout::WORKGROUP_SIZE, 1, 1]);
+    assert_eq!(constant_u32(&module, "STATE_COMPONENTS"), layout::STATE_COMPONENTS);
+    assert_eq!(constant_u32(&module, "METRIC_COMPONENTS"), layout::METRIC_COMPONENTS);
+    assert_eq!(constant_u32(&module, "DRONE_MODEL_FLOATS") as usize, layout::DRONE_MODEL_FLOATS);
+    for (name, status) in layout::STATUS_CODES {
+        assert_eq!(constant_u32(&module, name), status as u32, "{name}");
+    }
+    for (name, integrator) in layout::INTEGRATOR_CONSTANTS {
+        assert_eq!(constant_u32(&module, name), layout::integrator_code(integrator), "{name}");
+    }
+    for (name, controller) in layout::CONTROLLER_CONSTANTS {
+        assert_eq!(Some(constant_u32(&module, name)), layout::controller_code(controller), "{name}");
+    }
+    assert_eq!(layout::controller_code(ControllerKind::Cascaded), Some(0));
+    for (name, index) in layout::STATE_FIELD_CONSTANTS {
+        assert_eq!(constant_u32(&module, name), index, "{name}");
+    }
+    for (name, index) in layout::METRIC_CONSTANTS {
+        assert_eq!(constant_u32(&module, name), index, "{name}");
+    }
+    // The state index map follows the field order of QuadState, component by component.
+    let mut order = Vec::new();
+    layout::STATE_INDEX.map(|&c| order.push(c));
+    assert_eq!(order, (0..layout::STATE_COMPONENTS).collect::<Vec<_>>());
+    let mut order = Vec::new();
+    layout::METRIC_INDEX.map(|&c| order.push(c));
+    assert_eq!(order, (0..layout::METRIC_COMPONENTS).collect::<Vec<_>>());
+    match constant(&module, "GRAVITY") {
+        naga::Literal::F32(g) => assert_eq!(g, quadbatch::model::GRAVITY as f32),
+        other => panic!("GRAVITY: {other:?}"),
+    }
+}
+
+/// `(member, offset, size)` of a Rust struct.
+macro_rules! rust_layout {
+    ($t:ty { $($f:ident : $ft:ty),* $(,)? }) => {
+        (size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f), size_of::<$ft>())),*])
+    };
+}
+
+fn assert_struct_matches(module: &naga::Module, name: &str, (size, fields): (usize, Vec<(&str, usize, usize)>)) {
+    let ty = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("WGSL has no struct `{name}`"));
+    let naga::TypeInner::Struct { members, span } = &ty.1.inner else { panic!("`{name}` is not a struct") };
+    assert_eq!(*span as usize, size, "{name}: WGSL size {span}, Rust size {size}");
+    let wgsl: Vec<(String, usize, usize)> = members
+        .iter()
+        .map(|m| {
+            (
+                m.name.clone().unwrap_or_default(),
+                m.offset as usize,
+                module.types[m.ty].inner.size(module.to_ctx()) as usize,
+            )
+        })
+        .collect();
+    let rust: Vec<(String, usize, usize)> = fields.into_iter().map(|(n, o, s)| (n.to_string(), o, s)).collect();
+    assert_eq!(wgsl, rust, "{name}: members (name, offset, size) differ between WGSL and Rust");
+}
+
+#[test]
+fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
+    let module = parse("the program", PROGRAM);
+    assert_struct_matches(
+        &module,
+        "DroneModel",
+        rust_layout!(DroneModel<f32> {
+            mass: f32, inv_mass: f32, inertia: [f32; 3], inv_inertia: [f32; 3], drag: [f32; 3],
+            mix: [f32; 16], mix_inv: [f32; 16], k_f: f32, inv_k_f: f32, thrust_min: f32, thrust_max: f32,
+            lag_up: f32, lag_down: f32, ext_force: [f32; 3], ext_torque: [f32; 3],
+        }),
+    );
+    assert_struct_matches(
+        &module,
+        "Gains",
+        rust_layout!(Gains<f32> { kp_pos: [f32; 3], kd_pos: [f32; 3], ki_pos: [f32; 3], i_limit: [f32; 3], kp_att: [f32; 3], kd_att: [f32; 3] }),
+    );
+    assert_struct_matches(
+        &module,
+        "Reference",
+        rust_layout!(Reference<f32> { pos: [f32; 3], vel: [f32; 3], acc: [f32; 3], yaw_cos_half: f32, yaw_sin_half: f32 }),
+    );
+    assert_struct_matches(
+        &module,
+        "StepUniforms",
+        rust_layout!(StepUniforms {
+            drones: u32,
+            model_len: u32,
+            gains_len: u32,
+            ref_len: u32,
+            steps: u32,
+            ctrl_phase: u32,
+            ctrl_decimation: u32,
+            time_step_lo: u32,
+            time_step_hi: u32,
+            pad: u32,
+            dt: f32,
+            dt_ctrl: f32,
+            settle_band: f32,
+            ground_z: f32,
+            max_position_sq: f32,
+            max_rate: f32,
+        }),
+    );
+}
+
+/// The bindings the shader declares are the ones the host binds (`layout::BINDINGS`),
+/// with the element types the host writes, and `shaders/README.md` lists each of them.
+#[test]
+fn bindings_match_the_host_and_the_readme() {
+    let module = parse("the program", PROGRAM);
+    let readme = std::fs::read_to_string(shader_dir().join("README.md")).expect("shaders/README.md");
+    let element = |name: &str| -> (String, u32) {
+        let (_, g) = module.global_variables.iter().find(|(_, g)| g.name.as_deref() == Some(name)).expect("global");
+        match &module.types[g.ty].inner {
+            naga::TypeInner::Array { base, size: naga::ArraySize::Dynamic, stride } => (
+                module.types[*base].name.clone().unwrap_or_else(|| format!("{:?}", module.types[*base].inner)),
+                *stride,
+            ),
+            _ => (module.types[g.ty].name.clone().unwrap_or_default(), 0),
+        }
+    };
+    for (binding, name, kind) in BINDINGS {
+        let (_, g) = module
+            .global_variables
+            .iter()
+            .find(|(_, g)| g.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("WGSL has no binding `{name}`"));
+        assert_eq!(g.binding, Some(naga::ResourceBinding { group: 0, binding }), "{name}");
+        let want = match kind {
+            BindingKind::Uniform => naga::AddressSpace::Uniform,
+            BindingKind::StorageRead => naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD },
+            BindingKind::StorageReadWrite => {
+                naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD | naga::StorageAccess::STORE }
+            }
+        };
+        assert_eq!(g.space, want, "{name}");
+        let row = format!("| 0 | {binding} | `{name}` |");
+        assert!(readme.contains(&row), "shaders/README.md has no row starting `{row}`");
+    }
+    let bound = module.global_variables.iter().filter(|(_, g)| g.binding.is_some()).count();
+    assert_eq!(bound, BINDINGS.len(), "the shader binds more than the host");
+    // Element strides equal the Rust sizes the host copies.
+    assert_eq!(element("model_buf"), ("DroneModel".into(), size_of::<DroneModel<f32>>() as u32));
+    assert_eq!(element("gains_buf"), ("Gains".into(), size_of::<Gains<f32>>() as u32));
+    assert_eq!(element("ref_buf"), ("Reference".into(), size_of::<Reference<f32>>() as u32));
+    assert_eq!(element("state_buf").1, 4);
+    assert_eq!(element("metrics_buf").1, 4);
+    assert_eq!(element("status_buf").1, 4);
+}
