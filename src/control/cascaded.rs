@@ -53,21 +53,21 @@ impl Gains<f32> {
         Ok(())
     }
 
-    /// Gathers the gains of drones `start .. start + 16` (read as `gains[i % len]`).
+    /// Gathers the gains of the drones `idx` names (one per lane).
     #[inline(always)]
-    pub fn gather(gains: &[Gains<f32>], start: usize) -> Gains<crate::math::Lanes> {
-        use crate::math::Lanes;
-        let len = gains.len();
-        let g = |f: &dyn Fn(&Gains<f32>) -> [f32; 3]| -> [Lanes; 3] {
-            std::array::from_fn(|k| Lanes::from_fn(|l| f(&gains[(start + l) % len])[k]))
-        };
+    pub fn gather(gains: &[Gains<f32>], idx: &crate::math::LaneIndex) -> Gains<crate::math::Lanes> {
+        macro_rules! g {
+            ($f:ident) => {
+                std::array::from_fn(|k| idx.gather(gains, |x| x.$f[k]))
+            };
+        }
         Gains {
-            kp_pos: g(&|x| x.kp_pos),
-            kd_pos: g(&|x| x.kd_pos),
-            ki_pos: g(&|x| x.ki_pos),
-            i_limit: g(&|x| x.i_limit),
-            kp_att: g(&|x| x.kp_att),
-            kd_att: g(&|x| x.kd_att),
+            kp_pos: g!(kp_pos),
+            kd_pos: g!(kd_pos),
+            ki_pos: g!(ki_pos),
+            i_limit: g!(i_limit),
+            kp_att: g!(kp_att),
+            kd_att: g!(kd_att),
         }
     }
 }
@@ -133,18 +133,15 @@ pub struct Reference<R = f32> {
 }
 
 impl Reference<f32> {
-    /// Gathers the references of drones `start .. start + 16` (read as `refs[i % len]`).
+    /// Gathers the references of the drones `idx` names (one per lane).
     #[inline(always)]
-    pub fn gather(refs: &[Reference<f32>], start: usize) -> Reference<crate::math::Lanes> {
-        use crate::math::Lanes;
-        let len = refs.len();
-        let at = |l: usize| &refs[(start + l) % len];
+    pub fn gather(refs: &[Reference<f32>], idx: &crate::math::LaneIndex) -> Reference<crate::math::Lanes> {
         Reference {
-            pos: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).pos[k])),
-            vel: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).vel[k])),
-            acc: std::array::from_fn(|k| Lanes::from_fn(|l| at(l).acc[k])),
-            yaw_cos_half: Lanes::from_fn(|l| at(l).yaw_cos_half),
-            yaw_sin_half: Lanes::from_fn(|l| at(l).yaw_sin_half),
+            pos: std::array::from_fn(|k| idx.gather(refs, |r| r.pos[k])),
+            vel: std::array::from_fn(|k| idx.gather(refs, |r| r.vel[k])),
+            acc: std::array::from_fn(|k| idx.gather(refs, |r| r.acc[k])),
+            yaw_cos_half: idx.gather(refs, |r| r.yaw_cos_half),
+            yaw_sin_half: idx.gather(refs, |r| r.yaw_sin_half),
         }
     }
 }

@@ -317,13 +317,10 @@ impl LqrGain<f32> {
         Ok(())
     }
 
-    /// Gathers the gains of drones `start .. start + 16` (read as `gains[i % len]`).
+    /// Gathers the gains of the drones `idx` names (one per lane).
     #[inline(always)]
-    pub fn gather(gains: &[LqrGain<f32>], start: usize) -> LqrGain<Lanes> {
-        let len = gains.len();
-        LqrGain {
-            k: std::array::from_fn(|i| std::array::from_fn(|j| Lanes::from_fn(|l| gains[(start + l) % len].k[i][j]))),
-        }
+    pub fn gather(gains: &[LqrGain<f32>], idx: &crate::math::LaneIndex) -> LqrGain<Lanes> {
+        LqrGain { k: std::array::from_fn(|i| std::array::from_fn(|j| idx.gather(gains, |g| g.k[i][j]))) }
     }
 }
 

@@ -9,7 +9,7 @@ use crate::batch::ControllerKind;
 use crate::batch::{Metrics, QuadState};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
-use crate::math::{Lanes, Real, LANES};
+use crate::math::{LaneIndex, Lanes, Real, LANES};
 use crate::model::DroneModel;
 use crate::sim::Batch;
 use crate::step::{step_drone, Controller, StepConstants};
@@ -188,21 +188,21 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         let mut metrics = chunk.metrics.map(|s| Lanes::load(&s[off..]));
         let codes = &chunk.status[off..];
         let mut status = Lanes::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
-        let model = DroneModel::gather(sh.models, start);
+        let model = DroneModel::gather(sh.models, &LaneIndex::new(start, sh.models.len()));
         // Only the running controller's gains are gathered.
         let (gains, lqr);
         let controller = match sh.config.controller {
             ControllerKind::Cascaded => {
-                gains = Gains::gather(sh.gains, start);
+                gains = Gains::gather(sh.gains, &LaneIndex::new(start, sh.gains.len()));
                 Controller::Cascaded(&gains)
             }
             ControllerKind::Lqr => {
-                lqr = LqrGain::gather(sh.lqr, start);
+                lqr = LqrGain::gather(sh.lqr, &LaneIndex::new(start, sh.lqr.len()));
                 Controller::Lqr(&lqr)
             }
             ControllerKind::Direct => Controller::Direct,
         };
-        let reference = Reference::gather(sh.refs, start);
+        let reference = Reference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::splat((step + 1) as f64 * sh.dt);

@@ -17,6 +17,37 @@ pub const LANES: usize = 16;
 #[repr(C, align(64))]
 pub struct Lanes(pub [f32; LANES]);
 
+/// Which element of a per-drone slice each lane reads: `start + lane` for a slice of one
+/// value per drone (clamped to the last drone in a short tail group), `0` for a shared
+/// value. Computed once per group, so gathers need no division.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LaneIndex {
+    /// The element each lane reads.
+    pub index: [usize; LANES],
+    /// True when the slice holds one shared value (every lane reads element 0).
+    pub shared: bool,
+}
+
+impl LaneIndex {
+    /// Indices of drones `start .. start + LANES` into a slice of length `len` (1 or N).
+    #[inline(always)]
+    pub fn new(start: usize, len: usize) -> Self {
+        let last = len.saturating_sub(1);
+        LaneIndex { index: std::array::from_fn(|l| if len <= 1 { 0 } else { (start + l).min(last) }), shared: len <= 1 }
+    }
+
+    /// Builds lanes from `read(element)` for each lane's element (a broadcast when the
+    /// value is shared).
+    #[inline(always)]
+    pub fn gather<T>(&self, src: &[T], read: impl Fn(&T) -> f32) -> Lanes {
+        if self.shared {
+            Lanes([read(&src[0]); LANES])
+        } else {
+            Lanes(self.index.map(|i| read(&src[i])))
+        }
+    }
+}
+
 /// Sixteen booleans, the result of comparing two [`Lanes`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Mask16(pub [bool; LANES]);

@@ -13,7 +13,7 @@ mod lanes;
 mod quat;
 mod vec3;
 
-pub use lanes::{Lanes, Mask16, LANES};
+pub use lanes::{LaneIndex, Lanes, Mask16, LANES};
 pub use quat::Quat;
 pub use vec3::Vec3;
 

@@ -3,7 +3,7 @@
 
 use super::{lag_factor, Disturbance, QuadParams};
 use crate::error::Result;
-use crate::math::{Lanes, Real};
+use crate::math::{LaneIndex, Lanes, Real};
 
 /// Per-drone constants of the step, derived from the physical parameters.
 ///
@@ -77,29 +77,28 @@ impl DroneModel<f32> {
 }
 
 impl DroneModel<Lanes> {
-    /// Gathers the models of drones `start .. start + LANES` from a per-drone slice
-    /// (read as `models[i % len]`, so a slice of one value is broadcast).
+    /// Gathers the models of the drones `idx` names (one per lane).
     #[inline(always)]
-    pub fn gather(models: &[DroneModel<f32>], start: usize) -> Self {
-        let len = models.len();
-        let at = |l: usize| &models[(start + l) % len];
-        let s = |f: &dyn Fn(&DroneModel<f32>) -> f32| Lanes::from_fn(|l| f(at(l)));
+    pub fn gather(models: &[DroneModel<f32>], idx: &LaneIndex) -> Self {
+        macro_rules! g {
+            ($($f:tt)+) => { idx.gather(models, |m| m.$($f)+) };
+        }
         DroneModel {
-            mass: s(&|m| m.mass),
-            inv_mass: s(&|m| m.inv_mass),
-            inertia: std::array::from_fn(|k| s(&|m| m.inertia[k])),
-            inv_inertia: std::array::from_fn(|k| s(&|m| m.inv_inertia[k])),
-            drag: std::array::from_fn(|k| s(&|m| m.drag[k])),
-            mix: std::array::from_fn(|k| s(&|m| m.mix[k])),
-            mix_inv: std::array::from_fn(|k| s(&|m| m.mix_inv[k])),
-            k_f: s(&|m| m.k_f),
-            inv_k_f: s(&|m| m.inv_k_f),
-            thrust_min: s(&|m| m.thrust_min),
-            thrust_max: s(&|m| m.thrust_max),
-            lag_up: s(&|m| m.lag_up),
-            lag_down: s(&|m| m.lag_down),
-            ext_force: std::array::from_fn(|k| s(&|m| m.ext_force[k])),
-            ext_torque: std::array::from_fn(|k| s(&|m| m.ext_torque[k])),
+            mass: g!(mass),
+            inv_mass: g!(inv_mass),
+            inertia: std::array::from_fn(|k| g!(inertia[k])),
+            inv_inertia: std::array::from_fn(|k| g!(inv_inertia[k])),
+            drag: std::array::from_fn(|k| g!(drag[k])),
+            mix: std::array::from_fn(|k| g!(mix[k])),
+            mix_inv: std::array::from_fn(|k| g!(mix_inv[k])),
+            k_f: g!(k_f),
+            inv_k_f: g!(inv_k_f),
+            thrust_min: g!(thrust_min),
+            thrust_max: g!(thrust_max),
+            lag_up: g!(lag_up),
+            lag_down: g!(lag_down),
+            ext_force: std::array::from_fn(|k| g!(ext_force[k])),
+            ext_torque: std::array::from_fn(|k| g!(ext_torque[k])),
         }
     }
 }
