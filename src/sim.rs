@@ -175,7 +175,7 @@ impl SimBuilder {
     }
 
     /// LQR gains (shared or per drone), used with
-    /// [`ControllerKind::Lqr`](crate::ControllerKind::Lqr). Without them, each parameter set
+    /// [`ControllerKind::Lqr`]. Without them, each parameter set
     /// gets [`LqrGain::default_for`].
     pub fn lqr_gains(mut self, gains: impl Into<PerDrone<LqrGain>>) -> Self {
         self.lqr = Some(gains.into());
@@ -294,6 +294,7 @@ impl SimBuilder {
         Ok(Sim { batch, engine, note })
     }
 
+    #[cfg_attr(not(feature = "gpu"), allow(unused_variables))]
     fn make_engine(&self, batch: &Batch) -> Result<(Engine, String)> {
         let cpu_note =
             || format!("cpu backend ({} lanes, {} threads)", self.cpu.simd().name(), rayon::current_num_threads());

@@ -8,7 +8,7 @@ mod params;
 pub mod presets;
 mod rotor;
 
-pub use derived::DroneModel;
+pub use derived::{DroneModel, DRONE_MODEL_FLOATS};
 pub use dynamics::{derivative, integrate, BodyDerivative, Integrator, RigidBody, Wrench, GRAVITY};
 pub use mixer::{Mixer, RotorLayout, Spin};
 pub use params::{Disturbance, QuadParams, Rotor};
