@@ -1,4 +1,4 @@
-// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl step.wgsl
+// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl lqr.wgsl step.wgsl
 //
 // The compute entry point: one invocation per drone; the drone's state is loaded into
 // registers, advanced `params.steps` steps in a loop, and written back once. Bindings:
@@ -65,8 +65,8 @@ struct StepUniforms {
     time_step_lo: u32,
     /// High 32 bits of `first_step + 1`.
     time_step_hi: u32,
-    /// Unused; keeps the struct 64 bytes.
-    pad: u32,
+    /// Length of `lqr_buf` (1 or `drones`; 1, a zeroed dummy, unless the controller is LQR).
+    lqr_len: u32,
     /// Physics time step (s).
     dt: f32,
     /// Control period (s).
@@ -95,6 +95,9 @@ struct StepUniforms {
 @group(0) @binding(5) var<storage, read_write> metrics_buf: array<f32>;
 /// Status codes `STATUS_*`, one per drone (Rust: `Batch` status).
 @group(0) @binding(6) var<storage, read_write> status_buf: array<u32>;
+/// LQR gains, 1 or one per drone (Rust: `Batch::lqr_gains`); a 1-element dummy unless
+/// the controller is LQR.
+@group(0) @binding(7) var<storage, read> lqr_buf: array<LqrGain>;
 
 /// Component `c` of drone `i`'s state, `n` drones in the slab.
 fn load_state_component(c: u32, i: u32, n: u32) -> f32 {
@@ -188,6 +191,10 @@ fn advance_batch(
     var metrics = load_metrics(i, n);
     let model = model_buf[i % params.model_len];
     let gains = gains_buf[i % params.gains_len];
+    var lqr: LqrGain; // zero; only the LQR pipeline reads it
+    if CONTROLLER == CONTROLLER_LQR {
+        lqr = lqr_buf[i % params.lqr_len];
+    }
     let reference = ref_buf[i % params.ref_len];
     let k = StepConstants(params.dt, params.dt_ctrl, params.settle_band, params.ground_z, params.max_position_sq, params.max_rate);
     let steps = params.steps;
@@ -201,9 +208,9 @@ fn advance_batch(
         if status != STATUS_RUNNING {
             break; // frozen for good: the remaining steps would change nothing
         }
-        let run_controller = (CONTROLLER == CONTROLLER_CASCADED) & ((phase + s) % decimation == 0u);
+        let run_controller = (phase + s) % decimation == 0u;
         let time_after = (time_hi + f32(time_step_lo + s)) * k.dt;
-        step_drone(&state, &metrics, &status, model, gains, reference, k, run_controller, time_after);
+        step_drone(&state, &metrics, &status, model, gains, lqr, reference, k, run_controller, time_after);
     }
     store_state(i, n, state);
     store_metrics(i, n, metrics);

@@ -1,4 +1,4 @@
-// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl
+// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl lqr.wgsl
 //
 // Twin of `src/step.rs`: one physics step of one drone, in the order DESIGN.md fixes for
 // both backends: reference → controller (every `ctrl_decimation` steps) → allocation →
@@ -22,6 +22,8 @@ override INTEGRATOR: u32 = INTEGRATOR_RK4;
 const CONTROLLER_CASCADED: u32 = 0u;
 /// `ControllerKind::Direct`: no controller; rotors hold the commands the host set.
 const CONTROLLER_DIRECT: u32 = 1u;
+/// `ControllerKind::Lqr`: the LQR controller about hover of `lqr.wgsl`.
+const CONTROLLER_LQR: u32 = 2u;
 
 /// The controller of this pipeline, one of the `CONTROLLER_*` codes (a pipeline-
 /// overridable constant, like `INTEGRATOR`).
@@ -96,13 +98,17 @@ fn quad_state_set_body(s: ptr<function, QuadState>, b: RigidBody) {
 ///
 /// `status` holds the status code (`STATUS_*`). A drone that is not running is left
 /// untouched. `run_controller` is true on control steps; `time_after` is the simulated
-/// time at the end of this step (s).
+/// time at the end of this step (s). The Rust twin's `controller` argument (the kind
+/// with the gains it reads) is the pipeline constant `CONTROLLER` here, with the gains of
+/// both kinds passed in: `gains` (cascaded) and `lqr` (LQR); each pipeline reads only its
+/// own controller's, and `CONTROLLER_DIRECT` runs none.
 fn step_drone(
     state: ptr<function, QuadState>,
     metrics: ptr<function, Metrics>,
     status: ptr<function, u32>,
     model: DroneModel,
     gains: Gains,
+    lqr: LqrGain,
     reference: Reference,
     k: StepConstants,
     run_controller: bool,
@@ -115,8 +121,13 @@ fn step_drone(
     var command_finite = true;
 
     // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
-    if run_controller {
-        let out = cascaded_control(body, reference, gains, model, (*state).pos_int, k.dt_ctrl);
+    if run_controller && CONTROLLER != CONTROLLER_DIRECT {
+        var out: ControlOutput;
+        if CONTROLLER == CONTROLLER_LQR {
+            out = lqr_control(body, reference, lqr, model);
+        } else {
+            out = cascaded_control(body, reference, gains, model, (*state).pos_int, k.dt_ctrl);
+        }
         next.rotor_cmd = vec4<f32>(
             speed_from_thrust(model.inv_k_f, out.thrusts.x),
             speed_from_thrust(model.inv_k_f, out.thrusts.y),

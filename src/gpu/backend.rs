@@ -4,13 +4,27 @@
 use super::context::{GpuContext, PipelineKey};
 use super::layout::{StepUniforms, METRIC_COMPONENTS, METRIC_INDEX, STATE_COMPONENTS, STATE_INDEX, WORKGROUP_SIZE};
 use super::{gpu_error, GpuOptions};
-use crate::batch::{Metrics, QuadState};
+use crate::batch::{ControllerKind, Metrics, QuadState};
+use crate::control::lqr::LqrGain;
+use crate::control::{Gains, Reference};
 use crate::error::Result;
+use crate::model::DroneModel;
 use crate::sim::Batch;
 use std::sync::Arc;
 
 /// Bytes per drone that a readback copies: state, metrics and status.
 const READBACK_BYTES_PER_DRONE: u64 = 4 * (STATE_COMPONENTS + METRIC_COMPONENTS + 1) as u64;
+
+/// Number of per-drone constant arrays: models, gains, references, LQR gains.
+const CONSTANTS: usize = 4;
+
+/// Bytes of one element of each per-drone constant array, in [`constant_lens`] order.
+const CONSTANT_BYTES: [usize; CONSTANTS] = [
+    std::mem::size_of::<DroneModel>(),
+    std::mem::size_of::<Gains>(),
+    std::mem::size_of::<Reference>(),
+    std::mem::size_of::<LqrGain>(),
+];
 
 /// Device-resident copy of a batch and the pipeline that advances it.
 ///
@@ -26,8 +40,9 @@ pub struct GpuBackend {
     layout: wgpu::BindGroupLayout,
     options: GpuOptions,
     drones: usize,
-    /// Lengths of the per-drone constant arrays the slabs were built for.
-    lens: [usize; 3],
+    /// Lengths of the per-drone constant arrays the slabs were built for (models, gains,
+    /// references, LQR gains; see [`constant_lens`]).
+    lens: [usize; CONSTANTS],
     slabs: Vec<Slab>,
     /// `host_version` of the batch at the last upload; `None` forces a full upload.
     uploaded_version: Option<u64>,
@@ -52,9 +67,11 @@ impl std::fmt::Debug for GpuBackend {
 struct Slab {
     start: usize,
     drones: usize,
-    lens: [usize; 3],
+    /// Lengths of this slab's constant buffers (1 or `drones` each).
+    lens: [usize; CONSTANTS],
     uniform: wgpu::Buffer,
-    constants: [wgpu::Buffer; 3],
+    /// Models, gains, references and LQR gains (a 1-element dummy unless LQR).
+    constants: [wgpu::Buffer; CONSTANTS],
     state: wgpu::Buffer,
     metrics: wgpu::Buffer,
     status: wgpu::Buffer,
@@ -81,6 +98,7 @@ impl GpuBackend {
     /// Creates buffers and pipelines for `batch` on `context` and uploads the batch, with
     /// the context's [`GpuOptions`].
     pub fn new(context: Arc<GpuContext>, batch: &Batch) -> Result<Self> {
+        check_batch(batch)?;
         let options = context.options();
         let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
         let pipeline = context.pipeline(key)?;
@@ -147,6 +165,7 @@ impl GpuBackend {
         if batch.drones != self.drones {
             return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
         }
+        check_batch(batch)?;
         let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
         if key != self.key {
             self.pipeline = self.context.pipeline(key)?;
@@ -197,16 +216,16 @@ impl GpuBackend {
             .max_binding_bytes
             .map_or(limits.max_storage_buffer_binding_size, |b| b.min(limits.max_storage_buffer_binding_size));
         let buffer_limit = limits.max_buffer_size;
-        let per_drone = |len: usize, bytes: usize| if len == 1 { 0 } else { bytes as u64 };
-        let widest = [
-            STATE_COMPONENTS as u64 * 4,
-            per_drone(self.lens[0], std::mem::size_of::<crate::model::DroneModel>()),
-            per_drone(self.lens[1], std::mem::size_of::<crate::control::Gains>()),
-            per_drone(self.lens[2], std::mem::size_of::<crate::control::Reference>()),
-        ]
-        .into_iter()
-        .max()
-        .unwrap_or(1);
+        // A shared (or dummy) constant takes one element whatever the slab's size.
+        let per_drone = |len: usize, bytes: usize| if len <= 1 { 0 } else { bytes as u64 };
+        let widest = self
+            .lens
+            .iter()
+            .zip(CONSTANT_BYTES)
+            .map(|(&len, bytes)| per_drone(len, bytes))
+            .chain([STATE_COMPONENTS as u64 * 4])
+            .max()
+            .unwrap_or(1);
         let fit = (binding_limit.min(buffer_limit) / widest).min(buffer_limit / READBACK_BYTES_PER_DRONE);
         if fit == 0 {
             return Err(gpu_error(format!(
@@ -229,7 +248,7 @@ impl GpuBackend {
                 let workgroups = n.div_ceil(WORKGROUP_SIZE as usize) as u64;
                 let x = workgroups.min(max_x as u64);
                 let y = workgroups.div_ceil(x);
-                let lens = self.lens.map(|len| if len == 1 { 1 } else { n });
+                let lens = self.lens.map(|len| if len <= 1 { 1 } else { n });
                 let storage = |label: &str, bytes: u64, extra: wgpu::BufferUsages| {
                     device.create_buffer(&wgpu::BufferDescriptor {
                         label: Some(label),
@@ -244,28 +263,17 @@ impl GpuBackend {
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                let constants = [
-                    storage(
-                        "quadbatch models",
-                        (lens[0] * std::mem::size_of::<crate::model::DroneModel>()) as u64,
-                        wgpu::BufferUsages::empty(),
-                    ),
-                    storage(
-                        "quadbatch gains",
-                        (lens[1] * std::mem::size_of::<crate::control::Gains>()) as u64,
-                        wgpu::BufferUsages::empty(),
-                    ),
-                    storage(
-                        "quadbatch references",
-                        (lens[2] * std::mem::size_of::<crate::control::Reference>()) as u64,
-                        wgpu::BufferUsages::empty(),
-                    ),
-                ];
+                let labels = ["quadbatch models", "quadbatch gains", "quadbatch references", "quadbatch lqr gains"];
+                let constants: [wgpu::Buffer; CONSTANTS] = std::array::from_fn(|c| {
+                    storage(labels[c], (lens[c] * CONSTANT_BYTES[c]) as u64, wgpu::BufferUsages::empty())
+                });
                 let src = wgpu::BufferUsages::COPY_SRC;
                 let state = storage("quadbatch state", (STATE_COMPONENTS as usize * n * 4) as u64, src);
                 let metrics = storage("quadbatch metrics", (METRIC_COMPONENTS as usize * n * 4) as u64, src);
                 let status = storage("quadbatch status", (n * 4) as u64, src);
-                let buffers = [&uniform, &constants[0], &constants[1], &constants[2], &state, &metrics, &status];
+                // In binding order (`layout::BINDINGS`).
+                let buffers: [&wgpu::Buffer; super::layout::BINDINGS.len()] =
+                    [&uniform, &constants[0], &constants[1], &constants[2], &state, &metrics, &status, &constants[3]];
                 let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
                     .iter()
                     .enumerate()
@@ -308,6 +316,8 @@ impl GpuBackend {
                 write_constants(queue, &slab.constants[0], &batch.models, slab);
                 write_constants(queue, &slab.constants[1], &batch.gains, slab);
                 write_constants(queue, &slab.constants[2], &batch.refs, slab);
+                // Empty unless the controller is LQR: the dummy stays zero.
+                write_constants(queue, &slab.constants[3], &batch.lqr, slab);
                 if upload_state {
                     write_soa(queue, &slab.state, slab, &batch.state, &STATE_INDEX)?;
                     write_soa(queue, &slab.metrics, slab, &batch.metrics, &METRIC_INDEX)?;
@@ -357,7 +367,7 @@ impl GpuBackend {
                         ctrl_decimation: decimation,
                         time_step_lo: time_step as u32,
                         time_step_hi: (time_step >> 32) as u32,
-                        pad: 0,
+                        lqr_len: slab.lens[3] as u32,
                         dt: k.dt,
                         dt_ctrl: k.dt_ctrl,
                         settle_band: k.settle_band,
@@ -484,9 +494,19 @@ impl GpuBackend {
     }
 }
 
-/// Lengths of the models, gains and references arrays (1 or N each).
-fn constant_lens(batch: &Batch) -> [usize; 3] {
-    [batch.models.len(), batch.gains.len(), batch.refs.len()]
+/// Lengths of the models, gains, references and LQR gains arrays (1 or N each; the LQR
+/// gains are empty unless the controller is LQR).
+fn constant_lens(batch: &Batch) -> [usize; CONSTANTS] {
+    [batch.models.len(), batch.gains.len(), batch.refs.len(), batch.lqr.len()]
+}
+
+/// Refuses a batch whose controller has no gains to read (the shader would read the
+/// zeroed dummy instead).
+fn check_batch(batch: &Batch) -> Result<()> {
+    if batch.config.controller == ControllerKind::Lqr && batch.lqr.is_empty() {
+        return Err(gpu_error("the LQR controller needs LQR gains, the batch has none"));
+    }
+    Ok(())
 }
 
 /// Writes a slab's share of a per-drone constant array: the one shared value, or the

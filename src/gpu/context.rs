@@ -116,7 +116,7 @@ impl GpuContext {
     /// Wraps a device and queue the embedding program already has (shared with a renderer
     /// or a learning framework). `info` is the adapter's [`wgpu::AdapterInfo`]
     /// (`adapter.get_info()`). The device's limits must allow the step's bindings
-    /// (6 storage buffers, workgroups of 64); a device requested with the adapter's
+    /// (7 storage buffers, workgroups of 64); a device requested with the adapter's
     /// limits can take the largest batches per binding. No device-lost callback is
     /// installed (that one belongs to the embedding program); a lost device shows up as
     /// errors from the next step instead.

@@ -6,6 +6,7 @@
 //! member offsets and sizes).
 
 use crate::batch::{ControllerKind, Metrics, QuadState, Status};
+use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::model::{DroneModel, Integrator};
 
@@ -46,20 +47,25 @@ pub fn integrator_code(integrator: Integrator) -> u32 {
 pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
 
 /// The controller kind's code, the value of the WGSL override `CONTROLLER` (WGSL:
-/// `CONTROLLER_CASCADED`, `CONTROLLER_DIRECT`); `None` for a controller the WGSL program
-/// does not implement.
+/// `CONTROLLER_CASCADED`, `CONTROLLER_DIRECT`, `CONTROLLER_LQR`); `None` for a controller
+/// the WGSL program does not implement (none today; kept for kinds added on the CPU
+/// first).
 pub fn controller_code(controller: ControllerKind) -> Option<u32> {
     #[allow(unreachable_patterns)] // controllers the shaders do not have yet
     match controller {
         ControllerKind::Cascaded => Some(0),
         ControllerKind::Direct => Some(1),
+        ControllerKind::Lqr => Some(2),
         _ => None,
     }
 }
 
 /// The WGSL constant naming each controller code.
-pub const CONTROLLER_CONSTANTS: [(&str, ControllerKind); 2] =
-    [("CONTROLLER_CASCADED", ControllerKind::Cascaded), ("CONTROLLER_DIRECT", ControllerKind::Direct)];
+pub const CONTROLLER_CONSTANTS: [(&str, ControllerKind); 3] = [
+    ("CONTROLLER_CASCADED", ControllerKind::Cascaded),
+    ("CONTROLLER_DIRECT", ControllerKind::Direct),
+    ("CONTROLLER_LQR", ControllerKind::Lqr),
+];
 
 /// The WGSL constant naming each integrator code.
 pub const INTEGRATOR_CONSTANTS: [(&str, Integrator); 3] = [
@@ -81,7 +87,7 @@ pub enum BindingKind {
 
 /// The bindings of group 0, in binding order: `(binding, WGSL variable, access)`
 /// (see `shaders/README.md` for the buffers and Rust types behind them).
-pub const BINDINGS: [(u32, &str, BindingKind); 7] = [
+pub const BINDINGS: [(u32, &str, BindingKind); 8] = [
     (0, "params", BindingKind::Uniform),
     (1, "model_buf", BindingKind::StorageRead),
     (2, "gains_buf", BindingKind::StorageRead),
@@ -89,6 +95,7 @@ pub const BINDINGS: [(u32, &str, BindingKind); 7] = [
     (4, "state_buf", BindingKind::StorageReadWrite),
     (5, "metrics_buf", BindingKind::StorageReadWrite),
     (6, "status_buf", BindingKind::StorageReadWrite),
+    (7, "lqr_buf", BindingKind::StorageRead),
 ];
 
 /// Where each [`QuadState`] component lives in the state buffer: component index `c`,
@@ -154,8 +161,9 @@ pub struct StepUniforms {
     pub time_step_lo: u32,
     /// High 32 bits of `first_step + 1`.
     pub time_step_hi: u32,
-    /// Unused; keeps the struct 64 bytes.
-    pub pad: u32,
+    /// Length of the slab's LQR gain buffer (1 or `drones`; 1, a zeroed dummy, unless the
+    /// controller is LQR).
+    pub lqr_len: u32,
     /// Physics time step (s).
     pub dt: f32,
     /// Control period (s).
@@ -181,17 +189,22 @@ pub const DRONE_MODEL_FLOATS: usize = 55;
 pub const GAINS_FLOATS: usize = 18;
 /// Number of `f32` in a [`Reference`].
 pub const REFERENCE_FLOATS: usize = 11;
+/// Number of `f32` in an [`LqrGain`] (4 × 12, row-major).
+pub const LQR_GAIN_FLOATS: usize = 48;
 const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == DRONE_MODEL_FLOATS * 4);
 const _: () = assert!(std::mem::size_of::<Gains<f32>>() == GAINS_FLOATS * 4);
 const _: () = assert!(std::mem::size_of::<Reference<f32>>() == REFERENCE_FLOATS * 4);
+const _: () = assert!(std::mem::size_of::<LqrGain<f32>>() == LQR_GAIN_FLOATS * 4);
+const _: () = assert!(std::mem::align_of::<LqrGain<f32>>() == 4);
 const _: () = assert!(std::mem::align_of::<DroneModel<f32>>() == 4 && std::mem::align_of::<Gains<f32>>() == 4);
 const _: () = assert!(std::mem::align_of::<Reference<f32>>() == 4 && std::mem::align_of::<StepUniforms>() == 4);
 const _: () =
     assert!(STATE_INDEX.pos_int[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
 
-// SAFETY: `DroneModel<f32>`, `Gains<f32>` and `Reference<f32>` are `#[repr(C)]` structs
-// of `f32`s and `[f32; K]` arrays only (sizes asserted above: no padding), so every bit
-// pattern is valid and there are no uninitialized bytes.
+// SAFETY: `DroneModel<f32>`, `Gains<f32>`, `Reference<f32>` and `LqrGain<f32>` are
+// `#[repr(C)]` structs of `f32`s and `[f32; K]` (or `[[f32; K]; M]`) arrays only (sizes
+// asserted above: no padding), so every bit pattern is valid and there are no
+// uninitialized bytes.
 unsafe impl bytemuck::Zeroable for DroneModel<f32> {}
 // SAFETY: see above.
 unsafe impl bytemuck::Pod for DroneModel<f32> {}
@@ -203,3 +216,7 @@ unsafe impl bytemuck::Pod for Gains<f32> {}
 unsafe impl bytemuck::Zeroable for Reference<f32> {}
 // SAFETY: see above.
 unsafe impl bytemuck::Pod for Reference<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Zeroable for LqrGain<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for LqrGain<f32> {}

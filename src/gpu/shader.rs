@@ -19,6 +19,7 @@ shader_files!(
     "model.wgsl",
     "dynamics.wgsl",
     "cascaded.wgsl",
+    "lqr.wgsl",
     "step.wgsl",
     "main.wgsl"
 );

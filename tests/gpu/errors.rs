@@ -53,7 +53,7 @@ fn a_device_too_small_for_the_step_is_refused_by_name() {
     if super::context().is_none() {
         return;
     }
-    // WebGL2-class limits: 0 storage buffers per stage (the step needs 6).
+    // WebGL2-class limits: 0 storage buffers per stage (the step needs 7).
     let Some((device, queue, info)) =
         own_device(|a| wgpu::Limits::downlevel_webgl2_defaults().using_resolution(a.limits()))
     else {

@@ -3,6 +3,7 @@
 //! with the Rust definitions. No adapter needed.
 
 use quadbatch::batch::ControllerKind;
+use quadbatch::control::lqr::LqrGain;
 use quadbatch::control::{Gains, Reference};
 use quadbatch::gpu::layout::{self, BindingKind, StepUniforms, BINDINGS};
 use quadbatch::gpu::shader::{requires, PROGRAM, SOURCES};
@@ -130,6 +131,16 @@ fn shared_constants_match_rust() {
         assert_eq!(Some(constant_u32(&module, name)), layout::controller_code(controller), "{name}");
     }
     assert_eq!(layout::controller_code(ControllerKind::Cascaded), Some(0));
+    // Every controller kind has a WGSL constant and its own code: none falls back.
+    for kind in [ControllerKind::Cascaded, ControllerKind::Lqr, ControllerKind::Direct] {
+        let named = layout::CONTROLLER_CONSTANTS.iter().filter(|(_, k)| *k == kind).count();
+        assert_eq!(named, 1, "{kind:?} must be named by exactly one CONTROLLER_* constant");
+        assert!(layout::controller_code(kind).is_some(), "{kind:?} has no GPU code");
+    }
+    let codes: BTreeSet<Option<u32>> =
+        layout::CONTROLLER_CONSTANTS.iter().map(|&(_, k)| layout::controller_code(k)).collect();
+    assert_eq!(codes.len(), layout::CONTROLLER_CONSTANTS.len(), "controller codes must be distinct");
+    assert_eq!(constant_u32(&module, "CONTROLLER_LQR"), 2);
     for (name, index) in layout::STATE_FIELD_CONSTANTS {
         assert_eq!(constant_u32(&module, name), index, "{name}");
     }
@@ -200,6 +211,23 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
         "Reference",
         rust_layout!(Reference<f32> { pos: [f32; 3], vel: [f32; 3], acc: [f32; 3], yaw_cos_half: f32, yaw_sin_half: f32 }),
     );
+    assert_struct_matches(&module, "LqrGain", rust_layout!(LqrGain<f32> { k: [[f32; 12]; 4] }));
+    assert_eq!(size_of::<LqrGain<f32>>(), layout::LQR_GAIN_FLOATS * 4);
+    // Row-major `k[input][state]`: the inner array's stride is one f32, the outer one row.
+    let ty = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("LqrGain")).expect("LqrGain").1;
+    let naga::TypeInner::Struct { members, .. } = &ty.inner else { panic!("LqrGain is not a struct") };
+    let naga::TypeInner::Array { base: row, size: naga::ArraySize::Constant(rows), stride: row_stride } =
+        module.types[members[0].ty].inner
+    else {
+        panic!("LqrGain.k is not a fixed-size array")
+    };
+    let naga::TypeInner::Array { size: naga::ArraySize::Constant(cols), stride: col_stride, .. } =
+        module.types[row].inner
+    else {
+        panic!("LqrGain.k[i] is not a fixed-size array")
+    };
+    assert_eq!((rows.get(), cols.get()), (4, 12), "LqrGain.k is 4 inputs × 12 states");
+    assert_eq!((row_stride, col_stride), (48, 4), "LqrGain.k strides");
     assert_struct_matches(
         &module,
         "StepUniforms",
@@ -213,7 +241,7 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
             ctrl_decimation: u32,
             time_step_lo: u32,
             time_step_hi: u32,
-            pad: u32,
+            lqr_len: u32,
             dt: f32,
             dt_ctrl: f32,
             settle_band: f32,
@@ -264,6 +292,7 @@ fn bindings_match_the_host_and_the_readme() {
     assert_eq!(element("model_buf"), ("DroneModel".into(), size_of::<DroneModel<f32>>() as u32));
     assert_eq!(element("gains_buf"), ("Gains".into(), size_of::<Gains<f32>>() as u32));
     assert_eq!(element("ref_buf"), ("Reference".into(), size_of::<Reference<f32>>() as u32));
+    assert_eq!(element("lqr_buf"), ("LqrGain".into(), size_of::<LqrGain<f32>>() as u32));
     assert_eq!(element("state_buf").1, 4);
     assert_eq!(element("metrics_buf").1, 4);
     assert_eq!(element("status_buf").1, 4);

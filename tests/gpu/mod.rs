@@ -5,6 +5,7 @@
 
 mod errors;
 mod layout;
+mod lqr;
 mod parity;
 mod scenario;
 mod split;

@@ -4,8 +4,9 @@
 
 use super::parity::compare_sims;
 use super::scenario::Scenario;
+use quadbatch::control::lqr::LqrGain;
 use quadbatch::gpu::{GpuBackend, GpuContext, GpuOptions};
-use quadbatch::{BackendKind, Integrator, PerDrone, Preset, Setpoint, Sim, SimConfig};
+use quadbatch::{BackendKind, ControllerKind, Integrator, PerDrone, Preset, Setpoint, Sim, SimConfig};
 use std::sync::Arc;
 
 fn scenario(drones: usize, steps: u32, ctrl_decimation: u32) -> Scenario {
@@ -48,6 +49,43 @@ fn reduced_binding_limit_splits_the_batch_without_changing_a_bit() {
     let cpu = s.run(s.builder(), BackendKind::Cpu, None);
     let report = compare_sims(&split, &cpu);
     assert!(report.failures.is_empty(), "split GPU batch differs from CPU:\n{}", report.failures.join("\n"));
+}
+
+/// Per-drone LQR gains (192 bytes each) as the only per-drone constant besides the
+/// references: they set the sub-batch size, and each sub-batch gets its own drones' gains.
+#[test]
+fn per_drone_lqr_gains_split_like_the_other_constants() {
+    let Some(ctx) = super::context() else { return };
+    let s = scenario(1000, 600, 1);
+    let base = Preset::Hummingbird.params();
+    let gains: Vec<LqrGain> = (0..s.drones)
+        .map(|i| {
+            let (q, r) = LqrGain::default_weights(&base);
+            let scale = 0.5 + (i % 7) as f64 * 0.25;
+            LqrGain::design(&base, &q.map(|x| x * scale), &r).expect("design").0
+        })
+        .collect();
+    let (parts, n) = (s.parts(), s.drones);
+    // Shared parameters and cascaded gains (one element each): the per-drone LQR gains
+    // are the widest binding, 43 drones per sub-batch.
+    let builder = Sim::builder(n)
+        .preset(Preset::Hummingbird)
+        .initial(PerDrone::each(parts.initial))
+        .setpoints(PerDrone::each(parts.setpoints))
+        .config(SimConfig { controller: ControllerKind::Lqr, ..parts.config })
+        .lqr_gains(gains);
+    let probe = builder.clone().build().expect("build");
+    assert_eq!((probe.batch().models().len(), probe.batch().lqr_gains().len()), (1, n));
+    let options = GpuOptions { max_binding_bytes: Some(43 * 192 + 100), ..GpuOptions::default() };
+    let small = Arc::new(ctx.with_options(options));
+    let backend = GpuBackend::new(small.clone(), probe.batch()).expect("gpu backend");
+    assert_eq!(backend.slab_count(), n.div_ceil(43), "sub-batches");
+    let split = s.run(builder.clone(), BackendKind::Gpu, Some(&small));
+    let whole = s.run(builder.clone(), BackendKind::Gpu, Some(&ctx));
+    assert_bits_equal(&split, &whole, "split vs whole LQR batch");
+    let cpu = s.run(builder, BackendKind::Cpu, None);
+    let report = compare_sims(&split, &cpu);
+    assert!(report.failures.is_empty(), "split LQR batch differs from CPU:\n{}", report.failures.join("\n"));
 }
 
 #[test]
