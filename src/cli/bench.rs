@@ -93,10 +93,10 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 &table
             )
         );
-        if let Some(r) = rows.first() {
+        if let (Some(first), Some(largest)) = (rows.first(), rows.iter().max_by_key(|r| r.drones)) {
             println!(
-                "device: {}; {} steps per call; rotor lag and metrics on; {} bytes/drone of state",
-                r.device, r.steps_per_call, r.bytes_per_drone
+                "device: {}; {} steps per call; rotor lag and metrics on; {:.0} bytes/drone of host memory at N = {}",
+                first.device, first.steps_per_call, largest.bytes_per_drone, largest.drones
             );
         }
     }
