@@ -581,28 +581,23 @@ trait SoaComponents {
     fn each_mut(&mut self, index: &Self::Index, f: impl FnMut(usize, &mut [f32]));
 }
 
-impl SoaComponents for QuadState {
-    type Index = QuadState<u32>;
-    const COMPONENTS: usize = STATE_COMPONENTS as usize;
-    fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
-        for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
-            f(c as usize, values);
+/// Both SoA structs expose their components the same way (they come from one macro).
+macro_rules! impl_soa_components {
+    ($ty:ident, $count:expr) => {
+        impl SoaComponents for $ty {
+            type Index = $ty<u32>;
+            const COMPONENTS: usize = $count as usize;
+            fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
+                for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
+                    f(c as usize, values);
+                }
+            }
+            fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
+                self.zip_with(index, |values, &c| f(c as usize, values));
+            }
         }
-    }
-    fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
-        self.zip_with(index, |values, &c| f(c as usize, values));
-    }
+    };
 }
 
-impl SoaComponents for Metrics {
-    type Index = Metrics<u32>;
-    const COMPONENTS: usize = METRIC_COMPONENTS as usize;
-    fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
-        for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
-            f(c as usize, values);
-        }
-    }
-    fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
-        self.zip_with(index, |values, &c| f(c as usize, values));
-    }
-}
+impl_soa_components!(QuadState, STATE_COMPONENTS);
+impl_soa_components!(Metrics, METRIC_COMPONENTS);
