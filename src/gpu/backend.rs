@@ -439,13 +439,31 @@ impl GpuBackend {
             }
         }
         drop(tx);
+        let expected = self.slabs.iter().filter(|s| s.staging.is_some()).count();
         let polled = device.poll(wgpu::PollType::wait_indefinitely());
         let mut mapped = vec![false; self.slabs.len()];
         let mut failure = polled.err().map(|e| format!("waiting for the device failed: {e}"));
-        for (k, r) in rx.try_iter() {
-            match r {
-                Ok(()) => mapped[k] = true,
-                Err(e) => failure = Some(format!("mapping the readback buffer failed: {e}")),
+        // When several threads share the device, another thread's poll may be the one that
+        // runs our map callbacks, a moment after our own poll returned: wait for them
+        // (bounded) rather than reading the channel once.
+        let mut received = 0;
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while failure.is_none() && received < expected {
+            match rx.recv_timeout(std::time::Duration::from_millis(50)) {
+                Ok((k, Ok(()))) => {
+                    mapped[k] = true;
+                    received += 1;
+                }
+                Ok((_, Err(e))) => failure = Some(format!("mapping the readback buffer failed: {e}")),
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if std::time::Instant::now() > deadline {
+                        break;
+                    }
+                    if let Err(e) = device.poll(wgpu::PollType::Poll) {
+                        failure = Some(format!("waiting for the device failed: {e}"));
+                    }
+                }
             }
         }
         if failure.is_none() && mapped.iter().any(|m| !m) {
