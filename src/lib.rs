@@ -37,7 +37,7 @@ pub mod sim;
 pub mod step;
 pub mod trajectory;
 
-pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, SimConfig, Status};
+pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, RandomDisturbance, SimConfig, Status};
 pub use control::{Gains, Setpoint};
 pub use error::{Error, Result};
 pub use model::presets::Preset;

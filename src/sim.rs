@@ -23,6 +23,8 @@ pub struct Batch {
     pub(crate) metrics: Metrics,
     pub(crate) status: Vec<u32>,
     pub(crate) step: u64,
+    /// Id of drone 0 in the random streams (drone `i` draws with id `id_offset + i`).
+    pub(crate) id_offset: u32,
     /// Incremented whenever the host changes per-drone constants or state, so that a
     /// device-resident copy knows to upload again.
     pub(crate) host_version: u64,
@@ -118,6 +120,7 @@ pub struct SimBuilder {
     config: SimConfig,
     cpu: CpuBackend,
     backend: BackendKind,
+    id_offset: u32,
     #[cfg(feature = "gpu")]
     gpu_context: Option<std::sync::Arc<crate::gpu::GpuContext>>,
 }
@@ -136,6 +139,7 @@ impl SimBuilder {
             config: SimConfig::default(),
             cpu: CpuBackend::default(),
             backend: BackendKind::Cpu,
+            id_offset: 0,
             #[cfg(feature = "gpu")]
             gpu_context: None,
         }
@@ -203,6 +207,15 @@ impl SimBuilder {
     /// Time step, integrator, control rate and status thresholds.
     pub fn config(mut self, config: SimConfig) -> Self {
         self.config = config;
+        self
+    }
+
+    /// Id of this batch's drone 0 in the random streams of
+    /// [`SimConfig::disturbance`](crate::SimConfig): drone `i` draws its noise as drone
+    /// `offset + i`. A large job split into several batches (or shards) gives each part
+    /// its global offset and gets the same noise as one batch would (default 0).
+    pub fn drone_id_offset(mut self, offset: u32) -> Self {
+        self.id_offset = offset;
         self
     }
 
@@ -288,6 +301,7 @@ impl SimBuilder {
             metrics: Metrics::zeros(n),
             status: vec![Status::Running as u32; n],
             step: 0,
+            id_offset: self.id_offset,
             host_version: 0,
         };
         let (engine, note) = self.make_engine(&batch)?;

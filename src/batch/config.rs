@@ -1,6 +1,6 @@
 //! [`SimConfig`]: time step, integrator, control rate and the status thresholds.
 
-use crate::error::{check_positive, Error, Result};
+use crate::error::{check_non_negative, check_positive, Error, Result};
 use crate::model::Integrator;
 use serde::{Deserialize, Serialize};
 
@@ -52,6 +52,64 @@ pub struct SimConfig {
     pub max_position: f32,
     /// A drone spinning faster than this about any body axis is flagged diverged (rad/s).
     pub max_rate: f32,
+    /// Random gusts and impulses (off by default).
+    pub disturbance: RandomDisturbance,
+}
+
+/// Random disturbances, drawn inside the step from the counter-based generator of
+/// [`crate::rng`] keyed by `(seed, drone id, step, stream)`, so a seed reproduces a run
+/// exactly on the CPU (any thread count) and within rounding on the GPU.
+///
+/// - Gust: a world-frame force following an Ornstein–Uhlenbeck process per axis,
+///   `dF = −F/τ dt + σ √(2/τ) dW`, discretized exactly (`F ← a F + σ √(1−a²) n`,
+///   `a = e^{−dt/τ}`), started from its stationary distribution.
+/// - Impulses: in each step, with probability `impulse_rate · dt`, a force impulse
+///   (world frame, N·s) and a torque impulse (body frame, N·m·s), each component normal
+///   with the given standard deviation, delivered as a constant force/torque over that
+///   one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomDisturbance {
+    /// Seed of the disturbance streams.
+    pub seed: u64,
+    /// Stationary standard deviation of the gust force per world axis (N); 0 = no gust.
+    pub gust_std: [f32; 3],
+    /// Correlation time of the gust process (s).
+    pub gust_tau: f32,
+    /// Mean number of random impulses per second (1/s); 0 = none.
+    pub impulse_rate: f32,
+    /// Standard deviation of each force-impulse component, world frame (N·s).
+    pub impulse_force_std: f32,
+    /// Standard deviation of each torque-impulse component, body frame (N·m·s).
+    pub impulse_torque_std: f32,
+}
+
+impl RandomDisturbance {
+    /// True if gusts are on.
+    pub fn has_gust(&self) -> bool {
+        self.gust_std.iter().any(|&s| s > 0.0)
+    }
+
+    /// True if impulses are on.
+    pub fn has_impulses(&self) -> bool {
+        self.impulse_rate > 0.0 && (self.impulse_force_std > 0.0 || self.impulse_torque_std > 0.0)
+    }
+
+    /// Checks every field (`field` prefixes the names, e.g. `config.disturbance`).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for (k, &s) in self.gust_std.iter().enumerate() {
+            check_non_negative(&format!("{field}.gust_std[{k}]"), s)?;
+        }
+        if self.has_gust() {
+            check_positive(&format!("{field}.gust_tau"), self.gust_tau)?;
+        } else {
+            check_non_negative(&format!("{field}.gust_tau"), self.gust_tau)?;
+        }
+        check_non_negative(&format!("{field}.impulse_rate"), self.impulse_rate)?;
+        check_non_negative(&format!("{field}.impulse_force_std"), self.impulse_force_std)?;
+        check_non_negative(&format!("{field}.impulse_torque_std"), self.impulse_torque_std)?;
+        Ok(())
+    }
 }
 
 impl Default for SimConfig {
@@ -65,6 +123,7 @@ impl Default for SimConfig {
             ground_z: None,
             max_position: 1.0e3,
             max_rate: 200.0,
+            disturbance: RandomDisturbance::default(),
         }
     }
 }
@@ -87,6 +146,14 @@ impl SimConfig {
         }
         check_positive("config.max_position", self.max_position)?;
         check_positive("config.max_rate", self.max_rate)?;
+        self.disturbance.validate("config.disturbance")?;
+        if self.disturbance.impulse_rate * self.dt > 1.0 {
+            return Err(Error::invalid(
+                "config.disturbance.impulse_rate",
+                self.disturbance.impulse_rate,
+                format!("at most 1/dt = {} per second", 1.0 / self.dt),
+            ));
+        }
         Ok(())
     }
 
