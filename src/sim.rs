@@ -8,6 +8,7 @@ use crate::cpu::CpuBackend;
 use crate::error::{Error, Result};
 use crate::model::presets::Preset;
 use crate::model::{speed_from_thrust, Disturbance, DroneModel, QuadParams};
+use crate::trajectory::{TrajHeader, TrajSegment, Trajectory};
 
 /// Everything a backend advances: per-drone constants (1 or N values each), SoA state,
 /// metrics and status, and the step counter.
@@ -18,6 +19,10 @@ pub struct Batch {
     pub(crate) gains: Vec<Gains>,
     pub(crate) lqr: Vec<LqrGain>,
     pub(crate) refs: Vec<Reference>,
+    /// One header per trajectory (empty: the drones fly their setpoints).
+    pub(crate) traj_headers: Vec<TrajHeader>,
+    /// The segments of every trajectory, back to back.
+    pub(crate) traj_segments: Vec<TrajSegment>,
     pub(crate) config: SimConfig,
     pub(crate) state: QuadState,
     pub(crate) metrics: Metrics,
@@ -115,6 +120,7 @@ pub struct SimBuilder {
     gains: PerDrone<Gains>,
     lqr: Option<PerDrone<LqrGain>>,
     setpoints: PerDrone<Setpoint>,
+    trajectories: Option<PerDrone<Trajectory>>,
     initial: PerDrone<InitialState>,
     disturbances: PerDrone<Disturbance>,
     config: SimConfig,
@@ -134,6 +140,7 @@ impl SimBuilder {
             gains: Preset::Crazyflie.gains().into(),
             lqr: None,
             setpoints: Setpoint::at([0.0, 0.0, 1.0], 0.0).into(),
+            trajectories: None,
             initial: InitialState::at([0.0, 0.0, 1.0]).into(),
             disturbances: Disturbance::default().into(),
             config: SimConfig::default(),
@@ -189,6 +196,14 @@ impl SimBuilder {
     /// Setpoints (shared or per drone).
     pub fn setpoints(mut self, setpoints: impl Into<PerDrone<Setpoint>>) -> Self {
         self.setpoints = setpoints.into();
+        self
+    }
+
+    /// Trajectories to fly (shared or per drone), sampled inside the step at the
+    /// simulation time (trajectory time 0 = step 0) and held at their end. They replace
+    /// the setpoints' position; a trajectory without yaw keeps the setpoint's yaw.
+    pub fn trajectories(mut self, trajectories: impl Into<PerDrone<Trajectory>>) -> Self {
+        self.trajectories = Some(trajectories.into());
         self
     }
 
@@ -264,6 +279,13 @@ impl SimBuilder {
             (None, ControllerKind::Lqr) => self.params.try_map("params", |p, _| LqrGain::default_for(p))?.into_values(),
             (None, _) => Vec::new(),
         };
+        let (traj_headers, traj_segments) = match &self.trajectories {
+            None => (Vec::new(), Vec::new()),
+            Some(t) => {
+                t.check_len("trajectories", n)?;
+                trajectory_tables(t.values())
+            }
+        };
         let refs = self.setpoints.try_map("setpoints", |s, f| s.validate(f).map(|_| s.reference()))?.into_values();
         for (k, s) in self.initial.values().iter().enumerate() {
             s.validate(&indexed("initial", k, self.initial.len()))?;
@@ -286,6 +308,7 @@ impl SimBuilder {
                 rotor_speed: [hover; 4],
                 rotor_cmd: [hover; 4],
                 pos_int: [0.0; 3],
+                gust: gust_start(&self.config, self.id_offset.wrapping_add(i as u32)),
             };
             state.set_drone(i, &s);
         }
@@ -296,6 +319,8 @@ impl SimBuilder {
             gains,
             lqr,
             refs,
+            traj_headers,
+            traj_segments,
             config: self.config,
             state,
             metrics: Metrics::zeros(n),
@@ -342,6 +367,40 @@ impl SimBuilder {
             }
         }
     }
+}
+
+/// The device tables of a set of trajectories: one header each, segments back to back.
+fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajSegment>) {
+    let mut headers = Vec::with_capacity(trajectories.len());
+    let mut segments = Vec::new();
+    for t in trajectories {
+        headers.push(TrajHeader {
+            first: segments.len() as u32,
+            count: t.segments().len() as u32,
+            has_yaw: t.has_yaw() as u32,
+            pad: 0,
+        });
+        segments.extend_from_slice(t.segments());
+    }
+    (headers, segments)
+}
+
+/// The gust force drone `id` starts with: a draw from the process's stationary
+/// distribution (σ per axis), so a run starts in steady gusts rather than calm.
+fn gust_start(config: &SimConfig, id: u32) -> [f32; 3] {
+    let d = &config.disturbance;
+    if !d.has_gust() {
+        return [0.0; 3];
+    }
+    let key = crate::rng::drone_key(d.seed, id);
+    std::array::from_fn(|a| {
+        d.gust_std[a]
+            * crate::rng::normal_fast_keyed(
+                key,
+                crate::step::streams::GUST_INIT_STEP,
+                crate::step::streams::GUST + a as u32,
+            )
+    })
 }
 
 fn indexed(field: &str, k: usize, len: usize) -> String {

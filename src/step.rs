@@ -1,14 +1,16 @@
 //! One physics step of one drone (or one [`Lanes`](crate::math::Lanes) of 16), in the
 //! order DESIGN.md fixes for both backends:
 //! reference → controller (every `ctrl_decimation` steps) → allocation → rotor lag →
-//! wrench → integration → metrics and status. Pure math; the CPU backend loops it, the
+//! wrench (with random gust and impulses) → integration → metrics and status. Pure
+//! math; the CPU backend loops it (sampling the trajectory and drawing the noise), the
 //! WGSL twin is `step_drone` in `shaders/`.
 
-use crate::batch::{Metrics, QuadState, SimConfig, Status};
+use crate::batch::{FeedForward, Metrics, QuadState, SimConfig, Status};
 use crate::control::lqr::{lqr_control, LqrGain};
 use crate::control::{cascaded_control, Gains, Reference};
 use crate::math::{Real, Vec3};
 use crate::model::{integrate, rotor_lag, speed_from_thrust, thrust_from_speed, DroneModel, Integrator, Wrench};
+use crate::trajectory::TrajSample;
 
 /// The batch-wide settings of a step, in the form the step reads them.
 #[derive(Clone, Copy, Debug)]
@@ -27,11 +29,32 @@ pub struct StepConstants<R> {
     pub max_position_sq: R,
     /// Divergence bound on |ω| per axis (rad/s).
     pub max_rate: R,
+    /// 1 if the reference's acceleration is fed forward, else 0.
+    pub ff_acc: R,
+    /// 1 if the reference's jerk, snap and yaw derivatives are fed forward, else 0.
+    pub ff_high: R,
+    /// True if the gust process runs.
+    pub gust: bool,
+    /// Gust decay per step `a = e^{−dt/τ}`.
+    pub gust_a: R,
+    /// Gust innovation scale per axis `σ √(1 − a²)` (N).
+    pub gust_b: [R; 3],
+    /// True if random impulses are drawn.
+    pub impulses: bool,
+    /// Probability of an impulse in one step, `rate · dt`.
+    pub impulse_p: R,
+    /// Force of a unit-normal impulse component held over one step, `σ_J / dt` (N).
+    pub impulse_force: R,
+    /// Torque of a unit-normal impulse component held over one step (N·m).
+    pub impulse_torque: R,
 }
 
 impl<R: Real> StepConstants<R> {
     /// The constants of `config`.
     pub fn new(config: &SimConfig) -> Self {
+        let d = config.disturbance;
+        let dt = config.dt as f64;
+        let a = if d.has_gust() { (-dt / d.gust_tau as f64).exp() } else { 0.0 };
         StepConstants {
             dt: R::splat(config.dt as f64),
             dt_ctrl: R::splat(config.dt_ctrl() as f64),
@@ -40,7 +63,102 @@ impl<R: Real> StepConstants<R> {
             ground_z: R::splat(config.ground_z.map_or(f64::NEG_INFINITY, |z| z as f64)),
             max_position_sq: R::splat(config.max_position as f64 * config.max_position as f64),
             max_rate: R::splat(config.max_rate as f64),
+            ff_acc: R::splat(if config.feedforward == FeedForward::Off { 0.0 } else { 1.0 }),
+            ff_high: R::splat(if config.feedforward == FeedForward::Full { 1.0 } else { 0.0 }),
+            gust: d.has_gust(),
+            gust_a: R::splat(a),
+            gust_b: d.gust_std.map(|s| R::splat(s as f64 * (1.0 - a * a).sqrt())),
+            impulses: d.has_impulses(),
+            impulse_p: R::splat(d.impulse_rate as f64 * dt),
+            impulse_force: R::splat(d.impulse_force_std as f64 / dt),
+            impulse_torque: R::splat(d.impulse_torque_std as f64 / dt),
         }
+    }
+}
+
+/// The random streams of the step. A `normal` stream `k` is
+/// [`normal_fast_keyed`](crate::rng::normal_fast_keyed)`(key, step, k)` (hash streams
+/// `2k`, `2k + 1`); a `hash` stream is [`hash_step`](crate::rng::hash_step)`(key, step, k)`.
+/// The key is [`drone_key`](crate::rng::drone_key)`(seed, id_offset + drone)`.
+pub mod streams {
+    /// Normal streams of the gust innovations, x, y, z (the stationary start of the gust
+    /// uses the same streams at step `u32::MAX`).
+    pub const GUST: u32 = 0;
+    /// Normal streams of the force-impulse components, x, y, z.
+    pub const IMPULSE_FORCE: u32 = 3;
+    /// Normal streams of the torque-impulse components, x, y, z.
+    pub const IMPULSE_TORQUE: u32 = 6;
+    /// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse
+    /// hits (`u < rate · dt`).
+    pub const IMPULSE_TRIGGER: u32 = 64;
+    /// The step key of the gust's stationary initial draw.
+    pub const GUST_INIT_STEP: u32 = u32::MAX;
+}
+
+/// The standard-normal (and uniform) draws one step of one drone uses, drawn by the
+/// backend from [`crate::rng`] with the streams named in [`streams`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepNoise<R> {
+    /// Gust innovations per world axis (standard normal).
+    pub gust: [R; 3],
+    /// 1 if an impulse hits in this step, else 0.
+    pub impulse_on: R,
+    /// Force-impulse components, world frame (standard normal).
+    pub impulse_force: [R; 3],
+    /// Torque-impulse components, body frame (standard normal).
+    pub impulse_torque: [R; 3],
+}
+
+impl<R: Real> StepNoise<R> {
+    /// No noise (what a batch without random disturbances passes).
+    #[inline(always)]
+    pub fn zero() -> Self {
+        StepNoise {
+            gust: [R::zero(); 3],
+            impulse_on: R::zero(),
+            impulse_force: [R::zero(); 3],
+            impulse_torque: [R::zero(); 3],
+        }
+    }
+}
+
+/// The reference a trajectory sample gives: position through snap, and yaw with its
+/// rate and acceleration where the trajectory prescribes yaw (`has_yaw`), else the
+/// setpoint's yaw (`fallback`) held with zero rates.
+#[inline(always)]
+pub fn trajectory_reference<R: Real>(
+    s: &TrajSample<R>,
+    has_yaw: R::Mask,
+    fallback: &Reference<R>,
+    yaw_cs: Option<(R, R)>,
+) -> Reference<R> {
+    let (yc, ys) = match yaw_cs {
+        Some((c, sn)) => (R::select(has_yaw, c, fallback.yaw_cos_half), R::select(has_yaw, sn, fallback.yaw_sin_half)),
+        None => (fallback.yaw_cos_half, fallback.yaw_sin_half),
+    };
+    Reference {
+        pos: s.pos,
+        vel: s.vel,
+        acc: s.acc,
+        yaw_cos_half: yc,
+        yaw_sin_half: ys,
+        jerk: s.jerk,
+        snap: s.snap,
+        yaw_rate: R::select(has_yaw, s.yaw_rate, R::zero()),
+        yaw_acc: R::select(has_yaw, s.yaw_acc, R::zero()),
+    }
+}
+
+/// `reference` with the feed-forward terms that `k` switches off set to zero.
+#[inline(always)]
+pub fn apply_feedforward<R: Real>(reference: &Reference<R>, k: &StepConstants<R>) -> Reference<R> {
+    Reference {
+        acc: reference.acc.map(|a| a * k.ff_acc),
+        jerk: reference.jerk.map(|a| a * k.ff_high),
+        snap: reference.snap.map(|a| a * k.ff_high),
+        yaw_rate: reference.yaw_rate * k.ff_high,
+        yaw_acc: reference.yaw_acc * k.ff_high,
+        ..*reference
     }
 }
 
@@ -58,8 +176,10 @@ pub enum Controller<'a, R> {
 /// Advances one drone (or one lane group) by one step.
 ///
 /// `status` holds the [`Status`] code as a real number (0 = running). A drone that is not
-/// running is left untouched. `run_controller` is true on control steps; `time_after`
-/// is the simulated time at the end of this step (s).
+/// running is left untouched. `reference` is what the controller tracks at the start of
+/// the step, `target_after` the reference position at its end (for the metrics);
+/// `run_controller` is true on control steps; `time_after` is the simulated time at the
+/// end of this step (s).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn step_drone<R: Real>(
@@ -69,6 +189,8 @@ pub fn step_drone<R: Real>(
     model: &DroneModel<R>,
     controller: Controller<'_, R>,
     reference: &Reference<R>,
+    target_after: [R; 3],
+    noise: &StepNoise<R>,
     k: &StepConstants<R>,
     run_controller: bool,
     time_after: R,
@@ -79,13 +201,15 @@ pub fn step_drone<R: Real>(
     let mut m = *metrics;
     let mut command_finite = R::mask_splat(true);
 
-    // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
+    // 1–3. Reference (setpoint or trajectory sample, minus the feed-forward terms that
+    // are off), controller and allocation, on control steps.
     let output = match controller {
         _ if !run_controller => None,
         Controller::Cascaded(gains) => {
-            Some(cascaded_control(&body, reference, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl))
+            let r = apply_feedforward(reference, k);
+            Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl))
         }
-        Controller::Lqr(gain) => Some(lqr_control(&body, reference, gain, model)),
+        Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model)),
         Controller::Direct => None,
     };
     if let Some(out) = output {
@@ -102,14 +226,27 @@ pub fn step_drone<R: Real>(
         thrusts[i] = thrust_from_speed(model.k_f, next.rotor_speed[i]);
     });
     let (thrust, torque) = model.wrench_from_thrusts(thrusts);
-    let wrench = Wrench { thrust, torque: Vec3::from_array(torque) };
+    let mut wrench =
+        Wrench { thrust, torque: Vec3::from_array(torque), force: Vec3::new(R::zero(), R::zero(), R::zero()) };
+    // Random disturbances: the gust force held over the step (then advanced by its exact
+    // discretization), and an impulse spread over this one step.
+    if k.gust {
+        wrench.force = Vec3::from_array(state.gust);
+        crate::unroll!(3, |i| next.gust[i] = k.gust_a * state.gust[i] + k.gust_b[i] * noise.gust[i]);
+    }
+    if k.impulses {
+        let f = noise.impulse_on * k.impulse_force;
+        let t = noise.impulse_on * k.impulse_torque;
+        wrench.force = wrench.force + Vec3::from_array(noise.impulse_force).scale(f);
+        wrench.torque = wrench.torque + Vec3::from_array(noise.impulse_torque).scale(t);
+    }
 
     // 6. Integration (drag and the constant disturbance are inside the derivative).
     let new_body = integrate(&body, &wrench, model, k.dt, k.integrator);
     next.set_body(&new_body);
 
     // 7. Metrics and status.
-    let err = (new_body.pos - Vec3::from_array(reference.pos)).norm();
+    let err = (new_body.pos - Vec3::from_array(target_after)).norm();
     m.active_time[0] += k.dt;
     m.err_sq_int[0] += err * err * k.dt;
     m.err_max[0] = m.err_max[0].max(err);

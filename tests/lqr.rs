@@ -46,7 +46,8 @@ fn quadrotor_linearization_matches_finite_differences() {
         // f(x, u) in the linearization's coordinates: θ̇ = 2 vec(q̇) at q = I (first order).
         let f = |x: &[f64], u: &[f64]| -> Vec<f64> {
             let b = body_of(x);
-            let w = Wrench { thrust: hover + u[0], torque: Vec3::new(u[1], u[2], u[3]) };
+            let w =
+                Wrench { thrust: hover + u[0], torque: Vec3::new(u[1], u[2], u[3]), force: Vec3::new(0.0, 0.0, 0.0) };
             let d = derivative(&b, &w, &model);
             let th = d.quat.vector().scale(2.0);
             vec![

@@ -30,6 +30,32 @@ impl ControllerKind {
     }
 }
 
+/// Which feed-forward terms of the reference the controllers use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FeedForward {
+    /// Feedback on position and velocity only: the reference's acceleration, jerk, snap
+    /// and yaw derivatives are ignored.
+    Off,
+    /// Acceleration feed-forward only (thrust and tilt), no body-rate terms.
+    Acceleration,
+    /// Acceleration plus the flatness feed-forward of body rates (from jerk and yaw rate)
+    /// and angular acceleration (from snap and yaw acceleration).
+    #[default]
+    Full,
+}
+
+impl FeedForward {
+    /// Name as used in config files.
+    pub fn name(self) -> &'static str {
+        match self {
+            FeedForward::Off => "off",
+            FeedForward::Acceleration => "acceleration",
+            FeedForward::Full => "full",
+        }
+    }
+}
+
 /// Settings shared by the whole batch.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -54,6 +80,8 @@ pub struct SimConfig {
     pub max_rate: f32,
     /// Random gusts and impulses (off by default).
     pub disturbance: RandomDisturbance,
+    /// Feed-forward terms taken from the reference (setpoint or trajectory).
+    pub feedforward: FeedForward,
 }
 
 /// Random disturbances, drawn inside the step from the counter-based generator of
@@ -124,6 +152,7 @@ impl Default for SimConfig {
             max_position: 1.0e3,
             max_rate: 200.0,
             disturbance: RandomDisturbance::default(),
+            feedforward: FeedForward::Full,
         }
     }
 }

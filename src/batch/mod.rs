@@ -5,6 +5,6 @@ mod config;
 mod per_drone;
 mod state;
 
-pub use config::{ControllerKind, RandomDisturbance, SimConfig};
+pub use config::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 pub use per_drone::PerDrone;
 pub use state::{InitialState, Metrics, QuadState, Status, STATE_BYTES_PER_DRONE};

@@ -74,6 +74,9 @@ soa_struct! {
         pub rotor_cmd: 4,
         /// Integral of the position error (m·s), for the controller's I term.
         pub pos_int: 3,
+        /// Gust force, world frame (N): the state of the random gust process of
+        /// [`RandomDisturbance`](crate::batch::RandomDisturbance) (zero when gusts are off).
+        pub gust: 3,
     }
 }
 
@@ -98,7 +101,7 @@ soa_struct! {
 }
 
 /// Bytes of state, metrics and status per drone (excluding per-drone parameters).
-pub const STATE_BYTES_PER_DRONE: usize = 4 * (24 + 6 + 1);
+pub const STATE_BYTES_PER_DRONE: usize = 4 * (27 + 6 + 1);
 
 impl QuadState {
     /// `n` drones, all components zero (not a valid attitude: fill it in).
@@ -137,6 +140,7 @@ impl QuadState<()> {
             rotor_speed: [(); 4],
             rotor_cmd: [(); 4],
             pos_int: [(); 3],
+            gust: [(); 3],
         }
     }
 }

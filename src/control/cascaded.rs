@@ -8,6 +8,7 @@
 //! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
 //! `J ω̇ = (J ω) × ω + τ`.
 
+use super::flatness::attitude_reference;
 use crate::error::{check_finite, check_non_negative, Result};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, RigidBody, GRAVITY};
@@ -112,6 +113,10 @@ impl Setpoint {
             acc: self.acceleration,
             yaw_cos_half: c as f32,
             yaw_sin_half: s as f32,
+            jerk: [0.0; 3],
+            snap: [0.0; 3],
+            yaw_rate: 0.0,
+            yaw_acc: 0.0,
         }
     }
 }
@@ -130,6 +135,14 @@ pub struct Reference<R = f32> {
     pub yaw_cos_half: R,
     /// `sin(ψ_d / 2)`.
     pub yaw_sin_half: R,
+    /// Feed-forward jerk, world frame (m/s³): body-rate feed-forward.
+    pub jerk: [R; 3],
+    /// Feed-forward snap, world frame (m/s⁴): angular-acceleration feed-forward.
+    pub snap: [R; 3],
+    /// Feed-forward yaw rate (rad/s).
+    pub yaw_rate: R,
+    /// Feed-forward yaw acceleration (rad/s²).
+    pub yaw_acc: R,
 }
 
 impl Reference<f32> {
@@ -142,6 +155,10 @@ impl Reference<f32> {
             acc: std::array::from_fn(|k| idx.gather(refs, |r| r.acc[k])),
             yaw_cos_half: idx.gather(refs, |r| r.yaw_cos_half),
             yaw_sin_half: idx.gather(refs, |r| r.yaw_sin_half),
+            jerk: std::array::from_fn(|k| idx.gather(refs, |r| r.jerk[k])),
+            snap: std::array::from_fn(|k| idx.gather(refs, |r| r.snap[k])),
+            yaw_rate: idx.gather(refs, |r| r.yaw_rate),
+            yaw_acc: idx.gather(refs, |r| r.yaw_acc),
         }
     }
 }
@@ -207,10 +224,25 @@ pub fn attitude_error<R: Real>(quat: Quat<R>, quat_d: Quat<R>) -> Vec3<R> {
     q_e.vector().scale(R::splat(2.0) * q_e.w)
 }
 
-/// Attitude loop: `α = −K_P,τ e_R − K_D,τ ω`, then `τ = J α − (J ω) × ω` (N·m).
+/// Attitude loop with rate and angular-acceleration feed-forward (Lee et al. 2010):
+/// `e_ω = ω − Rᵀ R_d ω_d`, `α = −K_P,τ e_R − K_D,τ e_ω − ω × (Rᵀ R_d ω_d) + Rᵀ R_d ω̇_d`,
+/// then `τ = J α − (J ω) × ω` (N·m). `q_e = q_d* ⊗ q` (i.e. `R_dᵀ R`) rotates the desired
+/// rates into the body frame. With `ω_d = ω̇_d = 0` this is `α = −K_P,τ e_R − K_D,τ ω`.
 #[inline(always)]
-pub fn attitude_control<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
-    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att)) - omega.mul_elem(Vec3::from_array(gains.kd_att));
+pub fn attitude_control<R: Real>(
+    e_r: Vec3<R>,
+    q_e: Quat<R>,
+    omega: Vec3<R>,
+    omega_d: Vec3<R>,
+    omega_dot_d: Vec3<R>,
+    gains: &Gains<R>,
+    model: &DroneModel<R>,
+) -> Vec3<R> {
+    let omega_r = q_e.rotate_inv(omega_d);
+    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att))
+        - (omega - omega_r).mul_elem(Vec3::from_array(gains.kd_att))
+        - omega.cross(omega_r)
+        + q_e.rotate_inv(omega_dot_d);
     let j = Vec3::from_array(model.inertia);
     alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
 }
@@ -232,7 +264,9 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 }
 
 /// The whole cascaded controller: position loop, thrust `T = m f_d · (R e3)`, desired
-/// attitude, SO(3) error, attitude loop, allocation with clamping.
+/// attitude with body-rate and angular-acceleration feed-forward from the reference's
+/// jerk and snap (the flatness map of [`attitude_reference`], applied to `f_d` with
+/// `ḟ ≈ j_ref`, `f̈ ≈ s_ref`), SO(3) error, attitude loop, allocation with clamping.
 #[inline(always)]
 pub fn cascaded_control<R: Real>(
     body: &RigidBody<R>,
@@ -244,16 +278,18 @@ pub fn cascaded_control<R: Real>(
 ) -> ControlOutput<R> {
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
     let thrust = model.mass * f_d.dot(body.quat.body_z());
-    let norm = f_d.norm();
-    let has_dir = norm.gt(R::splat(1e-6));
-    let z_d = Vec3::select(
-        has_dir,
-        f_d.scale(R::one() / R::select(has_dir, norm, R::one())),
-        Vec3::new(R::zero(), R::zero(), R::one()),
+    let att = attitude_reference(
+        f_d,
+        Vec3::from_array(reference.jerk),
+        Vec3::from_array(reference.snap),
+        reference.yaw_cos_half,
+        reference.yaw_sin_half,
+        reference.yaw_rate,
+        reference.yaw_acc,
     );
-    let quat_d = desired_attitude(z_d, reference.yaw_cos_half, reference.yaw_sin_half);
-    let e_r = attitude_error(body.quat, quat_d);
-    let torque = attitude_control(e_r, body.omega, gains, model);
+    let q_e = att.quat.conjugate().mul(body.quat);
+    let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
+    let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
 }

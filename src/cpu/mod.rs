@@ -9,10 +9,15 @@ use crate::batch::ControllerKind;
 use crate::batch::{Metrics, QuadState};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
-use crate::math::{LaneIndex, Lanes, Real, LANES};
+use crate::math::{LaneIndex, Lanes, Mask16, Real, LANES};
 use crate::model::DroneModel;
+use crate::rng::{drone_key_lanes, hash_step_lanes, normal_fast_lanes};
 use crate::sim::Batch;
-use crate::step::{step_drone, Controller, StepConstants};
+use crate::step::{step_drone, streams, trajectory_reference, Controller, StepConstants, StepNoise};
+use crate::trajectory::{
+    find_segment, held_factor, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample, TrajSegment,
+    TRAJ_COEFFS,
+};
 use rayon::prelude::*;
 
 /// Drones per rayon task (a multiple of [`LANES`]).
@@ -108,6 +113,10 @@ impl CpuBackend {
             gains: &batch.gains,
             lqr: &batch.lqr,
             refs: &batch.refs,
+            traj_headers: &batch.traj_headers,
+            traj_segments: &batch.traj_segments,
+            traj_any_yaw: batch.traj_headers.iter().any(|h| h.has_yaw != 0),
+            id_offset: batch.id_offset,
             k: StepConstants::new(&batch.config),
             first_step: batch.step,
             steps,
@@ -139,6 +148,10 @@ struct Shared<'a> {
     gains: &'a [Gains],
     lqr: &'a [LqrGain],
     refs: &'a [Reference],
+    traj_headers: &'a [TrajHeader],
+    traj_segments: &'a [TrajSegment],
+    traj_any_yaw: bool,
+    id_offset: u32,
     k: StepConstants<Lanes>,
     first_step: u64,
     steps: u32,
@@ -202,10 +215,30 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
             }
             ControllerKind::Direct => Controller::Direct,
         };
-        let reference = Reference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
+        let setpoint = Reference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
+        let traj = (!sh.traj_headers.is_empty()).then(|| LaneTrajectory::new(sh, start));
+        let keys = (sh.k.gust || sh.k.impulses).then(|| {
+            let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
+            drone_key_lanes(sh.config.disturbance.seed, &ids)
+        });
+        let mut reference = setpoint;
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
+            let run_controller = sh.config.is_control_step(step);
+            let target_after = match &traj {
+                None => setpoint.pos,
+                Some(tr) => {
+                    if run_controller {
+                        reference = tr.reference((step as f64 * sh.dt) as f32, &setpoint, sh.traj_any_yaw);
+                    }
+                    tr.position(((step + 1) as f64 * sh.dt) as f32)
+                }
+            };
+            let noise = match &keys {
+                None => StepNoise::zero(),
+                Some(keys) => draw_noise(keys, step as u32, &sh.k),
+            };
             step_drone(
                 &mut state,
                 &mut metrics,
@@ -213,8 +246,10 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
                 &model,
                 controller,
                 &reference,
+                target_after,
+                &noise,
                 &sh.k,
-                sh.config.is_control_step(step),
+                run_controller,
                 time_after,
             );
         }
@@ -223,5 +258,110 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
         for (dst, code) in chunk.status[off..].iter_mut().zip(status.0) {
             *dst = code as u32;
         }
+    }
+}
+
+/// The random draws of one step for 16 drones (only the enabled processes are drawn).
+#[inline(always)]
+fn draw_noise(keys: &[u32; LANES], step: u32, k: &StepConstants<Lanes>) -> StepNoise<Lanes> {
+    let mut noise = StepNoise::zero();
+    if k.gust {
+        noise.gust = std::array::from_fn(|a| normal_fast_lanes(keys, step, streams::GUST + a as u32));
+    }
+    if k.impulses {
+        let h = hash_step_lanes(keys, step, streams::IMPULSE_TRIGGER);
+        let u = Lanes::from_fn(|l| (h[l] >> 8) as f32 * (1.0 / 16_777_216.0));
+        noise.impulse_on = Lanes::select(u.lt(k.impulse_p), Lanes::one(), Lanes::zero());
+        noise.impulse_force = std::array::from_fn(|a| normal_fast_lanes(keys, step, streams::IMPULSE_FORCE + a as u32));
+        noise.impulse_torque =
+            std::array::from_fn(|a| normal_fast_lanes(keys, step, streams::IMPULSE_TORQUE + a as u32));
+    }
+    noise
+}
+
+/// The trajectories of 16 drones: one shared trajectory (sampled once, in `f32`, and
+/// broadcast) or one per drone (segment found per lane, coefficients gathered).
+enum LaneTrajectory<'a> {
+    Shared { segments: &'a [TrajSegment], has_yaw: bool },
+    PerDrone { segments: [&'a [TrajSegment]; LANES], has_yaw: Mask16 },
+}
+
+impl<'a> LaneTrajectory<'a> {
+    fn new(sh: &Shared<'a>, start: usize) -> Self {
+        let idx = LaneIndex::new(start, sh.traj_headers.len());
+        let slice = |h: &TrajHeader| &sh.traj_segments[h.first as usize..(h.first + h.count) as usize];
+        if idx.shared {
+            let h = &sh.traj_headers[0];
+            LaneTrajectory::Shared { segments: slice(h), has_yaw: h.has_yaw != 0 }
+        } else {
+            LaneTrajectory::PerDrone {
+                segments: std::array::from_fn(|l| slice(&sh.traj_headers[idx.index[l]])),
+                has_yaw: Mask16(std::array::from_fn(|l| sh.traj_headers[idx.index[l]].has_yaw != 0)),
+            }
+        }
+    }
+
+    /// The reference at time `t`.
+    #[inline(always)]
+    fn reference(&self, t: f32, setpoint: &Reference<Lanes>, any_yaw: bool) -> Reference<Lanes> {
+        match self {
+            LaneTrajectory::Shared { segments, has_yaw } => {
+                let seg = &segments[find_segment(segments, t)];
+                let s = sample_segment(&seg.coeffs, seg_tau(seg, t), seg.inv_duration, held_factor(seg, t));
+                let yaw_cs = has_yaw.then(|| {
+                    let (sn, c) = (0.5 * s.yaw).sin_cos();
+                    (Lanes::splat(c as f64), Lanes::splat(sn as f64))
+                });
+                trajectory_reference(&splat_sample(&s), Mask16([*has_yaw; LANES]), setpoint, yaw_cs)
+            }
+            LaneTrajectory::PerDrone { segments, has_yaw } => {
+                let segs: [&TrajSegment; LANES] = std::array::from_fn(|l| &segments[l][find_segment(segments[l], t)]);
+                let coeffs = gather_coeffs(&segs);
+                let tau = Lanes::from_fn(|l| seg_tau(segs[l], t));
+                let inv = Lanes::from_fn(|l| segs[l].inv_duration);
+                let moving = Lanes::from_fn(|l| held_factor(segs[l], t));
+                let s = sample_segment(&coeffs, tau, inv, moving);
+                let yaw_cs = any_yaw.then(|| {
+                    let (sn, c) = (s.yaw * Lanes::splat(0.5)).sin_cos();
+                    (c, sn)
+                });
+                trajectory_reference(&s, *has_yaw, setpoint, yaw_cs)
+            }
+        }
+    }
+
+    /// The reference position at time `t`.
+    #[inline(always)]
+    fn position(&self, t: f32) -> [Lanes; 3] {
+        match self {
+            LaneTrajectory::Shared { segments, .. } => {
+                let seg = &segments[find_segment(segments, t)];
+                sample_position(&seg.coeffs, seg_tau(seg, t)).map(|x| Lanes::splat(x as f64))
+            }
+            LaneTrajectory::PerDrone { segments, .. } => {
+                let segs: [&TrajSegment; LANES] = std::array::from_fn(|l| &segments[l][find_segment(segments[l], t)]);
+                let tau = Lanes::from_fn(|l| seg_tau(segs[l], t));
+                sample_position(&gather_coeffs(&segs), tau)
+            }
+        }
+    }
+}
+
+fn gather_coeffs(segs: &[&TrajSegment; LANES]) -> [[Lanes; TRAJ_COEFFS]; 4] {
+    std::array::from_fn(|a| std::array::from_fn(|k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
+}
+
+fn splat_sample(s: &TrajSample<f32>) -> TrajSample<Lanes> {
+    let v = |a: [f32; 3]| a.map(|x| Lanes::splat(x as f64));
+    let x = |x: f32| Lanes::splat(x as f64);
+    TrajSample {
+        pos: v(s.pos),
+        vel: v(s.vel),
+        acc: v(s.acc),
+        jerk: v(s.jerk),
+        snap: v(s.snap),
+        yaw: x(s.yaw),
+        yaw_rate: x(s.yaw_rate),
+        yaw_acc: x(s.yaw_acc),
     }
 }

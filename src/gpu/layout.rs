@@ -109,11 +109,12 @@ pub const STATE_INDEX: QuadState<u32> = QuadState {
     rotor_speed: [13, 14, 15, 16],
     rotor_cmd: [17, 18, 19, 20],
     pos_int: [21, 22, 23],
+    gust: [24, 25, 26],
 };
 
 /// The WGSL constant naming the first component of each state field, with that field's
 /// first index in [`STATE_INDEX`].
-pub const STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
+pub const STATE_FIELD_CONSTANTS: [(&str, u32); 8] = [
     ("STATE_POS", STATE_INDEX.pos[0]),
     ("STATE_VEL", STATE_INDEX.vel[0]),
     ("STATE_QUAT", STATE_INDEX.quat[0]),
@@ -121,6 +122,7 @@ pub const STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
     ("STATE_ROTOR_SPEED", STATE_INDEX.rotor_speed[0]),
     ("STATE_ROTOR_CMD", STATE_INDEX.rotor_cmd[0]),
     ("STATE_POS_INT", STATE_INDEX.pos_int[0]),
+    ("STATE_GUST", STATE_INDEX.gust[0]),
 ];
 
 /// Where each [`Metrics`] component lives in the metrics buffer (WGSL: `METRIC_*`).
@@ -188,7 +190,7 @@ pub const DRONE_MODEL_FLOATS: usize = 55;
 /// Number of `f32` in a [`Gains`].
 pub const GAINS_FLOATS: usize = 18;
 /// Number of `f32` in a [`Reference`].
-pub const REFERENCE_FLOATS: usize = 11;
+pub const REFERENCE_FLOATS: usize = 19;
 /// Number of `f32` in an [`LqrGain`] (4 × 12, row-major).
 pub const LQR_GAIN_FLOATS: usize = 48;
 const _: () = assert!(std::mem::size_of::<DroneModel<f32>>() == DRONE_MODEL_FLOATS * 4);

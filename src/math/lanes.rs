@@ -242,6 +242,14 @@ impl Real for Lanes {
     fn mask_splat(value: bool) -> Mask16 {
         Mask16([value; LANES])
     }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (mut s, mut c) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for i in 0..LANES {
+            (s[i], c[i]) = self.0[i].sin_cos();
+        }
+        (Lanes(s), Lanes(c))
+    }
 }
 
 #[cfg(test)]

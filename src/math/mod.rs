@@ -58,6 +58,9 @@ pub trait Real:
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
     /// A mask with every element set to `value`.
     fn mask_splat(value: bool) -> Self::Mask;
+    /// Element-wise `(sin x, cos x)` (the platform's `f32`/`f64` functions; not used in
+    /// the hot path except for a trajectory's yaw).
+    fn sin_cos(self) -> (Self, Self);
 
     /// `0`.
     #[inline(always)]
@@ -171,6 +174,10 @@ macro_rules! impl_real_for_float {
             #[inline(always)]
             fn mask_splat(value: bool) -> bool {
                 value
+            }
+            #[inline(always)]
+            fn sin_cos(self) -> (Self, Self) {
+                <$t>::sin_cos(self)
             }
         }
     };

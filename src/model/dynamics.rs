@@ -38,8 +38,11 @@ pub struct BodyDerivative<R> {
 pub struct Wrench<R> {
     /// Collective thrust along body +z (N).
     pub thrust: R,
-    /// Torque, body frame (N·m).
+    /// Torque, body frame (N·m), including random torque impulses.
     pub torque: Vec3<R>,
+    /// Extra force, world frame (N): the random gust and force impulses of this step
+    /// (the constant disturbance is in the model).
+    pub force: Vec3<R>,
 }
 
 /// Numerical integrator of the rigid-body dynamics.
@@ -75,13 +78,14 @@ impl Integrator {
 }
 
 /// The right-hand side of notes eq. 9 with linear body drag and disturbances:
-/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext`, `q̇ = ½ q ⊗ ω`,
+/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 #[inline(always)]
 pub fn derivative<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
     let q = body.quat;
     let drag_body = -q.rotate_inv(body.vel).mul_elem(Vec3::from_array(model.drag));
-    let force = q.body_z().scale(wrench.thrust) + q.rotate(drag_body) + Vec3::from_array(model.ext_force);
+    let force =
+        q.body_z().scale(wrench.thrust) + q.rotate(drag_body) + Vec3::from_array(model.ext_force) + wrench.force;
     let accel = force.scale(model.inv_mass) + Vec3::new(R::zero(), R::zero(), R::splat(-GRAVITY));
     let j = Vec3::from_array(model.inertia);
     let j_omega = body.omega.mul_elem(j);

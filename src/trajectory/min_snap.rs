@@ -145,8 +145,21 @@ fn cost_matrix(durations: &[f64]) -> Matrix {
 }
 
 fn solve_axis(points: &[f64], durations: &[f64], start: [f64; 3], end: [f64; 3]) -> Result<Vec<f64>> {
-    let (a, b) = constraints(points, durations, start, end);
-    let q = cost_matrix(durations);
+    let (mut a, mut b) = constraints(points, durations, start, end);
+    // Equilibrate: the minimizer does not change when the cost is scaled or a constraint
+    // row is scaled, but short segments make `Q ∝ 1/T⁷` dwarf the constraints and the
+    // elimination would see false singularity.
+    let mut q = cost_matrix(durations);
+    q = q.scale(1.0 / q.max_abs().max(f64::MIN_POSITIVE));
+    for row in 0..a.rows() {
+        let m = (0..a.cols()).map(|c| a[(row, c)].abs()).fold(0.0, f64::max);
+        if m > 0.0 {
+            for c in 0..a.cols() {
+                a[(row, c)] /= m;
+            }
+            b[(row, 0)] /= m;
+        }
+    }
     let (n, r) = (a.cols(), a.rows());
     let mut kkt = Matrix::zeros(n + r, n + r);
     kkt.set_block(0, 0, &q.scale(2.0));

@@ -1,11 +1,16 @@
 //! Polynomial trajectories (notes §3.3): the 9-coefficient rest-to-rest polynomial and
 //! minimum-snap piecewise polynomials through waypoints, solved on the host.
 //!
-//! Sampling them inside the step and the flatness feed-forward are not wired into the
-//! batch yet; these are the host-side solvers.
+//! [`Trajectory`] is what a batch flies: the segments in a coefficient layout that both
+//! backends sample inside the step (position through snap, held at the end).
 
 mod min_snap;
 mod polynomial;
+mod sampled;
 
 pub use min_snap::{min_snap, Boundary, MinSnapTrajectory};
 pub use polynomial::{octic_rest_to_rest, Polynomial};
+pub use sampled::{
+    find_segment, held_factor, poly_derivatives, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample,
+    TrajSegment, Trajectory, TRAJ_COEFFS,
+};
