@@ -14,6 +14,7 @@ macro_rules! shader_files {
 
 shader_files!(
     "math.wgsl",
+    "rng.wgsl",
     "quat.wgsl",
     "rotor.wgsl",
     "model.wgsl",

@@ -160,6 +160,24 @@ fn shared_constants_match_rust() {
     }
 }
 
+/// The generator's constants (`shaders/rng.wgsl` ↔ `src/rng.rs`), bit for bit. (The
+/// functions themselves are compared on a GPU by `gpu::rng`.)
+#[test]
+fn rng_constants_match_rust() {
+    let module = parse("the program", PROGRAM);
+    assert_eq!(constant_u32(&module, "RNG_SEED_OFFSET"), quadbatch::rng::RNG_SEED_OFFSET);
+    assert_eq!(constant_u32(&module, "RNG_STEP_MUL"), quadbatch::rng::RNG_STEP_MUL);
+    assert_eq!(constant_u32(&module, "RNG_STREAM_MUL"), quadbatch::rng::RNG_STREAM_MUL);
+    match constant(&module, "NORMAL_FAST_SCALE") {
+        naga::Literal::F32(s) => assert_eq!(s.to_bits(), quadbatch::rng::NORMAL_FAST_SCALE.to_bits()),
+        other => panic!("NORMAL_FAST_SCALE: {other:?}"),
+    }
+    match constant(&module, "NORMAL_FAST_CENTRE") {
+        naga::Literal::I32(c) => assert_eq!(c, quadbatch::rng::NORMAL_FAST_CENTRE),
+        other => panic!("NORMAL_FAST_CENTRE: {other:?}"),
+    }
+}
+
 /// `(member, offset, size)` of a Rust struct.
 macro_rules! rust_layout {
     ($t:ty { $($f:ident : $ft:ty),* $(,)? }) => {

@@ -7,6 +7,7 @@ mod errors;
 mod layout;
 mod lqr;
 mod parity;
+mod rng;
 mod scenario;
 mod split;
 mod status;
