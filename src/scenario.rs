@@ -1,7 +1,7 @@
 //! Scenarios: a TOML description of a run (vehicle, gains, settings, initial spread,
 //! setpoint), validated into a [`SimBuilder`], and the [`RunSummary`] of a finished run.
 
-use crate::batch::{ControllerKind, InitialState, PerDrone, SimConfig, Status};
+use crate::batch::{ControllerKind, FeedForward, InitialState, PerDrone, RandomDisturbance, SimConfig, Status};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Setpoint};
 use crate::error::{check_non_negative, check_positive, Error, Result};
@@ -9,6 +9,7 @@ use crate::model::presets::Preset;
 use crate::model::{Integrator, QuadParams, RotorLayout};
 use crate::rng::uniform_range;
 use crate::sim::{BackendKind, Sim, SimBuilder};
+use crate::trajectory::{min_snap, Boundary, Trajectory};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -44,6 +45,147 @@ pub struct Scenario {
     /// LQR weights, for `sim.controller = "lqr"` (default: Bryson's rule).
     #[serde(default)]
     pub lqr: Option<LqrSpec>,
+    /// A trajectory every drone flies instead of the setpoint's position (the setpoint
+    /// still gives the yaw). With one, drones start at its first point (plus the initial
+    /// spread) unless `initial.position` is given.
+    #[serde(default)]
+    pub trajectory: Option<TrajectorySpec>,
+    /// Random gusts and impulses (see [`RandomDisturbance`]; off by default).
+    #[serde(default)]
+    pub disturbance: RandomDisturbance,
+}
+
+/// A trajectory in a scenario file: `kind` picks a built-in curve or waypoints.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TrajectorySpec {
+    /// Figure-8 (lemniscate of Gerono) `x = a sin φ`, `y = b sin φ cos φ` about `center`.
+    Figure8 {
+        /// Centre (m).
+        #[serde(default = "default_center")]
+        center: [f64; 3],
+        /// Half-width `a` along x (m).
+        #[serde(default = "one")]
+        a: f64,
+        /// `b` of `y = b sin φ cos φ` (m): the half-height is `b / 2`.
+        #[serde(default = "half")]
+        b: f64,
+        /// Time per lap at full speed (s).
+        #[serde(default = "default_period")]
+        period: f64,
+        /// Number of laps (plus one period of ramps up and down).
+        #[serde(default = "one_u32")]
+        laps: u32,
+    },
+    /// Horizontal circle about `center`.
+    Circle {
+        /// Centre (m).
+        #[serde(default = "default_center")]
+        center: [f64; 3],
+        /// Radius (m).
+        #[serde(default = "one")]
+        radius: f64,
+        /// Time per lap at full speed (s).
+        #[serde(default = "default_period")]
+        period: f64,
+        /// Number of laps.
+        #[serde(default = "one_u32")]
+        laps: u32,
+    },
+    /// Lemniscate of Bernoulli with half-width `a` about `center`.
+    Lemniscate {
+        /// Centre (m).
+        #[serde(default = "default_center")]
+        center: [f64; 3],
+        /// Half-width (m).
+        #[serde(default = "one")]
+        a: f64,
+        /// Time per lap at full speed (s).
+        #[serde(default = "default_period")]
+        period: f64,
+        /// Number of laps.
+        #[serde(default = "one_u32")]
+        laps: u32,
+    },
+    /// Minimum-snap spline through `points` reached at `times` (s, strictly increasing
+    /// from 0), at rest at both ends.
+    Waypoints {
+        /// Waypoints (m).
+        points: Vec<[f64; 3]>,
+        /// Arrival time at each waypoint (s); the first must be 0.
+        times: Vec<f64>,
+    },
+}
+
+fn default_center() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+fn one() -> f64 {
+    1.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn one_u32() -> u32 {
+    1
+}
+fn default_period() -> f64 {
+    5.0
+}
+
+impl TrajectorySpec {
+    /// Solves the trajectory on the host.
+    pub fn build(&self) -> Result<Trajectory> {
+        let prefix = |e: Error| match e {
+            Error::InvalidValue { field, value, expected } => {
+                Error::InvalidValue { field: format!("trajectory.{field}"), value, expected }
+            }
+            Error::Length { field, got, expected } => Error::Length { field: format!("trajectory.{field}"), got, expected },
+            other => other,
+        };
+        let positive = |name: &str, x: f64| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(format!("trajectory.{name}"), x, "a finite value > 0"))
+            }
+        };
+        match *self {
+            TrajectorySpec::Figure8 { center, a, b, period, laps } => {
+                positive("a", a)?;
+                positive("b", b)?;
+                Trajectory::figure8(center, a, b, period, laps).map_err(prefix)
+            }
+            TrajectorySpec::Circle { center, radius, period, laps } => {
+                positive("radius", radius)?;
+                Trajectory::circle(center, radius, period, laps).map_err(prefix)
+            }
+            TrajectorySpec::Lemniscate { center, a, period, laps } => {
+                positive("a", a)?;
+                Trajectory::lemniscate(center, a, period, laps).map_err(prefix)
+            }
+            TrajectorySpec::Waypoints { ref points, ref times } => {
+                if times.len() != points.len() {
+                    return Err(Error::Length { field: "trajectory.times".into(), got: times.len(), expected: points.len() });
+                }
+                if times.first().is_some_and(|&t| t != 0.0) {
+                    return Err(Error::invalid("trajectory.times[0]", times[0], "0 (the start)"));
+                }
+                let durations: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+                let traj = min_snap(points, &durations, Boundary::Rest, Boundary::Rest).map_err(|e| match e {
+                    Error::InvalidValue { field, value, expected } if field.starts_with("durations[") => {
+                        let i: usize = field["durations[".len()..field.len() - 1].parse().unwrap_or(0);
+                        Error::InvalidValue { field: format!("trajectory.times[{}]", i + 1), value, expected }
+                    }
+                    Error::InvalidValue { field, value, expected } if field.starts_with("waypoints") => {
+                        Error::InvalidValue { field: format!("trajectory.points{}", &field["waypoints".len()..]), value, expected }
+                    }
+                    other => prefix(other),
+                })?;
+                Trajectory::from_min_snap(&traj).map_err(prefix)
+            }
+        }
+    }
 }
 
 /// Diagonal LQR weights.
@@ -121,8 +263,10 @@ pub struct SimSpec {
     pub controller: ControllerKind,
     /// Controller every this many physics steps.
     pub ctrl_decimation: u32,
-    /// Simulated duration (s).
-    pub duration: f32,
+    /// Simulated duration (s); default 5 s, or the trajectory's duration + 1 s.
+    pub duration: Option<f32>,
+    /// Feed-forward terms (`off`, `acceleration`, `full`).
+    pub feedforward: FeedForward,
     /// Settle band (m).
     pub settle_band: f32,
     /// Ground height (m); absent = no ground.
@@ -137,7 +281,8 @@ impl Default for SimSpec {
             integrator: c.integrator,
             controller: c.controller,
             ctrl_decimation: c.ctrl_decimation,
-            duration: 5.0,
+            duration: None,
+            feedforward: c.feedforward,
             settle_band: c.settle_band,
             ground_z: None,
         }
@@ -148,8 +293,9 @@ impl Default for SimSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialSpec {
-    /// Nominal position (m).
-    pub position: [f32; 3],
+    /// Nominal position (m); default (0, 0, 1), or the trajectory's start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f32; 3]>,
     /// Half-width of the uniform position spread per axis (m).
     pub position_spread: [f32; 3],
     /// Half-width of the uniform velocity spread per axis (m/s).
@@ -160,7 +306,7 @@ pub struct InitialSpec {
 
 impl Default for InitialSpec {
     fn default() -> Self {
-        InitialSpec { position: [0.0, 0.0, 1.0], position_spread: [0.0; 3], velocity_spread: [0.0; 3], yaw_spread: 0.0 }
+        InitialSpec { position: None, position_spread: [0.0; 3], velocity_spread: [0.0; 3], yaw_spread: 0.0 }
     }
 }
 
@@ -176,13 +322,15 @@ impl Default for Scenario {
             gains: GainOverrides::default(),
             sim: SimSpec::default(),
             initial: InitialSpec {
-                position: [0.0, 0.0, 1.0],
+                position: None,
                 position_spread: [1.0, 1.0, 0.5],
                 velocity_spread: [0.5; 3],
                 yaw_spread: 0.5,
             },
             setpoint: Setpoint::at([0.0, 0.0, 1.0], 0.0),
             lqr: None,
+            trajectory: None,
+            disturbance: RandomDisturbance::default(),
         }
     }
 }
@@ -208,7 +356,12 @@ impl Scenario {
         if self.drones == 0 {
             return Err(wrap(Error::invalid("drones", 0, "at least 1")));
         }
-        check_positive("sim.duration", self.sim.duration).map_err(wrap)?;
+        if let Some(d) = self.sim.duration {
+            check_positive("sim.duration", d).map_err(wrap)?;
+        }
+        if let Some(t) = &self.trajectory {
+            t.build().map_err(wrap)?;
+        }
         for k in 0..3 {
             check_non_negative(&format!("initial.position_spread[{k}]"), self.initial.position_spread[k])
                 .map_err(wrap)?;
@@ -268,18 +421,40 @@ impl Scenario {
             ctrl_decimation: self.sim.ctrl_decimation,
             settle_band: self.sim.settle_band,
             ground_z: self.sim.ground_z,
+            feedforward: self.sim.feedforward,
+            disturbance: self.disturbance,
             ..SimConfig::default()
         }
     }
 
-    /// Number of physics steps in `sim.duration`.
-    pub fn steps(&self) -> u64 {
-        (self.sim.duration as f64 / self.sim.dt as f64).round().max(1.0) as u64
+    /// The trajectory, solved (`None` without a `[trajectory]` table).
+    pub fn trajectory(&self) -> Result<Option<Trajectory>> {
+        self.trajectory.as_ref().map(|t| t.build()).transpose()
     }
 
-    /// Initial states, drawn from the counter-based generator (stream 0–6).
+    /// Simulated duration (s): `sim.duration`, else the trajectory's duration + 1 s, else 5 s.
+    pub fn duration(&self) -> f64 {
+        match (self.sim.duration, self.trajectory().ok().flatten()) {
+            (Some(d), _) => d as f64,
+            (None, Some(t)) => t.duration() + 1.0,
+            (None, None) => 5.0,
+        }
+    }
+
+    /// Number of physics steps in the duration.
+    pub fn steps(&self) -> u64 {
+        (self.duration() / self.sim.dt as f64).round().max(1.0) as u64
+    }
+
+    /// Initial states, drawn from the counter-based generator (stream 0–6), around
+    /// `initial.position` (or the trajectory's start when the file gives no position).
     pub fn initial_states(&self) -> Vec<InitialState> {
         let s = &self.initial;
+        let nominal = match (s.position, self.trajectory().ok().flatten()) {
+            (Some(p), _) => p,
+            (None, Some(t)) => t.sample(0.0).pos,
+            (None, None) => [0.0, 0.0, 1.0],
+        };
         (0..self.drones)
             .map(|i| {
                 let u = |stream: u32, half: f32| {
@@ -291,7 +466,7 @@ impl Scenario {
                 };
                 let yaw = u(6, s.yaw_spread) as f64;
                 InitialState {
-                    position: std::array::from_fn(|k| s.position[k] + u(k as u32, s.position_spread[k])),
+                    position: std::array::from_fn(|k| nominal[k] + u(k as u32, s.position_spread[k])),
                     velocity: std::array::from_fn(|k| u(3 + k as u32, s.velocity_spread[k])),
                     attitude: [0.0, 0.0, (0.5 * yaw).sin() as f32, (0.5 * yaw).cos() as f32],
                     omega: [0.0; 3],
@@ -322,6 +497,10 @@ impl Scenario {
             Ok(Some(g)) => builder.lqr_gains(g),
             _ => builder,
         };
+        let builder = match self.trajectory() {
+            Ok(Some(t)) => builder.trajectories(t),
+            _ => builder,
+        };
         builder
             .params(self.params())
             .gains(self.gains())
@@ -347,7 +526,7 @@ pub struct RunSummary {
     pub sim_time_s: f64,
     /// Integrator name.
     pub integrator: String,
-    /// Drones running at the end within the settle band of their setpoint.
+    /// Drones running at the end within the settle band of their target.
     pub converged: usize,
     /// Drones flagged diverged.
     pub diverged: usize,
@@ -393,20 +572,19 @@ impl Percentiles {
 }
 
 impl RunSummary {
-    /// Summarizes a finished run of setpoint tracking against `setpoint`s.
+    /// Summarizes a finished run (errors against each drone's setpoint or trajectory).
     pub fn new(scenario: PathBuf, sim: &Sim, wall_s: f64) -> Self {
         let n = sim.drones();
         let state = sim.state();
         let metrics = sim.metrics();
-        let refs = sim.batch().references();
         let band = sim.config().settle_band as f64;
         let mut rms = Vec::with_capacity(n);
         let mut fin = Vec::with_capacity(n);
         let mut settle = Vec::with_capacity(n);
         let (mut converged, mut diverged, mut crashed) = (0, 0, 0);
         for i in 0..n {
-            let r = &refs[i % refs.len()];
-            let e = (0..3).map(|k| (state.pos[k][i] as f64 - r.pos[k] as f64).powi(2)).sum::<f64>().sqrt();
+            let target = sim.target_position(i);
+            let e = (0..3).map(|k| (state.pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
             match sim.status(i) {
                 Status::Diverged => diverged += 1,
                 Status::Crashed => crashed += 1,

@@ -501,6 +501,20 @@ impl Sim {
         Status::from_code(self.batch.status[i])
     }
 
+    /// Where drone `i` should be now (m): its trajectory's position at the current time,
+    /// or its setpoint's position.
+    pub fn target_position(&self, i: usize) -> [f32; 3] {
+        let b = &self.batch;
+        if b.traj_headers.is_empty() {
+            return b.refs[i % b.refs.len()].pos;
+        }
+        let h = &b.traj_headers[i % b.traj_headers.len()];
+        let segs = &b.traj_segments[h.first as usize..(h.first + h.count) as usize];
+        let t = self.time() as f32;
+        let seg = &segs[crate::trajectory::find_segment(segs, t)];
+        crate::trajectory::sample_position(&seg.coeffs, crate::trajectory::seg_tau(seg, t))
+    }
+
     /// Replaces the setpoints (shared or per drone).
     pub fn set_setpoints(&mut self, setpoints: impl Into<PerDrone<Setpoint>>) -> Result<()> {
         let sp = setpoints.into();

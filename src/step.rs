@@ -207,7 +207,7 @@ pub fn step_drone<R: Real>(
         _ if !run_controller => None,
         Controller::Cascaded(gains) => {
             let r = apply_feedforward(reference, k);
-            Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl))
+            Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl, k.ff_acc))
         }
         Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model)),
         Controller::Direct => None,

@@ -43,7 +43,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         scenario.sim.integrator = i;
     }
     if let Some(d) = args.duration {
-        scenario.sim.duration = d;
+        scenario.sim.duration = Some(d);
     }
     scenario.validate(&name)?;
     let show_progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());

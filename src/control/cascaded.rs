@@ -267,6 +267,11 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 /// attitude with body-rate and angular-acceleration feed-forward from the reference's
 /// jerk and snap (the flatness map of [`attitude_reference`], applied to `f_d` with
 /// `ḟ ≈ j_ref`, `f̈ ≈ s_ref`), SO(3) error, attitude loop, allocation with clamping.
+///
+/// `ff_drag` (0 or 1) adds the drag the reference velocity meets to the desired force,
+/// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
+/// reference exactly needs no position error to overcome drag.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn cascaded_control<R: Real>(
     body: &RigidBody<R>,
@@ -275,8 +280,12 @@ pub fn cascaded_control<R: Real>(
     model: &DroneModel<R>,
     pos_int: Vec3<R>,
     dt_ctrl: R,
+    ff_drag: R,
 ) -> ControlOutput<R> {
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
+    let q = body.quat;
+    let drag = q.rotate(q.rotate_inv(Vec3::from_array(reference.vel)).mul_elem(Vec3::from_array(model.drag)));
+    let f_d = f_d + drag.scale(model.inv_mass * ff_drag);
     let thrust = model.mass * f_d.dot(body.quat.body_z());
     let att = attitude_reference(
         f_d,

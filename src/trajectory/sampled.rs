@@ -147,21 +147,23 @@ impl Trajectory {
 
     /// A figure-8 (lemniscate of Gerono) centred on `center` in the horizontal plane,
     /// `x = c_x + a sin φ`, `y = c_y + b sin φ cos φ`, flown `laps` times with period
-    /// `period` (s): a minimum-snap spline through 16 waypoints per lap, starting and
-    /// ending at rest at the centre.
+    /// `period` (s) at full speed, starting and ending at rest at the centre (see
+    /// the ramps below: the flight lasts `(laps + 1) · period`).
     pub fn figure8(center: [f64; 3], a: f64, b: f64, period: f64, laps: u32) -> Result<Self> {
         Self::closed_curve("figure8", center, period, laps, |phi| [a * phi.sin(), b * phi.sin() * phi.cos()])
     }
 
     /// A horizontal circle of `radius` about `center`, flown `laps` times with period
-    /// `period` (s), starting and ending at rest at `center + (radius, 0, 0)`.
+    /// `period` (s), starting and ending at rest at `center + (radius, 0, 0)`; lasts
+    /// `(laps + 1) · period`.
     pub fn circle(center: [f64; 3], radius: f64, period: f64, laps: u32) -> Result<Self> {
         Self::closed_curve("circle", center, period, laps, |phi| [radius * phi.cos(), radius * phi.sin()])
     }
 
     /// A lemniscate of Bernoulli with half-width `a` about `center`,
     /// `x = a cos φ / (1 + sin² φ)`, `y = a sin φ cos φ / (1 + sin² φ)`, flown `laps`
-    /// times with period `period` (s), from rest at its tip `center + (a, 0, 0)`.
+    /// times with period `period` (s), from rest at its tip `center + (a, 0, 0)`; lasts
+    /// `(laps + 1) · period`.
     pub fn lemniscate(center: [f64; 3], a: f64, period: f64, laps: u32) -> Result<Self> {
         Self::closed_curve("lemniscate", center, period, laps, |phi| {
             let d = 1.0 + phi.sin() * phi.sin();
@@ -169,6 +171,12 @@ impl Trajectory {
         })
     }
 
+    /// `laps` laps of the closed curve `f(φ)` (offset from `center`, horizontal), a lap
+    /// every `period` at full speed. The phase speed ramps up smoothly from rest over the
+    /// first `period` seconds and down to rest over the last (`φ̇ = ω s(t)` with `s` a
+    /// smoothstep), so the whole flight lasts `(laps + 1) · period`; a minimum-snap
+    /// spline with rest boundaries passes through the curve's points every
+    /// `period / 16` seconds.
     fn closed_curve(name: &str, center: [f64; 3], period: f64, laps: u32, f: impl Fn(f64) -> [f64; 2]) -> Result<Self> {
         const PER_LAP: u32 = 16;
         if !(period.is_finite() && period > 0.0) {
@@ -177,17 +185,29 @@ impl Trajectory {
         if laps == 0 {
             return Err(Error::invalid(format!("{name}.laps"), 0, "at least 1 lap"));
         }
-        let n = PER_LAP * laps;
+        let omega = TAU / period;
+        let total = (laps + 1) as f64 * period;
+        let ramp = |x: f64| period * (x * x * x - 0.5 * x * x * x * x); // ∫₀ˣ smoothstep · period
+        let phase = |t: f64| {
+            if t < period {
+                omega * ramp(t / period)
+            } else if t > total - period {
+                TAU * laps as f64 - omega * ramp((total - t) / period)
+            } else {
+                omega * (0.5 * period + (t - period))
+            }
+        };
+        let n = PER_LAP * (laps + 1);
         let waypoints: Vec<[f64; 3]> = (0..=n)
             .map(|i| {
-                let [x, y] = f(TAU * i as f64 / PER_LAP as f64);
+                let [x, y] = f(phase(total * i as f64 / n as f64));
                 [center[0] + x, center[1] + y, center[2]]
             })
             .collect();
         if waypoints.iter().flatten().any(|x| !x.is_finite()) {
-            return Err(Error::invalid(format!("{name}"), "non-finite waypoint", "finite center and size"));
+            return Err(Error::invalid(name.to_string(), "non-finite waypoint", "finite center and size"));
         }
-        let durations = vec![period / PER_LAP as f64; n as usize];
+        let durations = vec![total / n as f64; n as usize];
         Self::from_min_snap(&min_snap(&waypoints, &durations, Boundary::Rest, Boundary::Rest)?)
     }
 
@@ -379,13 +399,17 @@ mod tests {
     #[test]
     fn builtin_curves_pass_their_waypoints() {
         let f8 = Trajectory::figure8([1.0, 2.0, 1.5], 1.0, 0.6, 8.0, 2).unwrap();
-        assert!((f8.duration() - 16.0).abs() < 1e-9);
-        // Quarter lap: φ = π/2 → (a, 0).
-        let s = f8.sample(2.0);
-        assert!((s.pos[0] - 2.0).abs() < 1e-5 && (s.pos[1] - 2.0).abs() < 1e-5 && (s.pos[2] - 1.5).abs() < 1e-6);
+        assert!((f8.duration() - 24.0).abs() < 1e-9);
+        // After the 8 s ramp (phase π), a quarter lap at full speed: φ = 3π/2 → (−a, 0).
+        let s = f8.sample(10.0);
+        assert!((s.pos[0] - 0.0).abs() < 1e-5 && (s.pos[1] - 2.0).abs() < 1e-5 && (s.pos[2] - 1.5).abs() < 1e-6);
+        let v = (s.vel[0].powi(2) + s.vel[1].powi(2)).sqrt();
+        assert!((v - 0.6 * std::f32::consts::TAU / 8.0).abs() < 1e-3, "speed {v}"); // |d/dt (a sin φ, b sin φ cos φ)| at φ = 3π/2
+        let end = f8.sample(24.0);
+        assert!((end.pos[0] - 1.0).abs() < 1e-5 && (end.pos[1] - 2.0).abs() < 1e-5 && end.vel == [0.0; 3]);
         let c = Trajectory::circle([0.0; 3], 2.0, 4.0, 1).unwrap();
-        let s = c.sample(1.0);
-        assert!(s.pos[0].abs() < 1e-5 && (s.pos[1] - 2.0).abs() < 1e-5);
+        let s = c.sample(5.0); // the 4 s ramp covers half a lap, then a quarter: φ = 3π/2
+        assert!(s.pos[0].abs() < 1e-4 && (s.pos[1] + 2.0).abs() < 1e-4, "{:?}", s.pos);
         let l = Trajectory::lemniscate([0.0; 3], 1.0, 4.0, 1).unwrap();
         assert!((l.sample(0.0).pos[0] - 1.0).abs() < 1e-6);
         assert!(Trajectory::circle([0.0; 3], 1.0, 0.0, 1).is_err());
