@@ -237,8 +237,9 @@ pub fn step_drone<R: Real>(
     if k.impulses {
         let f = noise.impulse_on * k.impulse_force;
         let t = noise.impulse_on * k.impulse_torque;
-        wrench.force = wrench.force + Vec3::from_array(noise.impulse_force).scale(f);
-        wrench.torque = wrench.torque + Vec3::from_array(noise.impulse_torque).scale(t);
+        let (force, torque) =
+            (Vec3::from_array(noise.impulse_force).scale(f), Vec3::from_array(noise.impulse_torque).scale(t));
+        wrench = Wrench { thrust: wrench.thrust, torque: wrench.torque + torque, force: wrench.force + force };
     }
 
     // 6. Integration (drag and the constant disturbance are inside the derivative).

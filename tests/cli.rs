@@ -26,6 +26,55 @@ fn run_json_reports_a_converged_default() {
 }
 
 #[test]
+fn run_flies_the_figure8_example_and_reports_its_tracking_error() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/figure8.toml");
+    let (code, out, err) = quadbatch(&["run", path, "--drones", "64", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    // 2 laps + 5 s of ramps + 1 s hold at 500 Hz.
+    assert_eq!(v["steps"], 8000);
+    assert_eq!(v["converged"], 64, "{v}");
+    let rms = v["rms_position_error_m"].as_f64().unwrap();
+    // Feed-forward tracking under the example's gusts: about 1.4 cm (3 mm without gusts).
+    assert!(rms > 0.001 && rms < 0.03, "rms {rms}");
+    // Without feed-forward the same file tracks an order of magnitude worse.
+    let dir = std::env::temp_dir().join(format!("quadbatch-f8-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(path).unwrap().replace("feedforward = \"full\"", "feedforward = \"off\"");
+    let off = dir.join("figure8_off.toml");
+    std::fs::write(&off, text).unwrap();
+    let (code, out, err) = quadbatch(&["run", off.to_str().unwrap(), "--drones", "64", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let rms_off = v["rms_position_error_m"].as_f64().unwrap();
+    assert!(rms_off > 5.0 * rms, "off {rms_off} vs full {rms}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_trajectory_tables_name_the_key() {
+    let dir = std::env::temp_dir().join(format!("quadbatch-badtraj-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (body, key) in [
+        ("[trajectory]\nkind = \"circle\"\nradius = -1.0\n", "trajectory.radius"),
+        ("[trajectory]\nkind = \"figure8\"\nlaps = 0\n", "figure8.laps"),
+        (
+            "[trajectory]\nkind = \"waypoints\"\npoints = [[0.0,0.0,1.0],[1.0,0.0,1.0]]\ntimes = [0.0, 0.0]\n",
+            "trajectory.times[1]",
+        ),
+        ("[trajectory]\nkind = \"spiral\"\n", "spiral"),
+        ("[trajectory]\nkind = \"circle\"\nradious = 1.0\n", "radious"),
+    ] {
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, body).unwrap();
+        let (code, _, err) = quadbatch(&["run", f.to_str().unwrap(), "--drones", "4"]);
+        assert_ne!(code, 0, "{body}");
+        assert!(err.contains(key), "{body}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn run_reads_the_example_scenario() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/step_response.toml");
     let (code, out, err) = quadbatch(&["run", path, "--drones", "512", "--json"]);

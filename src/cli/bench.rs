@@ -1,7 +1,10 @@
 //! `quadbatch bench`: headless throughput.
 
 use clap::Args;
-use quadbatch::{BackendKind, ControllerKind, InitialState, Integrator, PerDrone, Setpoint, Sim, SimConfig};
+use quadbatch::trajectory::Trajectory;
+use quadbatch::{
+    BackendKind, ControllerKind, InitialState, Integrator, PerDrone, RandomDisturbance, Setpoint, Sim, SimConfig,
+};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -27,6 +30,13 @@ pub struct BenchArgs {
     /// Run without the controller (rotor commands held): isolates the dynamics.
     #[arg(long)]
     no_controller: bool,
+    /// Fly a shared figure-8 trajectory (sampled in the step, full flatness feed-forward)
+    /// instead of a 1 m step.
+    #[arg(long)]
+    trajectory: bool,
+    /// Turn on random gusts and impulses (drawn in the step for every drone).
+    #[arg(long)]
+    gusts: bool,
     /// Print one JSON object per configuration instead of the table.
     #[arg(long)]
     json: bool,
@@ -43,6 +53,8 @@ struct Record {
     controller: &'static str,
     rotor_lag: bool,
     metrics: bool,
+    trajectory: bool,
+    gusts: bool,
     threads: usize,
     wall_s: f64,
     drone_steps_per_s: f64,
@@ -95,8 +107,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         );
         if let (Some(first), Some(largest)) = (rows.first(), rows.iter().max_by_key(|r| r.drones)) {
             println!(
-                "device: {}; {} steps per call; rotor lag and metrics on; {:.0} bytes/drone of host memory at N = {}",
-                first.device, first.steps_per_call, largest.bytes_per_drone, largest.drones
+                "device: {}; {} steps per call; rotor lag and metrics on; trajectory {}; gusts {}; {:.0} bytes/drone of host memory at N = {}",
+                first.device,
+                first.steps_per_call,
+                if first.trajectory { "figure-8" } else { "off (1 m step)" },
+                if first.gusts { "on" } else { "off" },
+                largest.bytes_per_drone,
+                largest.drones
             );
         }
     }
@@ -105,14 +122,29 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
 
 fn measure(backend: BackendKind, integrator: Integrator, n: usize, args: &BenchArgs) -> anyhow::Result<Record> {
     let controller = if args.no_controller { ControllerKind::Direct } else { ControllerKind::Cascaded };
-    let config = SimConfig { integrator, controller, ..SimConfig::default() };
-    // Every drone flies a 1 m step so the controller and the rotors are busy.
-    let mut sim = Sim::builder(n)
+    let disturbance = if args.gusts {
+        RandomDisturbance {
+            seed: 1,
+            gust_std: [0.002, 0.002, 0.001],
+            gust_tau: 0.5,
+            impulse_rate: 1.0,
+            impulse_force_std: 2e-4,
+            impulse_torque_std: 1e-7,
+        }
+    } else {
+        RandomDisturbance::default()
+    };
+    let config = SimConfig { integrator, controller, disturbance, ..SimConfig::default() };
+    // Every drone flies a 1 m step (or a figure-8) so the controller and the rotors are busy.
+    let mut builder = Sim::builder(n)
         .initial(InitialState::at([0.0, 0.0, 0.0]))
         .setpoints(PerDrone::shared(Setpoint::at([1.0, 0.0, 1.0], 0.5)))
         .config(config)
-        .backend(backend)
-        .build()?;
+        .backend(backend);
+    if args.trajectory {
+        builder = builder.trajectories(Trajectory::figure8([0.0, 0.0, 1.0], 1.0, 0.5, 5.0, 4)?);
+    }
+    let mut sim = builder.build()?;
     let k = args.steps_per_call.max(1);
     sim.step(k)?; // warm-up: caches, thread pool, GPU pipelines
     let mut steps = 0u64;
@@ -135,6 +167,8 @@ fn measure(backend: BackendKind, integrator: Integrator, n: usize, args: &BenchA
         controller: controller.name(),
         rotor_lag: true,
         metrics: true,
+        trajectory: args.trajectory,
+        gusts: args.gusts,
         threads: rayon::current_num_threads(),
         wall_s: wall,
         drone_steps_per_s: n as f64 * steps as f64 / wall,

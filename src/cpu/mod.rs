@@ -281,6 +281,7 @@ fn draw_noise(keys: &[u32; LANES], step: u32, k: &StepConstants<Lanes>) -> StepN
 
 /// The trajectories of 16 drones: one shared trajectory (sampled once, in `f32`, and
 /// broadcast) or one per drone (segment found per lane, coefficients gathered).
+#[allow(clippy::large_enum_variant)] // one per 16-drone group, on the stack
 enum LaneTrajectory<'a> {
     Shared { segments: &'a [TrajSegment], has_yaw: bool },
     PerDrone { segments: [&'a [TrajSegment]; LANES], has_yaw: Mask16 },

@@ -346,6 +346,7 @@ impl TrajSegment {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 
