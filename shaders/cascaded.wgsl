@@ -1,7 +1,8 @@
-// requires: math.wgsl quat.wgsl model.wgsl dynamics.wgsl
+// requires: math.wgsl quat.wgsl model.wgsl dynamics.wgsl flatness.wgsl
 //
 // Twin of `src/control/cascaded.rs`: the cascaded position → attitude controller
-// (notes §2.2–2.3, eq. 11–13, with the corrections listed in the Rust module).
+// (notes §2.2–2.3, eq. 11–13, with the corrections listed in the Rust module), with the
+// flatness feed-forward of `flatness.wgsl` (which in turn uses `desired_attitude`).
 
 /// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
 /// for position and `[roll, pitch, yaw]` (body axes) for attitude. Same layout as Rust's
@@ -22,7 +23,7 @@ struct Gains {
 }
 
 /// What the controller tracks at one instant. Same layout as Rust's
-/// `#[repr(C)] Reference<f32>`: 11 `f32`s.
+/// `#[repr(C)] Reference<f32>`: 19 `f32`s.
 struct Reference {
     /// Desired position, world frame (m).
     pos: array<f32, 3>,
@@ -34,6 +35,14 @@ struct Reference {
     yaw_cos_half: f32,
     /// `sin(ψ_d / 2)`.
     yaw_sin_half: f32,
+    /// Feed-forward jerk, world frame (m/s³): body-rate feed-forward.
+    jerk: array<f32, 3>,
+    /// Feed-forward snap, world frame (m/s⁴): angular-acceleration feed-forward.
+    snap: array<f32, 3>,
+    /// Feed-forward yaw rate (rad/s).
+    yaw_rate: f32,
+    /// Feed-forward yaw acceleration (rad/s²).
+    yaw_acc: f32,
 }
 
 /// Result of the position loop: the Rust twin returns the tuple `(f_d, pos_int)`.
@@ -99,9 +108,24 @@ fn attitude_error(quat: vec4<f32>, quat_d: vec4<f32>) -> vec3<f32> {
     return quat_vector(q_e) * (2.0 * q_e.w);
 }
 
-/// Attitude loop: `α = −K_P,τ e_R − K_D,τ ω`, then `τ = J α − (J ω) × ω` (N·m).
-fn attitude_control(e_r: vec3<f32>, omega: vec3<f32>, gains: Gains, model: DroneModel) -> vec3<f32> {
-    let alpha = -(e_r * vec3_from_array(gains.kp_att)) - omega * vec3_from_array(gains.kd_att);
+/// Attitude loop with rate and angular-acceleration feed-forward (Lee et al. 2010):
+/// `e_ω = ω − Rᵀ R_d ω_d`, `α = −K_P,τ e_R − K_D,τ e_ω − ω × (Rᵀ R_d ω_d) + Rᵀ R_d ω̇_d`,
+/// then `τ = J α − (J ω) × ω` (N·m). `q_e = q_d* ⊗ q` (i.e. `R_dᵀ R`) rotates the desired
+/// rates into the body frame. With `ω_d = ω̇_d = 0` this is `α = −K_P,τ e_R − K_D,τ ω`.
+fn attitude_control(
+    e_r: vec3<f32>,
+    q_e: vec4<f32>,
+    omega: vec3<f32>,
+    omega_d: vec3<f32>,
+    omega_dot_d: vec3<f32>,
+    gains: Gains,
+    model: DroneModel,
+) -> vec3<f32> {
+    let omega_r = quat_rotate_inv(q_e, omega_d);
+    let alpha = -(e_r * vec3_from_array(gains.kp_att))
+        - (omega - omega_r) * vec3_from_array(gains.kd_att)
+        - vec3_cross(omega, omega_r)
+        + quat_rotate_inv(q_e, omega_dot_d);
     let j = vec3_from_array(model.inertia);
     return alpha * j - vec3_cross(omega * j, omega);
 }
@@ -119,17 +143,39 @@ fn allocate(thrust: f32, torque: vec3<f32>, model: DroneModel) -> Allocation {
 }
 
 /// The whole cascaded controller: position loop, thrust `T = m f_d · (R e3)`, desired
-/// attitude, SO(3) error, attitude loop, allocation with clamping.
-fn cascaded_control(body: RigidBody, reference: Reference, gains: Gains, model: DroneModel, pos_int: vec3<f32>, dt_ctrl: f32) -> ControlOutput {
+/// attitude with body-rate and angular-acceleration feed-forward from the reference's
+/// jerk and snap (the flatness map of `attitude_reference`, applied to `f_d` with
+/// `ḟ ≈ j_ref`, `f̈ ≈ s_ref`), SO(3) error, attitude loop, allocation with clamping.
+///
+/// `ff_drag` (0 or 1) adds the drag the reference velocity meets to the desired force,
+/// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
+/// reference exactly needs no position error to overcome drag.
+fn cascaded_control(
+    body: RigidBody,
+    reference: Reference,
+    gains: Gains,
+    model: DroneModel,
+    pos_int: vec3<f32>,
+    dt_ctrl: f32,
+    ff_drag: f32,
+) -> ControlOutput {
     let pc = position_control(body, reference, gains, pos_int, dt_ctrl);
-    let f_d = pc.f_d;
+    let q = body.quat;
+    let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
+    let f_d = pc.f_d + drag * (model.inv_mass * ff_drag);
     let thrust = model.mass * vec3_dot(f_d, quat_body_z(body.quat));
-    let norm = vec3_norm(f_d);
-    let has_dir = norm > 1e-6;
-    let z_d = select(vec3<f32>(0.0, 0.0, 1.0), f_d * (1.0 / select(1.0, norm, has_dir)), has_dir);
-    let quat_d = desired_attitude(z_d, reference.yaw_cos_half, reference.yaw_sin_half);
-    let e_r = attitude_error(body.quat, quat_d);
-    let torque = attitude_control(e_r, body.omega, gains, model);
+    let att = attitude_reference(
+        f_d,
+        vec3_from_array(reference.jerk),
+        vec3_from_array(reference.snap),
+        reference.yaw_cos_half,
+        reference.yaw_sin_half,
+        reference.yaw_rate,
+        reference.yaw_acc,
+    );
+    let q_e = quat_mul(quat_conjugate(att.quat), body.quat);
+    let e_r = quat_vector(q_e) * (2.0 * q_e.w);
+    let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
     let a = allocate(thrust, torque, model);
     return ControlOutput(a.thrusts, a.saturated, a.finite, pc.pos_int);
 }

@@ -41,17 +41,20 @@ struct BodyDerivative {
 struct Wrench {
     /// Collective thrust along body +z (N).
     thrust: f32,
-    /// Torque, body frame (N·m).
+    /// Torque, body frame (N·m), including random torque impulses.
     torque: vec3<f32>,
+    /// Extra force, world frame (N): the random gust and force impulses of this step
+    /// (the constant disturbance is in the model).
+    force: vec3<f32>,
 }
 
 /// The right-hand side of notes eq. 9 with linear body drag and disturbances:
-/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext`, `q̇ = ½ q ⊗ ω`,
+/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {
     let q = body.quat;
     let drag_body = -(quat_rotate_inv(q, body.vel) * vec3_from_array(model.drag));
-    let force = quat_body_z(q) * wrench.thrust + quat_rotate(q, drag_body) + vec3_from_array(model.ext_force);
+    let force = quat_body_z(q) * wrench.thrust + quat_rotate(q, drag_body) + vec3_from_array(model.ext_force) + wrench.force;
     let accel = force * model.inv_mass + vec3<f32>(0.0, 0.0, -GRAVITY);
     let j = vec3_from_array(model.inertia);
     let j_omega = body.omega * j;

@@ -1,8 +1,11 @@
-// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl lqr.wgsl step.wgsl
+// requires: math.wgsl rng.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl flatness.wgsl cascaded.wgsl lqr.wgsl trajectory.wgsl step.wgsl
 //
 // The compute entry point: one invocation per drone; the drone's state is loaded into
 // registers, advanced `params.steps` steps in a loop, and written back once. Bindings:
-// see `shaders/README.md`. Host side: `src/gpu/`.
+// see `shaders/README.md`. Host side: `src/gpu/`. The loop is the twin of the CPU
+// backend's chunk loop (`run_chunk_generic` in `src/cpu/mod.rs`): the trajectory sampled
+// on control steps (and held in between) and at the end of every step for the metrics,
+// and the step's noise drawn (`draw_noise`).
 
 /// Invocations per workgroup (Rust: `gpu::WORKGROUP_SIZE`).
 const WORKGROUP_SIZE: u32 = 64u;
@@ -10,7 +13,7 @@ const WORKGROUP_SIZE: u32 = 64u;
 /// Number of `f32` components of `QuadState` in the state buffer (Rust:
 /// `gpu::STATE_COMPONENTS`). The state buffer is structure-of-arrays: component `c` of
 /// drone `i` is `state_buf[c * params.drones + i]`, components in this order:
-const STATE_COMPONENTS: u32 = 24u;
+const STATE_COMPONENTS: u32 = 27u;
 /// First component of `pos` (3 components).
 const STATE_POS: u32 = 0u;
 /// First component of `vel` (3).
@@ -25,6 +28,8 @@ const STATE_ROTOR_SPEED: u32 = 13u;
 const STATE_ROTOR_CMD: u32 = 17u;
 /// First component of `pos_int` (3).
 const STATE_POS_INT: u32 = 21u;
+/// First component of `gust` (3).
+const STATE_GUST: u32 = 24u;
 
 /// Number of `f32` components of `Metrics` in the metrics buffer (Rust:
 /// `gpu::METRIC_COMPONENTS`); component `c` of drone `i` is `metrics_buf[c * params.drones + i]`.
@@ -42,8 +47,8 @@ const METRIC_SAT_TIME: u32 = 4u;
 /// Component index of `settle_time`.
 const METRIC_SETTLE_TIME: u32 = 5u;
 
-/// What one dispatch needs besides the buffers (Rust: `gpu::StepUniforms`, 64 bytes).
-/// One per sub-batch ("slab"): `drones` and the `*_len` are the slab's.
+/// What one dispatch needs besides the buffers (Rust: `gpu::StepUniforms`, 128 bytes).
+/// One per sub-batch ("slab"): `drones`, the `*_len` and `id_base` are the slab's.
 struct StepUniforms {
     /// Drones in this slab.
     drones: u32,
@@ -67,6 +72,23 @@ struct StepUniforms {
     time_step_hi: u32,
     /// Length of `lqr_buf` (1 or `drones`; 1, a zeroed dummy, unless the controller is LQR).
     lqr_len: u32,
+    /// Trajectory headers at the start of `traj_buf`: 0 = no trajectory (the drones fly
+    /// their setpoints), 1 = shared, else `drones`; drone `i` reads header `i % traj_len`.
+    traj_len: u32,
+    /// Word offset in `traj_buf` of the slab's first segment (`traj_len · TRAJ_HEADER_WORDS`).
+    traj_seg_base: u32,
+    /// Low 32 bits of the disturbance seed (`RandomDisturbance::seed`).
+    seed_lo: u32,
+    /// High 32 bits of the disturbance seed.
+    seed_hi: u32,
+    /// Random-stream id of the slab's drone 0: the batch's drone-id offset plus the
+    /// slab's first global drone index (wrapping), so that drone `i` draws as
+    /// `id_offset + slab start + i`, whatever the split.
+    id_base: u32,
+    /// 1 if the gust process runs, else 0.
+    gust_on: u32,
+    /// 1 if random impulses are drawn, else 0.
+    impulses_on: u32,
     /// Physics time step (s).
     dt: f32,
     /// Control period (s).
@@ -79,6 +101,24 @@ struct StepUniforms {
     max_position_sq: f32,
     /// Divergence bound on |ω| per axis (rad/s).
     max_rate: f32,
+    /// 1 if the reference's acceleration is fed forward (and the drag compensation), else 0.
+    ff_acc: f32,
+    /// 1 if the reference's jerk, snap and yaw derivatives are fed forward, else 0.
+    ff_high: f32,
+    /// Gust decay per step `e^{−dt/τ}`.
+    gust_a: f32,
+    /// Gust innovation scale, world x (N).
+    gust_b_x: f32,
+    /// Gust innovation scale, world y (N).
+    gust_b_y: f32,
+    /// Gust innovation scale, world z (N).
+    gust_b_z: f32,
+    /// Probability of an impulse in one step.
+    impulse_p: f32,
+    /// Force per unit-normal impulse component, held over one step (N).
+    impulse_force: f32,
+    /// Torque per unit-normal impulse component, held over one step (N·m).
+    impulse_torque: f32,
 }
 
 /// This dispatch's counts and batch-wide settings (Rust: `StepUniforms`).
@@ -98,6 +138,82 @@ struct StepUniforms {
 /// LQR gains, 1 or one per drone (Rust: `Batch::lqr_gains`); a 1-element dummy unless
 /// the controller is LQR.
 @group(0) @binding(7) var<storage, read> lqr_buf: array<LqrGain>;
+/// The sub-batch's trajectory tables (Rust: `Batch::traj_headers`, `Batch::traj_segments`)
+/// in one buffer of `u32` words: `params.traj_len` headers (`TRAJ_HEADER_WORDS` each,
+/// `first` counted from the slab's first segment), then from word `params.traj_seg_base`
+/// the segments the headers name (`TRAJ_SEGMENT_WORDS` each, `f32` bit patterns). A
+/// 1-word dummy when the batch has no trajectory. (One binding rather than two keeps the
+/// step within the WebGPU default of 8 storage buffers per stage.)
+@group(0) @binding(8) var<storage, read> traj_buf: array<u32>;
+
+/// Header `h` of the slab's trajectory table.
+fn traj_header(h: u32) -> TrajHeader {
+    let b = h * TRAJ_HEADER_WORDS;
+    return TrajHeader(traj_buf[b], traj_buf[b + 1u], traj_buf[b + 2u], traj_buf[b + 3u]);
+}
+
+/// Word `w` of segment `seg` of the slab's segment table, as the `f32` it holds.
+fn traj_segment_word(seg: u32, w: u32) -> f32 {
+    return bitcast<f32>(traj_buf[params.traj_seg_base + seg * TRAJ_SEGMENT_WORDS + w]);
+}
+
+/// Segment `seg` of the slab's segment table.
+fn traj_segment(seg: u32) -> TrajSegment {
+    var s: TrajSegment;
+    s.t_start = traj_segment_word(seg, 0u);
+    s.t_end = traj_segment_word(seg, 1u);
+    s.inv_duration = traj_segment_word(seg, 2u);
+    s.pad = 0.0;
+    for (var a = 0u; a < 4u; a++) {
+        for (var k = 0u; k < TRAJ_COEFFS; k++) {
+            s.coeffs[a][k] = traj_segment_word(seg, 4u + a * TRAJ_COEFFS + k);
+        }
+    }
+    return s;
+}
+
+/// `trajectory::find_segment` over the segments of `header`: the index (within the
+/// trajectory) of the segment that time `t` falls in, the last one after the end, by
+/// linear scan — started at `start` instead of 0. Times only grow along a drone's steps,
+/// and every segment before the one found for an earlier time ends at or before it, so
+/// scanning on from the previous answer gives exactly the Rust function's result.
+fn find_segment(header: TrajHeader, start: u32, t: f32) -> u32 {
+    var i = start;
+    while i + 1u < header.count && t >= traj_segment_word(header.first + i, 1u) {
+        i += 1u;
+    }
+    return i;
+}
+
+/// The random draws of one step of one drone (only the enabled processes are drawn),
+/// twin of `draw_noise` in `src/cpu/mod.rs`: `key` is the drone's `drone_key`, `step`
+/// the global step counter's low 32 bits.
+fn draw_noise(key: u32, step: u32, k: StepConstants) -> StepNoise {
+    var noise = step_noise_zero();
+    if k.gust {
+        noise.gust = vec3<f32>(
+            normal_fast_keyed(key, step, STREAM_GUST),
+            normal_fast_keyed(key, step, STREAM_GUST + 1u),
+            normal_fast_keyed(key, step, STREAM_GUST + 2u),
+        );
+    }
+    if k.impulses {
+        let h = hash_step(key, step, STREAM_IMPULSE_TRIGGER);
+        let u = f32(h >> 8u) * (1.0 / 16777216.0);
+        noise.impulse_on = select(0.0, 1.0, u < k.impulse_p);
+        noise.impulse_force = vec3<f32>(
+            normal_fast_keyed(key, step, STREAM_IMPULSE_FORCE),
+            normal_fast_keyed(key, step, STREAM_IMPULSE_FORCE + 1u),
+            normal_fast_keyed(key, step, STREAM_IMPULSE_FORCE + 2u),
+        );
+        noise.impulse_torque = vec3<f32>(
+            normal_fast_keyed(key, step, STREAM_IMPULSE_TORQUE),
+            normal_fast_keyed(key, step, STREAM_IMPULSE_TORQUE + 1u),
+            normal_fast_keyed(key, step, STREAM_IMPULSE_TORQUE + 2u),
+        );
+    }
+    return noise;
+}
 
 /// Component `c` of drone `i`'s state, `n` drones in the slab.
 fn load_state_component(c: u32, i: u32, n: u32) -> f32 {
@@ -129,6 +245,7 @@ fn load_state(i: u32, n: u32) -> QuadState {
         load_state_component(STATE_ROTOR_CMD + 3u, i, n),
     );
     s.pos_int = vec3<f32>(load_state_component(STATE_POS_INT, i, n), load_state_component(STATE_POS_INT + 1u, i, n), load_state_component(STATE_POS_INT + 2u, i, n));
+    s.gust = vec3<f32>(load_state_component(STATE_GUST, i, n), load_state_component(STATE_GUST + 1u, i, n), load_state_component(STATE_GUST + 2u, i, n));
     return s;
 }
 
@@ -139,6 +256,7 @@ fn store_state(i: u32, n: u32, s: QuadState) {
         state_buf[(STATE_VEL + k) * n + i] = s.vel[k];
         state_buf[(STATE_OMEGA + k) * n + i] = s.omega[k];
         state_buf[(STATE_POS_INT + k) * n + i] = s.pos_int[k];
+        state_buf[(STATE_GUST + k) * n + i] = s.gust[k];
     }
     for (var k = 0u; k < 4u; k++) {
         state_buf[(STATE_QUAT + k) * n + i] = s.quat[k];
@@ -195,22 +313,84 @@ fn advance_batch(
     if CONTROLLER == CONTROLLER_LQR {
         lqr = lqr_buf[i % params.lqr_len];
     }
-    let reference = ref_buf[i % params.ref_len];
-    let k = StepConstants(params.dt, params.dt_ctrl, params.settle_band, params.ground_z, params.max_position_sq, params.max_rate);
+    let setpoint = ref_buf[i % params.ref_len];
+    let k = StepConstants(
+        params.dt,
+        params.dt_ctrl,
+        params.settle_band,
+        params.ground_z,
+        params.max_position_sq,
+        params.max_rate,
+        params.ff_acc,
+        params.ff_high,
+        params.gust_on != 0u,
+        params.gust_a,
+        vec3<f32>(params.gust_b_x, params.gust_b_y, params.gust_b_z),
+        params.impulses_on != 0u,
+        params.impulse_p,
+        params.impulse_force,
+        params.impulse_torque,
+    );
+    // The drone's trajectory (if the batch flies one) and the segment the last sample
+    // fell in, loaded once and reloaded only when the time passes its end.
+    let has_traj = params.traj_len != 0u;
+    var header = TrajHeader(0u, 1u, 0u, 0u);
+    var seg_index = 0u;
+    var seg: TrajSegment;
+    if has_traj {
+        header = traj_header(i % params.traj_len);
+        seg = traj_segment(header.first);
+    }
+    // Noise key: the drone's global id (batch offset + slab start + index in the slab).
+    let noisy = k.gust || k.impulses;
+    var key = 0u;
+    if noisy {
+        key = drone_key(params.seed_lo, params.seed_hi, params.id_base + i);
+    }
     let steps = params.steps;
     let phase = params.ctrl_phase;
     let decimation = params.ctrl_decimation;
     let time_step_lo = params.time_step_lo;
     // Time at the end of step `first + s` is `(first + s + 1) · dt`, formed like the CPU's
-    // `((step + 1) as f64 · dt) as f32`: identical bits while the step count is below 2^24.
+    // `((step + 1) as f64 · dt) as f32`: identical bits while the step count is below 2^24
+    // (and the start of the step, `step · dt`, likewise from `(step + 1) − 1`).
     let time_hi = f32(params.time_step_hi) * 4294967296.0;
+    // The reference the controller tracks: the setpoint, or the trajectory sampled on
+    // control steps (only control steps read it, so nothing needs holding across calls).
+    var reference = setpoint;
     for (var s = 0u; s < steps; s++) {
         if status != STATUS_RUNNING {
             break; // frozen for good: the remaining steps would change nothing
         }
         let run_controller = (phase + s) % decimation == 0u;
-        let time_after = (time_hi + f32(time_step_lo + s)) * k.dt;
-        step_drone(&state, &metrics, &status, model, gains, lqr, reference, k, run_controller, time_after);
+        let steps_after = time_hi + f32(time_step_lo + s);
+        let time_after = steps_after * k.dt;
+        var target_after = vec3_from_array(setpoint.pos);
+        if has_traj {
+            if run_controller {
+                let t = (steps_after - 1.0) * k.dt;
+                let j = find_segment(header, seg_index, t);
+                if j != seg_index {
+                    seg_index = j;
+                    seg = traj_segment(header.first + j);
+                }
+                let sample = sample_segment(seg.coeffs, seg_tau(seg, t), seg.inv_duration, held_factor(seg, t));
+                let half_yaw = 0.5 * sample.yaw;
+                reference = trajectory_reference(sample, header.has_yaw != 0u, setpoint, cos(half_yaw), sin(half_yaw));
+            }
+            let j = find_segment(header, seg_index, time_after);
+            if j != seg_index {
+                seg_index = j;
+                seg = traj_segment(header.first + j);
+            }
+            target_after = sample_position(seg.coeffs, seg_tau(seg, time_after));
+        }
+        var noise = step_noise_zero();
+        if noisy {
+            // `step as u32` of the global step `first + s` (wrapping).
+            noise = draw_noise(key, time_step_lo + s - 1u, k);
+        }
+        step_drone(&state, &metrics, &status, model, gains, lqr, reference, target_after, noise, k, run_controller, time_after);
     }
     store_state(i, n, state);
     store_metrics(i, n, metrics);

@@ -1,8 +1,10 @@
-// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl cascaded.wgsl lqr.wgsl
+// requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl flatness.wgsl cascaded.wgsl lqr.wgsl trajectory.wgsl
 //
 // Twin of `src/step.rs`: one physics step of one drone, in the order DESIGN.md fixes for
 // both backends: reference → controller (every `ctrl_decimation` steps) → allocation →
-// rotor lag → wrench → integration → metrics and status.
+// rotor lag → wrench (with random gust and impulses) → integration → metrics and status.
+// The loop around it (sampling the trajectory, drawing the noise) is `advance_batch` in
+// `main.wgsl`, the twin of the CPU backend's chunk loop.
 
 /// `Status::Running`: flying normally.
 const STATUS_RUNNING: u32 = 0u;
@@ -45,6 +47,9 @@ struct QuadState {
     rotor_cmd: vec4<f32>,
     /// Integral of the position error (m·s), for the controller's I term.
     pos_int: vec3<f32>,
+    /// Gust force, world frame (N): the state of the random gust process (zero when
+    /// gusts are off).
+    gust: vec3<f32>,
 }
 
 /// The metrics of one drone, in registers (Rust: `Metrics<f32>`).
@@ -79,6 +84,89 @@ struct StepConstants {
     max_position_sq: f32,
     /// Divergence bound on |ω| per axis (rad/s).
     max_rate: f32,
+    /// 1 if the reference's acceleration is fed forward, else 0.
+    ff_acc: f32,
+    /// 1 if the reference's jerk, snap and yaw derivatives are fed forward, else 0.
+    ff_high: f32,
+    /// True if the gust process runs.
+    gust: bool,
+    /// Gust decay per step `a = e^{−dt/τ}`.
+    gust_a: f32,
+    /// Gust innovation scale per axis `σ √(1 − a²)` (N).
+    gust_b: vec3<f32>,
+    /// True if random impulses are drawn.
+    impulses: bool,
+    /// Probability of an impulse in one step, `rate · dt`.
+    impulse_p: f32,
+    /// Force of a unit-normal impulse component held over one step, `σ_J / dt` (N).
+    impulse_force: f32,
+    /// Torque of a unit-normal impulse component held over one step (N·m).
+    impulse_torque: f32,
+}
+
+/// Normal streams of the gust innovations, x, y, z (Rust: `step::streams::GUST`). A
+/// normal stream `k` is `normal_fast_keyed(key, step, k)` (hash streams `2k`, `2k + 1`);
+/// the key is `drone_key(seed_lo, seed_hi, id_offset + drone)`.
+const STREAM_GUST: u32 = 0u;
+/// Normal streams of the force-impulse components, x, y, z (`streams::IMPULSE_FORCE`).
+const STREAM_IMPULSE_FORCE: u32 = 3u;
+/// Normal streams of the torque-impulse components, x, y, z (`streams::IMPULSE_TORQUE`).
+const STREAM_IMPULSE_TORQUE: u32 = 6u;
+/// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse hits
+/// (`u < rate · dt`) (`streams::IMPULSE_TRIGGER`).
+const STREAM_IMPULSE_TRIGGER: u32 = 64u;
+/// The step key of the gust's stationary initial draw (`streams::GUST_INIT_STEP`; drawn
+/// on the host when the batch is built, never on the device).
+const STREAM_GUST_INIT_STEP: u32 = 0xffffffffu;
+
+/// The standard-normal (and uniform) draws one step of one drone uses (Rust:
+/// `StepNoise<f32>`), drawn by `draw_noise` in `main.wgsl`.
+struct StepNoise {
+    /// Gust innovations per world axis (standard normal).
+    gust: vec3<f32>,
+    /// 1 if an impulse hits in this step, else 0.
+    impulse_on: f32,
+    /// Force-impulse components, world frame (standard normal).
+    impulse_force: vec3<f32>,
+    /// Torque-impulse components, body frame (standard normal).
+    impulse_torque: vec3<f32>,
+}
+
+/// No noise (what a batch without random disturbances passes) (`StepNoise::zero`).
+fn step_noise_zero() -> StepNoise {
+    return StepNoise(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), vec3<f32>(0.0));
+}
+
+/// The reference a trajectory sample gives: position through snap, and yaw with its
+/// rate and acceleration where the trajectory prescribes yaw (`has_yaw`), else the
+/// setpoint's yaw (`fallback`) held with zero rates. The Rust twin's optional
+/// `yaw_cs = (cos(ψ/2), sin(ψ/2))` of the sample's yaw is always passed here
+/// (`yaw_cos_half`, `yaw_sin_half`), and only read where `has_yaw`.
+fn trajectory_reference(s: TrajSample, has_yaw: bool, fallback: Reference, yaw_cos_half: f32, yaw_sin_half: f32) -> Reference {
+    var r: Reference;
+    r.pos = array<f32, 3>(s.pos.x, s.pos.y, s.pos.z);
+    r.vel = array<f32, 3>(s.vel.x, s.vel.y, s.vel.z);
+    r.acc = array<f32, 3>(s.acc.x, s.acc.y, s.acc.z);
+    r.yaw_cos_half = select(fallback.yaw_cos_half, yaw_cos_half, has_yaw);
+    r.yaw_sin_half = select(fallback.yaw_sin_half, yaw_sin_half, has_yaw);
+    r.jerk = array<f32, 3>(s.jerk.x, s.jerk.y, s.jerk.z);
+    r.snap = array<f32, 3>(s.snap.x, s.snap.y, s.snap.z);
+    r.yaw_rate = select(0.0, s.yaw_rate, has_yaw);
+    r.yaw_acc = select(0.0, s.yaw_acc, has_yaw);
+    return r;
+}
+
+/// `reference` with the feed-forward terms that `k` switches off set to zero.
+fn apply_feedforward(reference: Reference, k: StepConstants) -> Reference {
+    var r = reference;
+    for (var a = 0u; a < 3u; a++) {
+        r.acc[a] = reference.acc[a] * k.ff_acc;
+        r.jerk[a] = reference.jerk[a] * k.ff_high;
+        r.snap[a] = reference.snap[a] * k.ff_high;
+    }
+    r.yaw_rate = reference.yaw_rate * k.ff_high;
+    r.yaw_acc = reference.yaw_acc * k.ff_high;
+    return r;
 }
 
 /// The rigid-body part of a drone's state (`QuadState::body`).
@@ -97,8 +185,10 @@ fn quad_state_set_body(s: ptr<function, QuadState>, b: RigidBody) {
 /// Advances one drone by one step.
 ///
 /// `status` holds the status code (`STATUS_*`). A drone that is not running is left
-/// untouched. `run_controller` is true on control steps; `time_after` is the simulated
-/// time at the end of this step (s). The Rust twin's `controller` argument (the kind
+/// untouched. `reference` is what the controller tracks at the start of the step,
+/// `target_after` the reference position at its end (for the metrics);
+/// `run_controller` is true on control steps; `time_after` is the simulated time at the
+/// end of this step (s). The Rust twin's `controller` argument (the kind
 /// with the gains it reads) is the pipeline constant `CONTROLLER` here, with the gains of
 /// both kinds passed in: `gains` (cascaded) and `lqr` (LQR); each pipeline reads only its
 /// own controller's, and `CONTROLLER_DIRECT` runs none.
@@ -110,6 +200,8 @@ fn step_drone(
     gains: Gains,
     lqr: LqrGain,
     reference: Reference,
+    target_after: vec3<f32>,
+    noise: StepNoise,
     k: StepConstants,
     run_controller: bool,
     time_after: f32,
@@ -120,13 +212,15 @@ fn step_drone(
     var m = *metrics;
     var command_finite = true;
 
-    // 1–3. Reference (a setpoint here), controller and allocation, on control steps.
+    // 1–3. Reference (setpoint or trajectory sample, minus the feed-forward terms that
+    // are off), controller and allocation, on control steps.
     if run_controller && CONTROLLER != CONTROLLER_DIRECT {
         var out: ControlOutput;
+        let r = apply_feedforward(reference, k);
         if CONTROLLER == CONTROLLER_LQR {
-            out = lqr_control(body, reference, lqr, model);
+            out = lqr_control(body, r, lqr, model);
         } else {
-            out = cascaded_control(body, reference, gains, model, (*state).pos_int, k.dt_ctrl);
+            out = cascaded_control(body, r, gains, model, (*state).pos_int, k.dt_ctrl, k.ff_acc);
         }
         next.rotor_cmd = vec4<f32>(
             speed_from_thrust(model.inv_k_f, out.thrusts.x),
@@ -154,14 +248,26 @@ fn step_drone(
         thrust_from_speed(model.k_f, next.rotor_speed.w),
     );
     let w = wrench_from_thrusts(model, thrusts);
-    let wrench = Wrench(w.x, w.yzw);
+    var wrench = Wrench(w.x, w.yzw, vec3<f32>(0.0));
+    // Random disturbances: the gust force held over the step (then advanced by its exact
+    // discretization), and an impulse spread over this one step.
+    if k.gust {
+        wrench.force = (*state).gust;
+        next.gust = k.gust_a * (*state).gust + k.gust_b * noise.gust;
+    }
+    if k.impulses {
+        let f = noise.impulse_on * k.impulse_force;
+        let t = noise.impulse_on * k.impulse_torque;
+        wrench.force = wrench.force + noise.impulse_force * f;
+        wrench.torque = wrench.torque + noise.impulse_torque * t;
+    }
 
     // 6. Integration (drag and the constant disturbance are inside the derivative).
     let new_body = integrate(body, wrench, model, k.dt, INTEGRATOR);
     quad_state_set_body(&next, new_body);
 
     // 7. Metrics and status.
-    let err = vec3_norm(new_body.pos - vec3_from_array(reference.pos));
+    let err = vec3_norm(new_body.pos - target_after);
     m.active_time += k.dt;
     m.err_sq_int += err * err * k.dt;
     m.err_max = real_max(m.err_max, err);

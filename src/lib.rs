@@ -18,7 +18,9 @@
 //! Layout: [`math`] (scalar-generic vectors), [`model`] (rotors, mixer, dynamics,
 //! presets), [`control`] (cascaded controller), [`batch`] (per-drone parameters, SoA
 //! state, metrics, status), [`step`] (one step, both backends' order), [`cpu`] (the
-//! rayon backend), [`sim`] (the API), [`scenario`] (TOML scenarios).
+//! rayon backend), [`sim`] (the API), [`planar`] (the planar drone and its CPU batch,
+//! [`PlanarSim`]), [`scenario`] (TOML scenarios), [`sweep`] (Monte-Carlo
+//! gain sweeps).
 
 #![warn(missing_docs)]
 
@@ -31,10 +33,12 @@ pub mod gpu;
 pub mod linalg;
 pub mod math;
 pub mod model;
+pub mod planar;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
 pub mod step;
+pub mod sweep;
 pub mod trajectory;
 
 pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, RandomDisturbance, SimConfig, Status};
@@ -42,4 +46,5 @@ pub use control::{Gains, Setpoint};
 pub use error::{Error, Result};
 pub use model::presets::Preset;
 pub use model::{Disturbance, Integrator, QuadParams};
+pub use planar::{PlanarSim, PlanarSimBuilder};
 pub use sim::{BackendKind, Sim, SimBuilder};

@@ -7,6 +7,9 @@ use crate::control::{Gains, Setpoint};
 use crate::error::{check_non_negative, check_positive, Error, Result};
 use crate::model::presets::Preset;
 use crate::model::{Integrator, QuadParams, RotorLayout};
+use crate::planar::{
+    PlanarGains, PlanarInitialState, PlanarParams, PlanarPreset, PlanarReference, PlanarSim, PlanarSimBuilder,
+};
 use crate::rng::uniform_range;
 use crate::sim::{BackendKind, Sim, SimBuilder};
 use crate::trajectory::{min_snap, Boundary, Trajectory};
@@ -140,7 +143,9 @@ impl TrajectorySpec {
             Error::InvalidValue { field, value, expected } => {
                 Error::InvalidValue { field: format!("trajectory.{field}"), value, expected }
             }
-            Error::Length { field, got, expected } => Error::Length { field: format!("trajectory.{field}"), got, expected },
+            Error::Length { field, got, expected } => {
+                Error::Length { field: format!("trajectory.{field}"), got, expected }
+            }
             other => other,
         };
         let positive = |name: &str, x: f64| {
@@ -166,7 +171,11 @@ impl TrajectorySpec {
             }
             TrajectorySpec::Waypoints { ref points, ref times } => {
                 if times.len() != points.len() {
-                    return Err(Error::Length { field: "trajectory.times".into(), got: times.len(), expected: points.len() });
+                    return Err(Error::Length {
+                        field: "trajectory.times".into(),
+                        got: times.len(),
+                        expected: points.len(),
+                    });
                 }
                 if times.first().is_some_and(|&t| t != 0.0) {
                     return Err(Error::invalid("trajectory.times[0]", times[0], "0 (the start)"));
@@ -178,7 +187,11 @@ impl TrajectorySpec {
                         Error::InvalidValue { field: format!("trajectory.times[{}]", i + 1), value, expected }
                     }
                     Error::InvalidValue { field, value, expected } if field.starts_with("waypoints") => {
-                        Error::InvalidValue { field: format!("trajectory.points{}", &field["waypoints".len()..]), value, expected }
+                        Error::InvalidValue {
+                            field: format!("trajectory.points{}", &field["waypoints".len()..]),
+                            value,
+                            expected,
+                        }
                     }
                     other => prefix(other),
                 })?;
@@ -202,10 +215,44 @@ fn default_drones() -> usize {
     4096
 }
 
+/// Which vehicle a scenario flies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VehicleKind {
+    /// The quadrotor ([`Sim`]); the default.
+    #[default]
+    Quadrotor,
+    /// The planar (2-D) drone ([`PlanarSim`], CPU backend only).
+    ///
+    /// Read as follows: `vehicle.preset` must be `crazyflie` (the planar preset
+    /// [`PlanarPreset::Crazyflie`] and its gains are used); of the overrides, `mass`,
+    /// `arm_length`, `thrust_min`, `thrust_max`, `tau_up` and `tau_down` apply, the others
+    /// (`inertia`, `layout`, `thrust_coeff`, `torque_ratio`, `drag`) and `[gains]`
+    /// overrides are errors. Positions, velocities and trajectories use their x and y
+    /// components as the planar `(x, y)`, y up (so a trajectory's x–y plane is the
+    /// drone's vertical plane); the z components of the initial spreads must be 0, and
+    /// `initial.yaw_spread` is the spread of θ. `sim.controller = "lqr"`, `[lqr]` and
+    /// `[disturbance]` are not supported yet; `sim.ground_z` is a height along y.
+    Planar,
+}
+
+impl VehicleKind {
+    /// Name as used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            VehicleKind::Quadrotor => "quadrotor",
+            VehicleKind::Planar => "planar",
+        }
+    }
+}
+
 /// Vehicle preset and overrides of its physical parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
+    /// Vehicle kind (`quadrotor` or `planar`); default `quadrotor`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<VehicleKind>,
     /// Preset (`crazyflie` or `hummingbird`); default `crazyflie`.
     #[serde(default)]
     pub preset: Option<Preset>,
@@ -369,12 +416,160 @@ impl Scenario {
                 .map_err(wrap)?;
         }
         check_non_negative("initial.yaw_spread", self.initial.yaw_spread).map_err(wrap)?;
+        if self.vehicle_kind() == VehicleKind::Planar {
+            return self.validate_planar().map_err(wrap);
+        }
         self.params().validate("vehicle").map_err(wrap)?;
         self.gains().validate("gains").map_err(wrap)?;
         self.config().validate().map_err(wrap)?;
         self.setpoint.validate("setpoint").map_err(wrap)?;
         self.lqr_gain().map_err(wrap)?;
         Ok(())
+    }
+
+    /// The checks of a planar scenario (after the common ones of [`Scenario::validate`]).
+    fn validate_planar(&self) -> Result<()> {
+        let not_planar = |field: &str, why: &str| {
+            Error::invalid(field, "given", format!("absent for vehicle.kind = \"planar\" ({why})"))
+        };
+        self.planar_params()?.validate("vehicle")?;
+        self.planar_gains()?.validate("gains")?;
+        let planar_plane = "0 for the planar drone (its plane is x–y)";
+        if self.initial.position_spread[2] != 0.0 {
+            return Err(Error::invalid("initial.position_spread[2]", self.initial.position_spread[2], planar_plane));
+        }
+        if self.initial.velocity_spread[2] != 0.0 {
+            return Err(Error::invalid("initial.velocity_spread[2]", self.initial.velocity_spread[2], planar_plane));
+        }
+        if self.lqr.is_some() {
+            return Err(not_planar("lqr", "the planar batch has no LQR controller yet"));
+        }
+        self.config().validate()?;
+        if self.sim.controller == ControllerKind::Lqr {
+            return Err(Error::invalid(
+                "sim.controller",
+                "lqr",
+                "cascaded or direct (the planar batch has no LQR controller yet)",
+            ));
+        }
+        if self.disturbance != RandomDisturbance::default() {
+            return Err(not_planar("disturbance", "random disturbances are not supported for the planar drone yet"));
+        }
+        if self.backend == BackendKind::Gpu {
+            return Err(Error::invalid(
+                "backend",
+                "gpu",
+                "cpu or auto (the planar drone runs on the CPU backend only)",
+            ));
+        }
+        self.setpoint.validate("setpoint")
+    }
+
+    /// The vehicle kind (default quadrotor).
+    pub fn vehicle_kind(&self) -> VehicleKind {
+        self.vehicle.kind.unwrap_or_default()
+    }
+
+    /// Physical parameters of a planar scenario: the planar preset with the overrides
+    /// that apply to it (see [`VehicleKind::Planar`]); an error names an override that
+    /// does not apply.
+    pub fn planar_params(&self) -> Result<PlanarParams> {
+        let v = &self.vehicle;
+        let preset = match v.preset.unwrap_or(Preset::Crazyflie) {
+            Preset::Crazyflie => PlanarPreset::Crazyflie,
+            other => return Err(Error::invalid("vehicle.preset", other.name(), "crazyflie (the only planar preset)")),
+        };
+        let reject = |field: &str, given: bool| {
+            if given {
+                Err(Error::invalid(
+                    format!("vehicle.{field}"),
+                    "given",
+                    "absent for vehicle.kind = \"planar\" (not a planar parameter)",
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        reject("inertia", v.inertia.is_some())?;
+        reject("layout", v.layout.is_some())?;
+        reject("thrust_coeff", v.thrust_coeff.is_some())?;
+        reject("torque_ratio", v.torque_ratio.is_some())?;
+        reject("drag", v.drag.is_some())?;
+        let mut p = preset.params();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(x) = v.$f { p.$f = x; } )* };
+        }
+        set!(mass, thrust_min, thrust_max, tau_up, tau_down);
+        if let Some(arm) = v.arm_length {
+            p.arm = arm;
+        }
+        Ok(p)
+    }
+
+    /// Gains of a planar scenario: the planar preset's (`[gains]` overrides are not
+    /// supported for the planar drone yet, and are an error).
+    pub fn planar_gains(&self) -> Result<PlanarGains> {
+        if self.gains != GainOverrides::default() {
+            return Err(Error::invalid(
+                "gains",
+                "overrides",
+                "absent for vehicle.kind = \"planar\" (the planar preset's gains are used)",
+            ));
+        }
+        Ok(PlanarPreset::Crazyflie.gains())
+    }
+
+    /// Initial states of a planar scenario, from the same generator streams as
+    /// [`Scenario::initial_states`] (x, y: streams 0, 1; vx, vy: 3, 4; θ: 6, spread
+    /// `yaw_spread`), around the x–y of `initial.position`, else of the trajectory's
+    /// start, else `(0, 1)`.
+    pub fn planar_initial_states(&self) -> Vec<PlanarInitialState> {
+        let s = &self.initial;
+        let nominal = match (s.position, self.trajectory().ok().flatten()) {
+            (Some(p), _) => [p[0], p[1]],
+            (None, Some(t)) => {
+                let p = t.sample(0.0).pos;
+                [p[0], p[1]]
+            }
+            (None, None) => [0.0, 1.0],
+        };
+        (0..self.drones)
+            .map(|i| {
+                let u = |stream: u32, half: f32| {
+                    if half == 0.0 {
+                        0.0
+                    } else {
+                        uniform_range(self.seed, i as u32, 0, stream, -half, half)
+                    }
+                };
+                PlanarInitialState {
+                    position: std::array::from_fn(|k| nominal[k] + u(k as u32, s.position_spread[k])),
+                    velocity: std::array::from_fn(|k| u(3 + k as u32, s.velocity_spread[k])),
+                    theta: u(6, s.yaw_spread),
+                    omega: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    /// A planar builder for this scenario (see [`VehicleKind::Planar`]).
+    pub fn planar_builder(&self) -> Result<PlanarSimBuilder> {
+        let p = self.setpoint;
+        let builder = PlanarSim::builder(self.drones)
+            .params(self.planar_params()?)
+            .gains(self.planar_gains()?)
+            .config(self.config())
+            .setpoints(PlanarReference {
+                pos: [p.position[0], p.position[1]],
+                vel: [p.velocity[0], p.velocity[1]],
+                acc: [p.acceleration[0], p.acceleration[1]],
+                ..Default::default()
+            })
+            .initial(PerDrone::each(self.planar_initial_states()));
+        Ok(match self.trajectory()? {
+            Some(t) => builder.trajectories(t),
+            None => builder,
+        })
     }
 
     /// The vehicle preset.
@@ -574,18 +769,58 @@ impl Percentiles {
 impl RunSummary {
     /// Summarizes a finished run (errors against each drone's setpoint or trajectory).
     pub fn new(scenario: PathBuf, sim: &Sim, wall_s: f64) -> Self {
-        let n = sim.drones();
         let state = sim.state();
-        let metrics = sim.metrics();
-        let band = sim.config().settle_band as f64;
+        let error = |i: usize| {
+            let target = sim.target_position(i);
+            (0..3).map(|k| (state.pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt()
+        };
+        let run = RunFacts {
+            backend: sim.backend_note().to_string(),
+            drones: sim.drones(),
+            steps: sim.steps_taken(),
+            sim_time_s: sim.time(),
+            config: sim.config(),
+            metrics: sim.metrics(),
+        };
+        Self::summarize(scenario, run, |i| sim.status(i), error, wall_s)
+    }
+
+    /// Summarizes a finished planar run (errors in the plane against each drone's
+    /// setpoint or trajectory x–y).
+    pub fn new_planar(scenario: PathBuf, sim: &PlanarSim, wall_s: f64) -> Self {
+        let state = sim.state();
+        let error = |i: usize| {
+            let target = sim.target_position(i);
+            (0..2).map(|k| (state.pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt()
+        };
+        let run = RunFacts {
+            backend: sim.backend_note(),
+            drones: sim.drones(),
+            steps: sim.steps_taken(),
+            sim_time_s: sim.time(),
+            config: sim.config(),
+            metrics: sim.metrics(),
+        };
+        Self::summarize(scenario, run, |i| sim.status(i), error, wall_s)
+    }
+
+    fn summarize(
+        scenario: PathBuf,
+        run: RunFacts<'_>,
+        status: impl Fn(usize) -> Status,
+        final_error: impl Fn(usize) -> f64,
+        wall_s: f64,
+    ) -> Self {
+        let n = run.drones;
+        let metrics = run.metrics;
+        let band = run.config.settle_band as f64;
         let mut rms = Vec::with_capacity(n);
         let mut fin = Vec::with_capacity(n);
         let mut settle = Vec::with_capacity(n);
         let (mut converged, mut diverged, mut crashed) = (0, 0, 0);
         for i in 0..n {
-            let target = sim.target_position(i);
-            let e = (0..3).map(|k| (state.pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
-            match sim.status(i) {
+            let e = final_error(i);
+            match status(i) {
                 Status::Diverged => diverged += 1,
                 Status::Crashed => crashed += 1,
                 _ => {
@@ -599,14 +834,14 @@ impl RunSummary {
             }
         }
         let mean = if rms.is_empty() { 0.0 } else { rms.iter().sum::<f64>() / rms.len() as f64 };
-        let steps = sim.steps_taken();
+        let steps = run.steps;
         RunSummary {
             scenario,
-            backend: sim.backend_note().to_string(),
+            backend: run.backend,
             drones: n,
             steps,
-            sim_time_s: sim.time(),
-            integrator: sim.config().integrator.name().to_string(),
+            sim_time_s: run.sim_time_s,
+            integrator: run.config.integrator.name().to_string(),
             converged,
             diverged,
             crashed,
@@ -620,14 +855,39 @@ impl RunSummary {
     }
 }
 
+/// What a summary reads about a finished run of either vehicle.
+struct RunFacts<'a> {
+    backend: String,
+    drones: usize,
+    steps: u64,
+    sim_time_s: f64,
+    config: &'a SimConfig,
+    metrics: &'a crate::batch::Metrics,
+}
+
 /// Runs a scenario to its end, stepping in calls of at most `chunk` steps (the callback
-/// sees the progress after each), and summarizes it.
+/// sees the progress after each), and summarizes it. A planar scenario
+/// (`vehicle.kind = "planar"`) runs a [`PlanarSim`] and is summarized the same way.
 pub fn run_scenario(
     scenario: &Scenario,
     name: PathBuf,
     chunk: u32,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<RunSummary> {
+    if scenario.vehicle_kind() == VehicleKind::Planar {
+        let mut sim = scenario.planar_builder()?.build()?;
+        let total = scenario.steps();
+        let start = std::time::Instant::now();
+        let mut done = 0u64;
+        while done < total {
+            let k = (total - done).min(chunk.max(1) as u64) as u32;
+            sim.step(k)?;
+            done += k as u64;
+            progress(done, total);
+        }
+        let wall = start.elapsed().as_secs_f64();
+        return Ok(RunSummary::new_planar(name, &sim, wall));
+    }
     let mut sim = scenario.builder().build()?;
     let total = scenario.steps();
     let start = std::time::Instant::now();

@@ -79,12 +79,8 @@ fn gusts_and_impulses_spread_velocity_as_the_closed_forms_predict() {
 
     // Impulses only: a compound Poisson sum, Var v = rate · T · σ_J² / m².
     let (rate, sj) = (8.0f64, 2e-4f64);
-    let d = RandomDisturbance {
-        seed: 6,
-        impulse_rate: rate as f32,
-        impulse_force_std: sj as f32,
-        ..Default::default()
-    };
+    let d =
+        RandomDisturbance { seed: 6, impulse_rate: rate as f32, impulse_force_std: sj as f32, ..Default::default() };
     let mut sim = floating(n, d, dt);
     sim.step(steps).unwrap();
     let want = rate * horizon * sj * sj / (m * m);

@@ -9,7 +9,8 @@ const J: [f64; 3] = [2.3e-3, 2.5e-3, 4.0e-3];
 /// A smooth flat trajectory with closed-form derivatives: sums of sines per axis, yaw too.
 fn flat(t: f64) -> FlatOutput {
     // (amplitude, angular frequency, phase) per axis.
-    let terms = [[(0.8, 1.3, 0.2), (0.2, 3.1, 1.0)], [(0.6, 1.7, -0.4), (0.15, 2.3, 0.3)], [(0.3, 0.9, 0.5), (0.1, 2.9, -1.2)]];
+    let terms =
+        [[(0.8, 1.3, 0.2), (0.2, 3.1, 1.0)], [(0.6, 1.7, -0.4), (0.15, 2.3, 0.3)], [(0.3, 0.9, 0.5), (0.1, 2.9, -1.2)]];
     let mut d = [[0.0; 3]; 5];
     for (axis, ts) in terms.iter().enumerate() {
         for &(a, w, ph) in ts {

@@ -32,8 +32,12 @@ fn fly(preset: Preset, traj: &Trajectory, ff: FeedForward) -> (f32, f32, Status)
 fn figure8_tracking_improves_with_each_feedforward_term() {
     for preset in Preset::ALL {
         let traj = figure8();
-        let [off, acc, full] = [FeedForward::Off, FeedForward::Acceleration, FeedForward::Full].map(|ff| fly(preset, &traj, ff));
-        println!("{preset:?} figure-8 RMS error: off {:.4} m, acceleration {:.4} m, full {:.4} m", off.0, acc.0, full.0);
+        let [off, acc, full] =
+            [FeedForward::Off, FeedForward::Acceleration, FeedForward::Full].map(|ff| fly(preset, &traj, ff));
+        println!(
+            "{preset:?} figure-8 RMS error: off {:.4} m, acceleration {:.4} m, full {:.4} m",
+            off.0, acc.0, full.0
+        );
         for r in [off, acc, full] {
             assert_eq!(r.2, Status::Running);
         }
@@ -68,6 +72,10 @@ fn per_drone_trajectories_equal_a_shared_one_and_hold_at_the_end() {
     assert!(err < 0.01, "held position error {err} m");
     // The circle's drones are back at the circle's start, having flown it.
     let c = each.state().drone(1);
-    assert!(((c.pos[0] - 0.3).powi(2) + c.pos[1].powi(2) + (c.pos[2] - 1.0).powi(2)).sqrt() < 0.01, "circle end {:?}", c.pos);
+    assert!(
+        ((c.pos[0] - 0.3).powi(2) + c.pos[1].powi(2) + (c.pos[2] - 1.0).powi(2)).sqrt() < 0.01,
+        "circle end {:?}",
+        c.pos
+    );
     assert!(each.metrics().drone(1).err_max[0] < 0.1);
 }

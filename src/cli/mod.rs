@@ -3,6 +3,7 @@
 mod bench;
 mod lqr;
 mod run;
+mod sweep;
 mod table;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,10 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Design an LQR controller at hover: print K and the closed-loop eigenvalues.
     Lqr(lqr::LqrArgs),
+    /// Monte-Carlo gain sweep from a TOML spec (or the built-in default): CSV, JSON, PNG.
+    Sweep(sweep::SweepArgs),
+    /// Combine the output folders of the shards of one sweep into one result.
+    Merge(sweep::MergeArgs),
 }
 
 pub fn main() -> anyhow::Result<()> {
@@ -31,6 +36,8 @@ pub fn main() -> anyhow::Result<()> {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
         Command::Lqr(args) => lqr::run(args),
+        Command::Sweep(args) => sweep::sweep(args),
+        Command::Merge(args) => sweep::merge(args),
     }
 }
 

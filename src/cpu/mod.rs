@@ -21,7 +21,7 @@ use crate::trajectory::{
 use rayon::prelude::*;
 
 /// Drones per rayon task (a multiple of [`LANES`]).
-const CHUNK: usize = 256;
+pub(crate) const CHUNK: usize = 256;
 
 /// Instruction set the CPU backend's inner loops are compiled for, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -348,7 +348,7 @@ impl<'a> LaneTrajectory<'a> {
     }
 }
 
-fn gather_coeffs(segs: &[&TrajSegment; LANES]) -> [[Lanes; TRAJ_COEFFS]; 4] {
+pub(crate) fn gather_coeffs(segs: &[&TrajSegment; LANES]) -> [[Lanes; TRAJ_COEFFS]; 4] {
     std::array::from_fn(|a| std::array::from_fn(|k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
 }
 

@@ -2,7 +2,10 @@
 //! that each fit the device's storage-binding limit, and the dispatches that advance it.
 
 use super::context::{GpuContext, PipelineKey};
-use super::layout::{StepUniforms, METRIC_COMPONENTS, METRIC_INDEX, STATE_COMPONENTS, STATE_INDEX, WORKGROUP_SIZE};
+use super::layout::{
+    push_traj_header, push_traj_segment, StepUniforms, METRIC_COMPONENTS, METRIC_INDEX, STATE_COMPONENTS, STATE_INDEX,
+    TRAJ_HEADER_WORDS, TRAJ_SEGMENT_WORDS, WORKGROUP_SIZE,
+};
 use super::{gpu_error, GpuOptions};
 use crate::batch::{ControllerKind, Metrics, QuadState};
 use crate::control::lqr::LqrGain;
@@ -10,6 +13,7 @@ use crate::control::{Gains, Reference};
 use crate::error::Result;
 use crate::model::DroneModel;
 use crate::sim::Batch;
+use std::ops::Range;
 use std::sync::Arc;
 
 /// Bytes per drone that a readback copies: state, metrics and status.
@@ -43,6 +47,8 @@ pub struct GpuBackend {
     /// Lengths of the per-drone constant arrays the slabs were built for (models, gains,
     /// references, LQR gains; see [`constant_lens`]).
     lens: [usize; CONSTANTS],
+    /// Shape of the trajectory tables the slabs were built for (see [`traj_shape`]).
+    traj_shape: TrajShape,
     slabs: Vec<Slab>,
     /// `host_version` of the batch at the last upload; `None` forces a full upload.
     uploaded_version: Option<u64>,
@@ -72,6 +78,11 @@ struct Slab {
     uniform: wgpu::Buffer,
     /// Models, gains, references and LQR gains (a 1-element dummy unless LQR).
     constants: [wgpu::Buffer; CONSTANTS],
+    /// The slab's trajectory headers and segments, as `u32` words (a 1-word dummy
+    /// without a trajectory; layout in `shaders/README.md`).
+    traj: wgpu::Buffer,
+    /// Which headers and segments of the batch `traj` holds.
+    traj_slice: TrajSlice,
     state: wgpu::Buffer,
     metrics: wgpu::Buffer,
     status: wgpu::Buffer,
@@ -111,12 +122,13 @@ impl GpuBackend {
             options,
             drones: batch.drones,
             lens: constant_lens(batch),
+            traj_shape: traj_shape(batch),
             slabs: Vec::new(),
             uploaded_version: None,
             host_stale: false,
             host_step: batch.step,
         };
-        backend.build_slabs()?;
+        backend.build_slabs(batch)?;
         backend.upload(batch)?;
         Ok(backend)
     }
@@ -171,7 +183,7 @@ impl GpuBackend {
             self.pipeline = self.context.pipeline(key)?;
             self.key = key;
         }
-        if constant_lens(batch) != self.lens {
+        if constant_lens(batch) != self.lens || traj_shape(batch) != self.traj_shape {
             // The shape of the per-drone constants changed: rebuild the slabs. If the
             // device is ahead, bring its state to the host first (constants are never
             // read back, so the host's new constants survive).
@@ -179,7 +191,8 @@ impl GpuBackend {
                 self.read_back_inner(batch)?;
             }
             self.lens = constant_lens(batch);
-            self.build_slabs()?;
+            self.traj_shape = traj_shape(batch);
+            self.build_slabs(batch)?;
             self.uploaded_version = None;
         }
         if self.uploaded_version != Some(batch.host_version) {
@@ -209,7 +222,7 @@ impl GpuBackend {
     }
 
     /// Splits the batch into slabs and creates their buffers and bind groups.
-    fn build_slabs(&mut self) -> Result<()> {
+    fn build_slabs(&mut self, batch: &Batch) -> Result<()> {
         let limits = self.context.limits();
         let binding_limit = self
             .options
@@ -218,12 +231,22 @@ impl GpuBackend {
         let buffer_limit = limits.max_buffer_size;
         // A shared (or dummy) constant takes one element whatever the slab's size.
         let per_drone = |len: usize, bytes: usize| if len <= 1 { 0 } else { bytes as u64 };
+        // Per-drone trajectories: a header and (at most) the longest one's segments each.
+        let traj_bytes = |segments: u64| 4 * (TRAJ_HEADER_WORDS as u64 + segments * TRAJ_SEGMENT_WORDS as u64);
+        let longest = batch.traj_headers.iter().map(|h| h.count as u64).max().unwrap_or(0);
+        if batch.traj_headers.len() == 1 && traj_bytes(longest) > binding_limit.min(buffer_limit) {
+            return Err(gpu_error(format!(
+                "the trajectory needs {} bytes in one binding, the device allows {binding_limit}",
+                traj_bytes(longest)
+            )));
+        }
         let widest = self
             .lens
             .iter()
             .zip(CONSTANT_BYTES)
             .map(|(&len, bytes)| per_drone(len, bytes))
             .chain([STATE_COMPONENTS as u64 * 4])
+            .chain((batch.traj_headers.len() > 1).then(|| traj_bytes(longest)))
             .max()
             .unwrap_or(1);
         let fit = (binding_limit.min(buffer_limit) / widest).min(buffer_limit / READBACK_BYTES_PER_DRONE);
@@ -271,9 +294,21 @@ impl GpuBackend {
                 let state = storage("quadbatch state", (STATE_COMPONENTS as usize * n * 4) as u64, src);
                 let metrics = storage("quadbatch metrics", (METRIC_COMPONENTS as usize * n * 4) as u64, src);
                 let status = storage("quadbatch status", (n * 4) as u64, src);
+                let traj_slice = TrajSlice::of(batch, start, n);
+                let traj =
+                    storage("quadbatch trajectories", 4 * traj_slice.words() as u64, wgpu::BufferUsages::empty());
                 // In binding order (`layout::BINDINGS`).
-                let buffers: [&wgpu::Buffer; super::layout::BINDINGS.len()] =
-                    [&uniform, &constants[0], &constants[1], &constants[2], &state, &metrics, &status, &constants[3]];
+                let buffers: [&wgpu::Buffer; super::layout::BINDINGS.len()] = [
+                    &uniform,
+                    &constants[0],
+                    &constants[1],
+                    &constants[2],
+                    &state,
+                    &metrics,
+                    &status,
+                    &constants[3],
+                    &traj,
+                ];
                 let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
                     .iter()
                     .enumerate()
@@ -290,6 +325,8 @@ impl GpuBackend {
                     lens,
                     uniform,
                     constants,
+                    traj,
+                    traj_slice,
                     state,
                     metrics,
                     status,
@@ -318,6 +355,14 @@ impl GpuBackend {
                 write_constants(queue, &slab.constants[2], &batch.refs, slab);
                 // Empty unless the controller is LQR: the dummy stays zero.
                 write_constants(queue, &slab.constants[3], &batch.lqr, slab);
+                // Without a trajectory the 1-word dummy stays zero.
+                if slab.traj_slice.headers > 0 {
+                    queue.write_buffer(
+                        &slab.traj,
+                        0,
+                        bytemuck::cast_slice(&slab.traj_slice.words_of(batch, slab.start)),
+                    );
+                }
                 if upload_state {
                     write_soa(queue, &slab.state, slab, &batch.state, &STATE_INDEX)?;
                     write_soa(queue, &slab.metrics, slab, &batch.metrics, &METRIC_INDEX)?;
@@ -346,6 +391,7 @@ impl GpuBackend {
         let decimation = config.ctrl_decimation.max(1);
         // The CPU backend's constants, so that both read the same bits.
         let k = crate::step::StepConstants::<f32>::new(config);
+        let seed = config.disturbance.seed;
         let context = self.context.clone();
         let (device, queue) = (context.device(), context.queue());
         context.scoped("advancing the batch", || {
@@ -368,12 +414,29 @@ impl GpuBackend {
                         time_step_lo: time_step as u32,
                         time_step_hi: (time_step >> 32) as u32,
                         lqr_len: slab.lens[3] as u32,
+                        traj_len: slab.traj_slice.headers as u32,
+                        traj_seg_base: (slab.traj_slice.headers * TRAJ_HEADER_WORDS) as u32,
+                        seed_lo: seed as u32,
+                        seed_hi: (seed >> 32) as u32,
+                        // The CPU's `id_offset.wrapping_add(global index as u32)`.
+                        id_base: batch.id_offset.wrapping_add(slab.start as u32),
+                        gust_on: k.gust as u32,
+                        impulses_on: k.impulses as u32,
                         dt: k.dt,
                         dt_ctrl: k.dt_ctrl,
                         settle_band: k.settle_band,
                         ground_z: k.ground_z.max(f32::MIN),
                         max_position_sq: k.max_position_sq,
                         max_rate: k.max_rate,
+                        ff_acc: k.ff_acc,
+                        ff_high: k.ff_high,
+                        gust_a: k.gust_a,
+                        gust_b_x: k.gust_b[0],
+                        gust_b_y: k.gust_b[1],
+                        gust_b_z: k.gust_b[2],
+                        impulse_p: k.impulse_p,
+                        impulse_force: k.impulse_force,
+                        impulse_torque: k.impulse_torque,
                     };
                     queue.write_buffer(&slab.uniform, 0, bytemuck::bytes_of(&u));
                 }
@@ -516,6 +579,65 @@ impl GpuBackend {
 /// gains are empty unless the controller is LQR).
 fn constant_lens(batch: &Batch) -> [usize; CONSTANTS] {
     [batch.models.len(), batch.gains.len(), batch.refs.len(), batch.lqr.len()]
+}
+
+/// The shape of a batch's trajectory tables: (headers, segments).
+type TrajShape = (usize, usize);
+
+/// The [`TrajShape`] of `batch` (a change rebuilds the slabs: buffer sizes depend on it).
+fn traj_shape(batch: &Batch) -> TrajShape {
+    (batch.traj_headers.len(), batch.traj_segments.len())
+}
+
+/// Which part of the batch's trajectory tables one slab's trajectory buffer holds:
+/// `headers` headers (0 without a trajectory, 1 if shared, else one per drone of the
+/// slab, drone `i` reading the batch's header `(start + i) % len`), then the batch's
+/// segments `segments`, with each header's `first` rebased to count from there.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct TrajSlice {
+    headers: usize,
+    segments: Range<usize>,
+}
+
+impl TrajSlice {
+    /// The slice for the slab of drones `start .. start + n`: the span from the lowest
+    /// to the highest segment its drones fly. `SimBuilder` lays per-drone trajectories
+    /// out in drone order, so that span is exactly the slab's own segments (the slab
+    /// size in `build_slabs` assumes it).
+    fn of(batch: &Batch, start: usize, n: usize) -> TrajSlice {
+        let h = &batch.traj_headers;
+        let span = |x: &crate::trajectory::TrajHeader| x.first as usize..(x.first + x.count) as usize;
+        match h.len() {
+            0 => TrajSlice { headers: 0, segments: 0..0 },
+            1 => TrajSlice { headers: 1, segments: span(&h[0]) },
+            len => {
+                let (lo, hi) = (0..n)
+                    .map(|i| span(&h[(start + i) % len]))
+                    .fold((usize::MAX, 0), |(lo, hi), r| (lo.min(r.start), hi.max(r.end)));
+                TrajSlice { headers: n, segments: lo.min(hi)..hi }
+            }
+        }
+    }
+
+    /// Words of the buffer (at least 1: a dummy without a trajectory).
+    fn words(&self) -> usize {
+        (self.headers * TRAJ_HEADER_WORDS + self.segments.len() * TRAJ_SEGMENT_WORDS).max(1)
+    }
+
+    /// The buffer's contents for the slab starting at drone `start`.
+    fn words_of(&self, batch: &Batch, start: usize) -> Vec<u32> {
+        let mut words = Vec::with_capacity(self.words());
+        let h = &batch.traj_headers;
+        let base = self.segments.start as u32;
+        for i in 0..self.headers {
+            let header = &h[(start + i) % h.len()];
+            push_traj_header(&mut words, header, header.first - base);
+        }
+        for segment in &batch.traj_segments[self.segments.clone()] {
+            push_traj_segment(&mut words, segment);
+        }
+        words
+    }
 }
 
 /// Refuses a batch whose controller has no gains to read (the shader would read the

@@ -115,11 +115,11 @@ impl GpuContext {
 
     /// Wraps a device and queue the embedding program already has (shared with a renderer
     /// or a learning framework). `info` is the adapter's [`wgpu::AdapterInfo`]
-    /// (`adapter.get_info()`). The device's limits must allow the step's bindings
-    /// (7 storage buffers, workgroups of 64); a device requested with the adapter's
-    /// limits can take the largest batches per binding. No device-lost callback is
-    /// installed (that one belongs to the embedding program); a lost device shows up as
-    /// errors from the next step instead.
+    /// (`adapter.get_info()`). The device's limits must allow the step's bindings (8
+    /// storage buffers, workgroups of 64: `wgpu::Limits::default()` is enough); a device
+    /// requested with the adapter's limits can take the largest batches per binding. No
+    /// device-lost callback is installed (that one belongs to the embedding program); a
+    /// lost device shows up as errors from the next step instead.
     pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Result<Self> {
         check_limits(&device.limits())
             .map_err(|why| gpu_error(format!("device on `{}` cannot run the step: {why}", info.name)))?;

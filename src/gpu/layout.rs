@@ -9,6 +9,7 @@ use crate::batch::{ControllerKind, Metrics, QuadState, Status};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::model::{DroneModel, Integrator};
+use crate::trajectory::{TrajHeader, TrajSegment, TRAJ_COEFFS};
 
 /// Invocations per workgroup of the compute entry point (WGSL: `WORKGROUP_SIZE`).
 pub const WORKGROUP_SIZE: u32 = 64;
@@ -20,7 +21,7 @@ pub const ENTRY_POINT: &str = "advance_batch";
 pub const INTEGRATOR_OVERRIDE: &str = "INTEGRATOR";
 
 /// `f32` components of the state buffer per drone (WGSL: `STATE_COMPONENTS`).
-pub const STATE_COMPONENTS: u32 = 24;
+pub const STATE_COMPONENTS: u32 = 27;
 
 /// `f32` components of the metrics buffer per drone (WGSL: `METRIC_COMPONENTS`).
 pub const METRIC_COMPONENTS: u32 = 6;
@@ -86,8 +87,10 @@ pub enum BindingKind {
 }
 
 /// The bindings of group 0, in binding order: `(binding, WGSL variable, access)`
-/// (see `shaders/README.md` for the buffers and Rust types behind them).
-pub const BINDINGS: [(u32, &str, BindingKind); 8] = [
+/// (see `shaders/README.md` for the buffers and Rust types behind them). Eight storage
+/// buffers: the WebGPU default limit per shader stage, so a device requested with
+/// `wgpu::Limits::default()` runs the step.
+pub const BINDINGS: [(u32, &str, BindingKind); 9] = [
     (0, "params", BindingKind::Uniform),
     (1, "model_buf", BindingKind::StorageRead),
     (2, "gains_buf", BindingKind::StorageRead),
@@ -96,6 +99,7 @@ pub const BINDINGS: [(u32, &str, BindingKind); 8] = [
     (5, "metrics_buf", BindingKind::StorageReadWrite),
     (6, "status_buf", BindingKind::StorageReadWrite),
     (7, "lqr_buf", BindingKind::StorageRead),
+    (8, "traj_buf", BindingKind::StorageRead),
 ];
 
 /// Where each [`QuadState`] component lives in the state buffer: component index `c`,
@@ -125,6 +129,15 @@ pub const STATE_FIELD_CONSTANTS: [(&str, u32); 8] = [
     ("STATE_GUST", STATE_INDEX.gust[0]),
 ];
 
+/// The WGSL constant naming each random stream of [`crate::step::streams`].
+pub const STREAM_CONSTANTS: [(&str, u32); 5] = [
+    ("STREAM_GUST", crate::step::streams::GUST),
+    ("STREAM_IMPULSE_FORCE", crate::step::streams::IMPULSE_FORCE),
+    ("STREAM_IMPULSE_TORQUE", crate::step::streams::IMPULSE_TORQUE),
+    ("STREAM_IMPULSE_TRIGGER", crate::step::streams::IMPULSE_TRIGGER),
+    ("STREAM_GUST_INIT_STEP", crate::step::streams::GUST_INIT_STEP),
+];
+
 /// Where each [`Metrics`] component lives in the metrics buffer (WGSL: `METRIC_*`).
 pub const METRIC_INDEX: Metrics<u32> =
     Metrics { active_time: [0], err_sq_int: [1], err_max: [2], effort: [3], sat_time: [4], settle_time: [5] };
@@ -140,7 +153,9 @@ pub const METRIC_CONSTANTS: [(&str, u32); 6] = [
 ];
 
 /// What one dispatch reads besides the buffers: the uniform at group 0, binding 0
-/// (WGSL: `StepUniforms`). One per sub-batch ("slab"); counts are the slab's.
+/// (WGSL: `StepUniforms`). One per sub-batch ("slab"); counts are the slab's. The
+/// `f32` settings are the bits of [`StepConstants<f32>`](crate::step::StepConstants), so
+/// both backends compute with the same constants.
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct StepUniforms {
@@ -166,6 +181,23 @@ pub struct StepUniforms {
     /// Length of the slab's LQR gain buffer (1 or `drones`; 1, a zeroed dummy, unless the
     /// controller is LQR).
     pub lqr_len: u32,
+    /// Trajectory headers in the slab's trajectory buffer: 0 = no trajectory, 1 = shared,
+    /// else `drones`.
+    pub traj_len: u32,
+    /// Word offset of the slab's first trajectory segment in its trajectory buffer
+    /// (`traj_len · TRAJ_HEADER_WORDS`).
+    pub traj_seg_base: u32,
+    /// Low 32 bits of [`RandomDisturbance::seed`](crate::batch::RandomDisturbance).
+    pub seed_lo: u32,
+    /// High 32 bits of the seed.
+    pub seed_hi: u32,
+    /// Random-stream id of the slab's drone 0: `Batch::id_offset + slab start`
+    /// (wrapping), so that every drone draws with its global id whatever the split.
+    pub id_base: u32,
+    /// 1 if the gust process runs, else 0.
+    pub gust_on: u32,
+    /// 1 if random impulses are drawn, else 0.
+    pub impulses_on: u32,
     /// Physics time step (s).
     pub dt: f32,
     /// Control period (s).
@@ -179,11 +211,58 @@ pub struct StepUniforms {
     pub max_position_sq: f32,
     /// Divergence bound on |ω| per axis (rad/s).
     pub max_rate: f32,
+    /// 1 if the reference's acceleration (and the drag compensation) is fed forward.
+    pub ff_acc: f32,
+    /// 1 if the reference's jerk, snap and yaw derivatives are fed forward.
+    pub ff_high: f32,
+    /// Gust decay per step `e^{−dt/τ}`.
+    pub gust_a: f32,
+    /// Gust innovation scale, world x (N).
+    pub gust_b_x: f32,
+    /// Gust innovation scale, world y (N).
+    pub gust_b_y: f32,
+    /// Gust innovation scale, world z (N).
+    pub gust_b_z: f32,
+    /// Probability of an impulse in one step, `rate · dt`.
+    pub impulse_p: f32,
+    /// Force per unit-normal impulse component, held over one step (N).
+    pub impulse_force: f32,
+    /// Torque per unit-normal impulse component, held over one step (N·m).
+    pub impulse_torque: f32,
 }
 
 /// Bytes of [`StepUniforms`].
-pub const STEP_UNIFORMS_BYTES: usize = 64;
+pub const STEP_UNIFORMS_BYTES: usize = 128;
 const _: () = assert!(std::mem::size_of::<StepUniforms>() == STEP_UNIFORMS_BYTES);
+
+/// `u32` words of one [`TrajHeader`] in the trajectory buffer (WGSL: `TRAJ_HEADER_WORDS`).
+pub const TRAJ_HEADER_WORDS: usize = 4;
+/// `u32` words of one [`TrajSegment`] in the trajectory buffer, the bit patterns of its
+/// `f32`s (WGSL: `TRAJ_SEGMENT_WORDS`).
+pub const TRAJ_SEGMENT_WORDS: usize = 4 + 4 * TRAJ_COEFFS;
+const _: () = assert!(std::mem::size_of::<TrajHeader>() == TRAJ_HEADER_WORDS * 4);
+const _: () = assert!(std::mem::size_of::<TrajSegment>() == TRAJ_SEGMENT_WORDS * 4);
+const _: () = assert!(std::mem::align_of::<TrajHeader>() == 4 && std::mem::align_of::<TrajSegment>() == 4);
+
+/// Appends `header` to a trajectory buffer as its [`TRAJ_HEADER_WORDS`] words, its own
+/// `first` replaced by `first`: the index within the sub-batch's segment table.
+pub(crate) fn push_traj_header(words: &mut Vec<u32>, header: &TrajHeader, first: u32) {
+    words.extend_from_slice(&[first, header.count, header.has_yaw, header.pad]);
+}
+
+/// Appends `segment` to a trajectory buffer as its [`TRAJ_SEGMENT_WORDS`] words (the
+/// `f32` bit patterns, in field order).
+pub(crate) fn push_traj_segment(words: &mut Vec<u32>, segment: &TrajSegment) {
+    words.extend_from_slice(&[
+        segment.t_start.to_bits(),
+        segment.t_end.to_bits(),
+        segment.inv_duration.to_bits(),
+        segment.pad.to_bits(),
+    ]);
+    for axis in &segment.coeffs {
+        words.extend(axis.iter().map(|c| c.to_bits()));
+    }
+}
 
 /// Number of `f32` in a [`DroneModel`] (WGSL: `DRONE_MODEL_FLOATS`).
 pub const DRONE_MODEL_FLOATS: usize = 55;
@@ -201,7 +280,7 @@ const _: () = assert!(std::mem::align_of::<LqrGain<f32>>() == 4);
 const _: () = assert!(std::mem::align_of::<DroneModel<f32>>() == 4 && std::mem::align_of::<Gains<f32>>() == 4);
 const _: () = assert!(std::mem::align_of::<Reference<f32>>() == 4 && std::mem::align_of::<StepUniforms>() == 4);
 const _: () =
-    assert!(STATE_INDEX.pos_int[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
+    assert!(STATE_INDEX.gust[2] + 1 == STATE_COMPONENTS && METRIC_INDEX.settle_time[0] + 1 == METRIC_COMPONENTS);
 
 // SAFETY: `DroneModel<f32>`, `Gains<f32>`, `Reference<f32>` and `LqrGain<f32>` are
 // `#[repr(C)]` structs of `f32`s and `[f32; K]` (or `[[f32; K]; M]`) arrays only (sizes

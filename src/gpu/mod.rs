@@ -13,7 +13,9 @@
 //!
 //! Buffer layout (see `shaders/README.md` for the binding table): state and metrics are
 //! structure-of-arrays, component `c` of drone `i` at `[c * n + i]` within a sub-batch of
-//! `n` drones; per-drone constants are arrays of structs read as `x[i % len]`.
+//! `n` drones; per-drone constants are arrays of structs read as `x[i % len]`; the
+//! trajectory tables (headers, then the segments the sub-batch's drones fly) share one
+//! buffer of `u32` words, so that the step binds 8 storage buffers, the WebGPU default.
 
 mod backend;
 mod context;

@@ -19,8 +19,10 @@ shader_files!(
     "rotor.wgsl",
     "model.wgsl",
     "dynamics.wgsl",
+    "flatness.wgsl",
     "cascaded.wgsl",
     "lqr.wgsl",
+    "trajectory.wgsl",
     "step.wgsl",
     "main.wgsl"
 );

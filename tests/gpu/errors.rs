@@ -53,7 +53,7 @@ fn a_device_too_small_for_the_step_is_refused_by_name() {
     if super::context().is_none() {
         return;
     }
-    // WebGL2-class limits: 0 storage buffers per stage (the step needs 7).
+    // WebGL2-class limits: 0 storage buffers per stage (the step needs 8).
     let Some((device, queue, info)) =
         own_device(|a| wgpu::Limits::downlevel_webgl2_defaults().using_resolution(a.limits()))
     else {
@@ -73,6 +73,37 @@ fn a_handed_in_device_runs_the_batch() {
     let mine = s.run(s.builder(), BackendKind::Gpu, Some(&ctx));
     let theirs = s.run(s.builder(), BackendKind::Gpu, Some(&shared));
     // Same driver, same program: the same bits.
+    assert_eq!(mine.state(), theirs.state());
+    assert_eq!(mine.metrics(), theirs.metrics());
+}
+
+/// A device requested with wgpu's default limits (8 storage buffers per stage, the
+/// WebGPU default) runs the step, trajectories and random disturbances included.
+#[test]
+fn a_device_with_default_limits_runs_trajectories_and_gusts() {
+    let Some(shared) = super::context() else { return };
+    let Some((device, queue, info)) = own_device(|_| wgpu::Limits::default()) else { return };
+    let ctx = Arc::new(GpuContext::from_device(device, queue, info).expect("default limits suffice"));
+    let config = quadbatch::SimConfig {
+        disturbance: quadbatch::RandomDisturbance {
+            seed: 9,
+            gust_std: [3e-3; 3],
+            gust_tau: 0.2,
+            impulse_rate: 5.0,
+            impulse_force_std: 1e-3,
+            impulse_torque_std: 1e-6,
+        },
+        ..quadbatch::SimConfig::default()
+    };
+    let builder = crate::common::randomized(Preset::Crazyflie, 256, 4)
+        .trajectories(super::trajectory::per_drone(256))
+        .config(config);
+    let run = |c: &Arc<GpuContext>| {
+        let mut sim = builder.clone().backend(BackendKind::Gpu).gpu_context(c.clone()).build().expect("build");
+        sim.step(400).expect("step");
+        sim
+    };
+    let (mine, theirs) = (run(&ctx), run(&shared));
     assert_eq!(mine.state(), theirs.state());
     assert_eq!(mine.metrics(), theirs.metrics());
 }

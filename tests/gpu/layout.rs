@@ -9,6 +9,7 @@ use quadbatch::gpu::layout::{self, BindingKind, StepUniforms, BINDINGS};
 use quadbatch::gpu::shader::{requires, PROGRAM, SOURCES};
 use quadbatch::gpu::wgpu::naga;
 use quadbatch::model::{DroneModel, Integrator};
+use quadbatch::trajectory::{TrajHeader, TrajSegment, TRAJ_COEFFS};
 use std::collections::BTreeSet;
 use std::mem::{offset_of, size_of};
 
@@ -154,6 +155,14 @@ fn shared_constants_match_rust() {
     let mut order = Vec::new();
     layout::METRIC_INDEX.map(|&c| order.push(c));
     assert_eq!(order, (0..layout::METRIC_COMPONENTS).collect::<Vec<_>>());
+    for (name, stream) in layout::STREAM_CONSTANTS {
+        assert_eq!(constant_u32(&module, name), stream, "{name}");
+    }
+    assert_eq!(constant_u32(&module, "TRAJ_COEFFS") as usize, TRAJ_COEFFS);
+    assert_eq!(constant_u32(&module, "TRAJ_HEADER_WORDS") as usize, layout::TRAJ_HEADER_WORDS);
+    assert_eq!(constant_u32(&module, "TRAJ_SEGMENT_WORDS") as usize, layout::TRAJ_SEGMENT_WORDS);
+    assert_eq!(layout::TRAJ_HEADER_WORDS * 4, size_of::<TrajHeader>());
+    assert_eq!(layout::TRAJ_SEGMENT_WORDS * 4, size_of::<TrajSegment>());
     match constant(&module, "GRAVITY") {
         naga::Literal::F32(g) => assert_eq!(g, quadbatch::model::GRAVITY as f32),
         other => panic!("GRAVITY: {other:?}"),
@@ -227,7 +236,29 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
     assert_struct_matches(
         &module,
         "Reference",
-        rust_layout!(Reference<f32> { pos: [f32; 3], vel: [f32; 3], acc: [f32; 3], yaw_cos_half: f32, yaw_sin_half: f32 }),
+        rust_layout!(Reference<f32> {
+            pos: [f32; 3], vel: [f32; 3], acc: [f32; 3], yaw_cos_half: f32, yaw_sin_half: f32,
+            jerk: [f32; 3], snap: [f32; 3], yaw_rate: f32, yaw_acc: f32,
+        }),
+    );
+    assert_eq!(size_of::<Reference<f32>>(), layout::REFERENCE_FLOATS * 4);
+    // The trajectory tables are bound as `u32` words, but their WGSL structs (what
+    // `traj_header` / `traj_segment` assemble) have the Rust layout word for word.
+    assert_struct_matches(
+        &module,
+        "TrajSegment",
+        rust_layout!(TrajSegment {
+            t_start: f32,
+            t_end: f32,
+            inv_duration: f32,
+            pad: f32,
+            coeffs: [[f32; TRAJ_COEFFS]; 4]
+        }),
+    );
+    assert_struct_matches(
+        &module,
+        "TrajHeader",
+        rust_layout!(TrajHeader { first: u32, count: u32, has_yaw: u32, pad: u32 }),
     );
     assert_struct_matches(&module, "LqrGain", rust_layout!(LqrGain<f32> { k: [[f32; 12]; 4] }));
     assert_eq!(size_of::<LqrGain<f32>>(), layout::LQR_GAIN_FLOATS * 4);
@@ -260,14 +291,31 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
             time_step_lo: u32,
             time_step_hi: u32,
             lqr_len: u32,
+            traj_len: u32,
+            traj_seg_base: u32,
+            seed_lo: u32,
+            seed_hi: u32,
+            id_base: u32,
+            gust_on: u32,
+            impulses_on: u32,
             dt: f32,
             dt_ctrl: f32,
             settle_band: f32,
             ground_z: f32,
             max_position_sq: f32,
             max_rate: f32,
+            ff_acc: f32,
+            ff_high: f32,
+            gust_a: f32,
+            gust_b_x: f32,
+            gust_b_y: f32,
+            gust_b_z: f32,
+            impulse_p: f32,
+            impulse_force: f32,
+            impulse_torque: f32,
         }),
     );
+    assert_eq!(size_of::<StepUniforms>(), layout::STEP_UNIFORMS_BYTES);
 }
 
 /// The bindings the shader declares are the ones the host binds (`layout::BINDINGS`),
@@ -314,4 +362,11 @@ fn bindings_match_the_host_and_the_readme() {
     assert_eq!(element("state_buf").1, 4);
     assert_eq!(element("metrics_buf").1, 4);
     assert_eq!(element("status_buf").1, 4);
+    assert_eq!(element("traj_buf").1, 4, "traj_buf is bound as u32 words");
+    // Within the WebGPU default limit, so a device requested with default limits runs it.
+    let storage = BINDINGS.iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32;
+    assert!(
+        storage <= quadbatch::gpu::wgpu::Limits::default().max_storage_buffers_per_shader_stage,
+        "{storage} storage bindings exceed wgpu's default limit"
+    );
 }

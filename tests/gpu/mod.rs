@@ -3,6 +3,7 @@
 //! where a missing adapter fails them.
 #![cfg(feature = "gpu")]
 
+mod disturbance;
 mod errors;
 mod layout;
 mod lqr;
@@ -11,6 +12,7 @@ mod rng;
 mod scenario;
 mod split;
 mod status;
+mod trajectory;
 
 use quadbatch::gpu::GpuContext;
 use std::sync::{Arc, OnceLock};

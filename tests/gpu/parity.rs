@@ -78,6 +78,51 @@ pub const SAT_TIME: Tolerance =
 pub const SETTLE_TIME: Tolerance =
     Tolerance { name: "SETTLE_TIME", abs: 0.02, rel: 0.0, reason: "the last band crossing may move by a few steps" };
 
+/// The gust force (N, ~1e-2 where gusts are on, else exactly 0): `a g + b n` with the
+/// same noise `n` on both backends, so only the multiply-add's rounding (an FMA on the
+/// GPU) differs; the decay `a < 1` keeps the difference at a few ulps.
+pub const GUST: Tolerance = Tolerance {
+    name: "GUST",
+    abs: 1e-8,
+    rel: 1e-5,
+    reason: "integer-identical noise; only the rounding of `a g + b n` differs",
+};
+
+/// One tolerance per compared quantity.
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerances {
+    pub position: Tolerance,
+    pub velocity: Tolerance,
+    pub quaternion: Tolerance,
+    pub omega: Tolerance,
+    pub rotor: Tolerance,
+    pub pos_int: Tolerance,
+    pub gust: Tolerance,
+    pub active_time: Tolerance,
+    pub err_sq_int: Tolerance,
+    pub err_max: Tolerance,
+    pub effort: Tolerance,
+    pub sat_time: Tolerance,
+    pub settle_time: Tolerance,
+}
+
+/// The tolerances of the setpoint scenarios above.
+pub const PARITY: Tolerances = Tolerances {
+    position: POSITION,
+    velocity: VELOCITY,
+    quaternion: QUATERNION,
+    omega: OMEGA,
+    rotor: ROTOR,
+    pos_int: POS_INT,
+    gust: GUST,
+    active_time: ACTIVE_TIME,
+    err_sq_int: ERR_SQ_INT,
+    err_max: ERR_MAX,
+    effort: EFFORT,
+    sat_time: SAT_TIME,
+    settle_time: SETTLE_TIME,
+};
+
 /// Runs `scenario` on the CPU and the GPU and checks every final quantity.
 pub fn check_parity(scenario: &Scenario) {
     let Some(ctx) = super::context() else { return };
@@ -121,19 +166,26 @@ pub struct Report {
 /// A named group of component arrays of both sims and its tolerance.
 type Group<'a> = (&'static str, &'a [Vec<f32>], &'a [Vec<f32>], Tolerance);
 
-/// Compares every state component, metric and status of `actual` with `expected`.
+/// Compares every state component, metric and status of `actual` with `expected`
+/// within the [`PARITY`] tolerances.
 pub fn compare_sims(actual: &Sim, expected: &Sim) -> Report {
+    compare_sims_with(actual, expected, &PARITY)
+}
+
+/// Compares every state component, metric and status of `actual` with `expected`.
+pub fn compare_sims_with(actual: &Sim, expected: &Sim, t: &Tolerances) -> Report {
     let mut failures = Vec::new();
     let mut worst = Vec::new();
     let (a, e) = (actual.state(), expected.state());
-    let groups: [Group<'_>; 7] = [
-        ("pos", &a.pos, &e.pos, POSITION),
-        ("vel", &a.vel, &e.vel, VELOCITY),
-        ("quat", &a.quat, &e.quat, QUATERNION),
-        ("omega", &a.omega, &e.omega, OMEGA),
-        ("rotor_speed", &a.rotor_speed, &e.rotor_speed, ROTOR),
-        ("rotor_cmd", &a.rotor_cmd, &e.rotor_cmd, ROTOR),
-        ("pos_int", &a.pos_int, &e.pos_int, POS_INT),
+    let groups: [Group<'_>; 8] = [
+        ("pos", &a.pos, &e.pos, t.position),
+        ("vel", &a.vel, &e.vel, t.velocity),
+        ("quat", &a.quat, &e.quat, t.quaternion),
+        ("omega", &a.omega, &e.omega, t.omega),
+        ("rotor_speed", &a.rotor_speed, &e.rotor_speed, t.rotor),
+        ("rotor_cmd", &a.rotor_cmd, &e.rotor_cmd, t.rotor),
+        ("pos_int", &a.pos_int, &e.pos_int, t.pos_int),
+        ("gust", &a.gust, &e.gust, t.gust),
     ];
     for (name, av, ev, tol) in groups {
         let mut w = 0.0f32;
@@ -144,12 +196,12 @@ pub fn compare_sims(actual: &Sim, expected: &Sim) -> Report {
     }
     let (am, em) = (actual.metrics(), expected.metrics());
     let metrics: [(&str, &[f32], &[f32], Tolerance); 6] = [
-        ("active_time", &am.active_time[0], &em.active_time[0], ACTIVE_TIME),
-        ("err_sq_int", &am.err_sq_int[0], &em.err_sq_int[0], ERR_SQ_INT),
-        ("err_max", &am.err_max[0], &em.err_max[0], ERR_MAX),
-        ("effort", &am.effort[0], &em.effort[0], EFFORT),
-        ("sat_time", &am.sat_time[0], &em.sat_time[0], SAT_TIME),
-        ("settle_time", &am.settle_time[0], &em.settle_time[0], SETTLE_TIME),
+        ("active_time", &am.active_time[0], &em.active_time[0], t.active_time),
+        ("err_sq_int", &am.err_sq_int[0], &em.err_sq_int[0], t.err_sq_int),
+        ("err_max", &am.err_max[0], &em.err_max[0], t.err_max),
+        ("effort", &am.effort[0], &em.effort[0], t.effort),
+        ("sat_time", &am.sat_time[0], &em.sat_time[0], t.sat_time),
+        ("settle_time", &am.settle_time[0], &em.settle_time[0], t.settle_time),
     ];
     for (name, av, ev, tol) in metrics {
         let mut w = 0.0f32;

@@ -2,8 +2,10 @@
 //! several dispatches per call (drone-step budget): the split changes nothing, bit for
 //! bit, and a batch beyond lavapipe's 128 MiB binding limit and 65 535 workgroups runs.
 
-use super::parity::compare_sims;
+use super::parity::{compare_sims, compare_sims_with};
 use super::scenario::Scenario;
+use super::trajectory::{per_drone, TRAJECTORY};
+use quadbatch::batch::RandomDisturbance;
 use quadbatch::control::lqr::LqrGain;
 use quadbatch::gpu::{GpuBackend, GpuContext, GpuOptions};
 use quadbatch::{BackendKind, ControllerKind, Integrator, PerDrone, Preset, Setpoint, Sim, SimConfig};
@@ -88,6 +90,48 @@ fn per_drone_lqr_gains_split_like_the_other_constants() {
     assert!(report.failures.is_empty(), "split LQR batch differs from CPU:\n{}", report.failures.join("\n"));
 }
 
+/// Per-drone trajectories (up to 32 segments: 5 136 bytes of table per drone, the widest
+/// binding) with gusts and impulses: every sub-batch gets its own drones' headers and
+/// segments, and draws its drones' noise with their global ids (slab start + index +
+/// the batch's id offset). A sub-batch that used its local index would repeat the first
+/// sub-batch's noise and differ from the whole batch and from the CPU by the gusts' size.
+#[test]
+fn per_drone_trajectories_and_gusts_split_without_changing_a_bit() {
+    let Some(ctx) = super::context() else { return };
+    const N: usize = 1000;
+    let disturbance = RandomDisturbance {
+        seed: 0xfeed,
+        gust_std: [3e-3, 3e-3, 1.5e-3],
+        gust_tau: 0.3,
+        impulse_rate: 2.0,
+        impulse_force_std: 1e-3,
+        impulse_torque_std: 1e-6,
+    };
+    let config = SimConfig { ctrl_decimation: 2, disturbance, ..SimConfig::default() };
+    let builder = crate::common::randomized(Preset::Crazyflie, N, 0x5117)
+        .trajectories(per_drone(N))
+        .config(config)
+        .drone_id_offset(77);
+    let probe = builder.clone().build().expect("build");
+    // A header and 32 segments per drone; the per-drone models (220 bytes) are narrower.
+    let per_drone_bytes = 4 * (4 + 40 * 32);
+    let options = GpuOptions { max_binding_bytes: Some(43 * per_drone_bytes + 100), ..GpuOptions::default() };
+    let small = Arc::new(ctx.with_options(options));
+    let backend = GpuBackend::new(small.clone(), probe.batch()).expect("gpu backend");
+    assert_eq!(backend.slab_count(), N.div_ceil(43), "sub-batches");
+    let steps = 1201; // 2.4 s: mid-flight, through segment changes; odd, so calls end between control steps
+    let run = |b: quadbatch::SimBuilder, backend: BackendKind, ctx: Option<&Arc<GpuContext>>| {
+        super::trajectory::run(b, backend, ctx, steps)
+    };
+    let split = run(builder.clone(), BackendKind::Gpu, Some(&small));
+    let whole = run(builder.clone(), BackendKind::Gpu, Some(&ctx));
+    assert_bits_equal(&split, &whole, "split vs whole batch with trajectories and gusts");
+    let cpu = run(builder, BackendKind::Cpu, None);
+    let report = compare_sims_with(&split, &cpu, &TRAJECTORY);
+    println!("split trajectories + gusts: worst differences {}", report.worst.join(", "));
+    assert!(report.failures.is_empty(), "split GPU batch differs from CPU:\n{}", report.failures.join("\n"));
+}
+
 #[test]
 fn workgroup_limit_gives_a_2d_dispatch_without_changing_a_bit() {
     let Some(ctx) = super::context() else { return };
@@ -131,7 +175,7 @@ fn steps_split_into_dispatches_and_device_only_steps_change_nothing() {
     assert_bits_equal(&sim, &whole, "device-only steps vs steps with readback");
 }
 
-/// 4.2 M drones: 403 MB of state (above lavapipe's 128 MiB storage-binding limit) and
+/// 4.2 M drones: 454 MB of state (above lavapipe's 128 MiB storage-binding limit) and
 /// 65 625 workgroups (above the 65 535 of one dispatch dimension). A few steps on both
 /// backends, compared within the parity tolerances.
 #[test]

@@ -1,0 +1,46 @@
+//! The planar (2-D) drone of notes §1.2 and §3.2: parameters and preset, actuation
+//! (eq. 5), dynamics (eq. 7) and integrators, the differential-flatness map (eq. 17–18),
+//! the flatness-based cascaded controller (eq. 19, corrected) and one physics step.
+//!
+//! Conventions (DESIGN.md): state `[px, py, vx, vy, θ, ω]`, inputs `[T, τ]`, body axes
+//! `x_b = [cos θ, sin θ]`, `y_b = [−sin θ, cos θ]`, gravity `[0, −g]`, thrust along body
+//! +y; rotor 1 at `−arm`, rotor 2 at `+arm` on body x, so `τ = arm (T2 − T1)`
+//! ([`model`](PlanarModel) docs derive it).
+//!
+//! Everything that runs in the step is generic over [`Real`](crate::math::Real) and
+//! branch-free, as in the quadrotor modules: the same source runs on `f32` (the twin of
+//! a future WGSL shader), `f64` (host checks) and `Lanes` (16 drones). Since `Real` has no
+//! trigonometry, [`sin_cos`] and [`atan2`] are polynomial, branch-free, and `θ` is kept
+//! in `[−π, π]` by the integrator. Host-only functions (the `f64` flatness map) are
+//! marked as such. Per-drone constants ([`PlanarModel`], [`PlanarGains`],
+//! [`PlanarReference`]) are `#[repr(C)]` rows of `f32` with their sizes asserted.
+//!
+//! A batch of planar drones is a [`PlanarSim`] (built by [`PlanarSimBuilder`], advanced
+//! on the CPU backend in 16-lane groups like the quadrotor's; its docs say how
+//! [`SimConfig`](crate::SimConfig) and trajectories read for the planar drone).
+
+mod angle;
+mod control;
+mod cpu;
+mod dynamics;
+mod flatness;
+mod model;
+mod params;
+mod sim;
+mod state;
+mod step;
+
+pub use angle::{atan2, sin_cos, wrap_angle, MAX_REDUCED_ANGLE};
+pub use control::{
+    planar_allocate, planar_attitude_control, planar_attitude_error, planar_control, planar_position_control,
+    PlanarControlOutput, PlanarGains, PlanarReference, PLANAR_GAINS_FLOATS, PLANAR_REFERENCE_FLOATS,
+};
+pub use dynamics::{body_axes, planar_derivative, planar_integrate, PlanarBody, PlanarDerivative, PlanarWrench};
+pub use flatness::{
+    flat_to_state, planar_flat_feedforward, state_to_flat, PlanarFeedforward, PlanarFlatState, MIN_THRUST_ACC,
+};
+pub use model::{actuation_inverse, actuation_matrix, PlanarModel, PLANAR_MODEL_FLOATS};
+pub use params::{PlanarDisturbance, PlanarParams, PlanarPreset};
+pub use sim::{planar_trajectory_reference, PlanarInitialState, PlanarSim, PlanarSimBuilder};
+pub use state::{PlanarState, PLANAR_STATE_FLOATS};
+pub use step::{apply_planar_feedforward, planar_step, PlanarController};

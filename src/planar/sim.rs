@@ -1,0 +1,432 @@
+//! [`PlanarSim`]: a batch of planar drones on the CPU backend, built and validated by
+//! [`PlanarSimBuilder`] the way [`SimBuilder`](crate::SimBuilder) builds a quadrotor batch.
+//!
+//! It reuses the quadrotor machinery: [`PerDrone`] for shared or per-drone values,
+//! [`SimConfig`] for the settings, [`Metrics`] and [`Status`]
+//! for the results, [`Trajectory`] for what the drones fly, and the CPU backend's
+//! instruction-set dispatch ([`CpuBackend`], [`SimdLevel`](crate::cpu::SimdLevel)).
+//!
+//! [`PlanarSim`]'s docs say how the [`SimConfig`] fields and trajectories read for the
+//! planar drone.
+
+use super::cpu;
+use super::{PlanarDisturbance, PlanarGains, PlanarModel, PlanarParams, PlanarPreset, PlanarReference, PlanarState};
+use crate::batch::{ControllerKind, Metrics, PerDrone, RandomDisturbance, SimConfig, Status};
+use crate::cpu::CpuBackend;
+use crate::error::{check_finite, Error, Result};
+use crate::math::Real;
+use crate::trajectory::{find_segment, sample_position, seg_tau, TrajHeader, TrajSample, TrajSegment, Trajectory};
+use serde::{Deserialize, Serialize};
+
+/// Initial state of one planar drone. Both rotors start commanded to, and producing, the
+/// hover thrust `m g / 2` (clamped to the rotor's limits).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlanarInitialState {
+    /// Position `[x, y]`, world frame, y up (m).
+    pub position: [f32; 2],
+    /// Velocity `[vx, vy]` (m/s).
+    pub velocity: [f32; 2],
+    /// Attitude θ (rad), wrapped into `(−π, π]` when the batch is built.
+    pub theta: f32,
+    /// Angular velocity θ̇ (rad/s).
+    pub omega: f32,
+}
+
+impl PlanarInitialState {
+    /// At rest, level, at `position`.
+    pub fn at(position: [f32; 2]) -> Self {
+        PlanarInitialState { position, ..Default::default() }
+    }
+
+    /// Checks that every component is finite; `field` prefixes the names.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for k in 0..2 {
+            check_finite(&format!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(&format!("{field}.velocity[{k}]"), self.velocity[k])?;
+        }
+        check_finite(&format!("{field}.theta"), self.theta)?;
+        check_finite(&format!("{field}.omega"), self.omega)
+    }
+}
+
+/// The planar reference of a trajectory sample: its x and y axes as `(px, py)`, position
+/// through snap (z and yaw are dropped). What the batch tracks on a trajectory.
+#[inline(always)]
+pub fn planar_trajectory_reference<R: Real>(s: &TrajSample<R>) -> PlanarReference<R> {
+    let xy = |v: [R; 3]| [v[0], v[1]];
+    PlanarReference { pos: xy(s.pos), vel: xy(s.vel), acc: xy(s.acc), jerk: xy(s.jerk), snap: xy(s.snap) }
+}
+
+/// Everything the CPU backend advances for a planar batch: per-drone constants (1 or N
+/// values each), SoA state, metrics, status and the step counter.
+#[derive(Clone, Debug)]
+pub(crate) struct PlanarBatch {
+    pub(crate) drones: usize,
+    pub(crate) models: Vec<PlanarModel>,
+    pub(crate) gains: Vec<PlanarGains>,
+    pub(crate) refs: Vec<PlanarReference>,
+    /// One header per trajectory (empty: the drones fly their setpoints).
+    pub(crate) traj_headers: Vec<TrajHeader>,
+    /// The segments of every trajectory, back to back.
+    pub(crate) traj_segments: Vec<TrajSegment>,
+    pub(crate) config: SimConfig,
+    pub(crate) state: PlanarState,
+    pub(crate) metrics: Metrics,
+    pub(crate) status: Vec<u32>,
+    pub(crate) step: u64,
+}
+
+/// Collects and validates what a batch of planar drones needs.
+#[derive(Clone, Debug)]
+pub struct PlanarSimBuilder {
+    drones: usize,
+    params: PerDrone<PlanarParams>,
+    gains: PerDrone<PlanarGains>,
+    setpoints: PerDrone<PlanarReference>,
+    trajectories: Option<PerDrone<Trajectory>>,
+    initial: PerDrone<PlanarInitialState>,
+    disturbances: PerDrone<PlanarDisturbance>,
+    config: SimConfig,
+    cpu: CpuBackend,
+}
+
+impl PlanarSimBuilder {
+    /// `drones` planar Crazyflies ([`PlanarPreset::Crazyflie`], its default gains),
+    /// hovering at `(0, 1)` with that setpoint, default [`SimConfig`].
+    pub fn new(drones: usize) -> Self {
+        PlanarSimBuilder {
+            drones,
+            params: PlanarPreset::Crazyflie.params().into(),
+            gains: PlanarPreset::Crazyflie.gains().into(),
+            setpoints: PlanarReference::at([0.0, 1.0]).into(),
+            trajectories: None,
+            initial: PlanarInitialState::at([0.0, 1.0]).into(),
+            disturbances: PlanarDisturbance::default().into(),
+            config: SimConfig::default(),
+            cpu: CpuBackend::default(),
+        }
+    }
+
+    /// Uses a preset's parameters and default gains for every drone.
+    pub fn preset(mut self, preset: PlanarPreset) -> Self {
+        self.params = preset.params().into();
+        self.gains = preset.gains().into();
+        self
+    }
+
+    /// Physical parameters (shared or per drone).
+    pub fn params(mut self, params: impl Into<PerDrone<PlanarParams>>) -> Self {
+        self.params = params.into();
+        self
+    }
+
+    /// Controller gains (shared or per drone).
+    pub fn gains(mut self, gains: impl Into<PerDrone<PlanarGains>>) -> Self {
+        self.gains = gains.into();
+        self
+    }
+
+    /// Setpoints (shared or per drone): a reference held constant, position and
+    /// optionally velocity … snap feed-forward (a plain setpoint is
+    /// [`PlanarReference::at`]).
+    pub fn setpoints(mut self, setpoints: impl Into<PerDrone<PlanarReference>>) -> Self {
+        self.setpoints = setpoints.into();
+        self
+    }
+
+    /// Trajectories to fly (shared or per drone): their x and y axes are the planar
+    /// drone's `(px, py)` (see [`PlanarSim`]). They replace the setpoints.
+    pub fn trajectories(mut self, trajectories: impl Into<PerDrone<Trajectory>>) -> Self {
+        self.trajectories = Some(trajectories.into());
+        self
+    }
+
+    /// Initial states (shared or per drone). Rotors start at hover thrust.
+    pub fn initial(mut self, initial: impl Into<PerDrone<PlanarInitialState>>) -> Self {
+        self.initial = initial.into();
+        self
+    }
+
+    /// Constant external force and torque (shared or per drone).
+    pub fn disturbances(mut self, disturbances: impl Into<PerDrone<PlanarDisturbance>>) -> Self {
+        self.disturbances = disturbances.into();
+        self
+    }
+
+    /// Time step, integrator, controller, control rate and status thresholds (see
+    /// [`PlanarSim`]: LQR and random disturbances are rejected).
+    pub fn config(mut self, config: SimConfig) -> Self {
+        self.config = config;
+        self
+    }
+
+    /// The CPU backend to use (e.g. with a forced instruction set).
+    pub fn cpu_backend(mut self, cpu: CpuBackend) -> Self {
+        self.cpu = cpu;
+        self
+    }
+
+    /// Validates everything (errors name the field) and lays out the batch.
+    pub fn build(self) -> Result<PlanarSim> {
+        let n = self.drones;
+        if n == 0 {
+            return Err(Error::invalid("drones", 0, "at least 1 drone"));
+        }
+        self.config.validate()?;
+        if self.config.controller == ControllerKind::Lqr {
+            return Err(Error::invalid(
+                "config.controller",
+                "lqr",
+                "cascaded or direct (the planar batch has no LQR controller yet)",
+            ));
+        }
+        if self.config.disturbance != RandomDisturbance::default() {
+            return Err(Error::invalid(
+                "config.disturbance",
+                "random gusts or impulses",
+                "none (random disturbances are not supported for the planar drone yet)",
+            ));
+        }
+        self.params.check_len("params", n)?;
+        self.gains.check_len("gains", n)?;
+        self.setpoints.check_len("setpoints", n)?;
+        self.initial.check_len("initial", n)?;
+        self.disturbances.check_len("disturbances", n)?;
+
+        for (k, d) in self.disturbances.values().iter().enumerate() {
+            d.validate(&indexed("disturbances", k, self.disturbances.len()))?;
+        }
+        // One model per distinct (params, disturbance) index: 1 if both are shared.
+        let model_len = self.params.len().max(self.disturbances.len());
+        let models = (0..model_len)
+            .map(|i| {
+                let field = indexed("params", i, self.params.len());
+                let (p, d) = (self.params.get(i).copied(), self.disturbances.get(i).copied());
+                PlanarModel::new(
+                    &p.unwrap_or_else(|| PlanarPreset::Crazyflie.params()),
+                    &d.unwrap_or_default(),
+                    self.config.dt,
+                    &field,
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let gains = self.gains.try_map("gains", |g, f| g.validate(f).map(|_| *g))?.into_values();
+        let (traj_headers, traj_segments) = match &self.trajectories {
+            None => (Vec::new(), Vec::new()),
+            Some(t) => {
+                t.check_len("trajectories", n)?;
+                trajectory_tables(t.values())
+            }
+        };
+        let refs = self.setpoints.try_map("setpoints", |s, f| s.validate(f).map(|_| *s))?.into_values();
+        for (k, s) in self.initial.values().iter().enumerate() {
+            s.validate(&indexed("initial", k, self.initial.len()))?;
+        }
+
+        let mut state = PlanarState::zeros(n);
+        for i in 0..n {
+            let init = self.initial.get(i).copied().unwrap_or_default();
+            let p = self.params.get(i).copied().unwrap_or_else(|| PlanarPreset::Crazyflie.params());
+            let mut s = PlanarState::at_rest(init.position, init.theta, &p);
+            let hover = s.thrust[0].clamp(p.thrust_min, p.thrust_max);
+            s.thrust = [hover; 2];
+            s.thrust_cmd = [hover; 2];
+            s.vel = init.velocity;
+            s.omega = [init.omega];
+            state.set_drone(i, &s);
+        }
+
+        let batch = PlanarBatch {
+            drones: n,
+            models,
+            gains,
+            refs,
+            traj_headers,
+            traj_segments,
+            config: self.config,
+            state,
+            metrics: Metrics::zeros(n),
+            status: vec![Status::Running as u32; n],
+            step: 0,
+        };
+        Ok(PlanarSim { batch, cpu: self.cpu })
+    }
+}
+
+/// The device tables of a set of trajectories: one header each, segments back to back
+/// (the layout of the quadrotor batch; `has_yaw` is recorded but not used).
+fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajSegment>) {
+    let mut headers = Vec::with_capacity(trajectories.len());
+    let mut segments = Vec::new();
+    for t in trajectories {
+        headers.push(TrajHeader {
+            first: segments.len() as u32,
+            count: t.segments().len() as u32,
+            has_yaw: t.has_yaw() as u32,
+            pad: 0,
+        });
+        segments.extend_from_slice(t.segments());
+    }
+    (headers, segments)
+}
+
+fn indexed(field: &str, k: usize, len: usize) -> String {
+    if len == 1 {
+        field.to_string()
+    } else {
+        format!("{field}[{k}]")
+    }
+}
+
+/// A batch of planar drones and the CPU backend that advances it.
+///
+/// # How the [`SimConfig`] fields read for the planar drone
+///
+/// - `dt`, `integrator`, `ctrl_decimation`, `settle_band`, `max_position`, `feedforward`:
+///   as for the quadrotor (`feedforward = acceleration` keeps `a_r` and drops jerk and
+///   snap, `off` drops all three).
+/// - `controller`: [`ControllerKind::Cascaded`] (the flatness-based controller of
+///   [`planar_control`](super::planar_control)) or [`ControllerKind::Direct`] (rotor
+///   thrusts set with [`PlanarSim::set_rotor_thrusts`]). [`ControllerKind::Lqr`] is
+///   rejected (`config.controller`): the planar batch has no LQR controller yet.
+/// - `ground_z`: the ground height along world **y**, the planar drone's vertical axis.
+/// - `max_rate`: the bound on `|ω|`.
+/// - `disturbance`: random gusts and impulses are **not supported** for the planar drone
+///   yet; anything but [`RandomDisturbance::default()`] is rejected
+///   (`config.disturbance`). Constant forces and torques are supported
+///   ([`PlanarSimBuilder::disturbances`]).
+///
+/// # Trajectories
+///
+/// A [`Trajectory`] is three-dimensional; the planar drone flies its **x and y axes** as
+/// `(px, py)` and ignores z and yaw. The trajectory's x–y plane is the planar drone's
+/// vertical plane (world y up): a figure-8 centred at `(0, 1, 0)`, e.g.
+/// `Trajectory::figure8([0.0, 1.0, 0.0], 1.0, 0.5, 5.0, 1)`, is flown 1 m above the
+/// origin. As for the quadrotor, trajectory time is simulation time, the full reference
+/// (position … snap) is sampled on control steps and held in between, the metrics compare
+/// the position at the end of each step with the trajectory's position at that time, and
+/// the trajectory is held at its end. With a trajectory the setpoints are not used.
+#[derive(Debug)]
+pub struct PlanarSim {
+    batch: PlanarBatch,
+    cpu: CpuBackend,
+}
+
+impl PlanarSim {
+    /// Starts building a batch of `drones` planar drones.
+    pub fn builder(drones: usize) -> PlanarSimBuilder {
+        PlanarSimBuilder::new(drones)
+    }
+
+    /// Advances every running drone by `steps` physics steps (rayon over chunks of 256
+    /// drones, 16 at a time in registers). Bit-identical for any thread count and
+    /// instruction set.
+    pub fn step(&mut self, steps: u32) -> Result<()> {
+        cpu::advance(self.cpu.simd(), &mut self.batch, steps);
+        Ok(())
+    }
+
+    /// Number of drones.
+    pub fn drones(&self) -> usize {
+        self.batch.drones
+    }
+
+    /// Physics steps taken so far.
+    pub fn steps_taken(&self) -> u64 {
+        self.batch.step
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.batch.step as f64 * self.batch.config.dt as f64
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.batch.config
+    }
+
+    /// Per-drone step constants (1 or N).
+    pub fn models(&self) -> &[PlanarModel] {
+        &self.batch.models
+    }
+
+    /// The state of every drone (structure of arrays).
+    pub fn state(&self) -> &PlanarState {
+        &self.batch.state
+    }
+
+    /// The metrics of every drone (position error is the 2-D error in the plane).
+    pub fn metrics(&self) -> &Metrics {
+        &self.batch.metrics
+    }
+
+    /// Raw status codes (see [`Status`]), one per drone.
+    pub fn status_codes(&self) -> &[u32] {
+        &self.batch.status
+    }
+
+    /// Status of drone `i`.
+    pub fn status(&self, i: usize) -> Status {
+        Status::from_code(self.batch.status[i])
+    }
+
+    /// Where drone `i` should be now (m, `[x, y]`): its trajectory's x–y position at the
+    /// current time, or its setpoint's position.
+    pub fn target_position(&self, i: usize) -> [f32; 2] {
+        let b = &self.batch;
+        if b.traj_headers.is_empty() {
+            return b.refs[i % b.refs.len()].pos;
+        }
+        let h = &b.traj_headers[i % b.traj_headers.len()];
+        let segs = &b.traj_segments[h.first as usize..(h.first + h.count) as usize];
+        let t = self.time() as f32;
+        let seg = &segs[find_segment(segs, t)];
+        let p = sample_position(&seg.coeffs, seg_tau(seg, t));
+        [p[0], p[1]]
+    }
+
+    /// Replaces the setpoints (shared or per drone); ignored while flying trajectories.
+    pub fn set_setpoints(&mut self, setpoints: impl Into<PerDrone<PlanarReference>>) -> Result<()> {
+        let sp = setpoints.into();
+        sp.check_len("setpoints", self.batch.drones)?;
+        self.batch.refs = sp.try_map("setpoints", |s, f| s.validate(f).map(|_| *s))?.into_values();
+        Ok(())
+    }
+
+    /// Sets both rotors' commanded thrust (N) of every drone, e.g. a policy's actions, as
+    /// `thrusts[2 * drone + rotor]` (rotor 0 at `−arm`, rotor 1 at `+arm`); values are
+    /// clamped to the rotor's thrust limits and held until changed. With
+    /// [`ControllerKind::Cascaded`] the next control step overwrites them.
+    pub fn set_rotor_thrusts(&mut self, thrusts: &[f32]) -> Result<()> {
+        let n = self.batch.drones;
+        if thrusts.len() != 2 * n {
+            return Err(Error::Length { field: "rotor thrusts".into(), got: thrusts.len(), expected: 2 * n });
+        }
+        if let Some(k) = thrusts.iter().position(|t| !t.is_finite()) {
+            return Err(Error::invalid(format!("rotor thrusts[{k}]"), thrusts[k], "a finite thrust (N)"));
+        }
+        for i in 0..n {
+            let m = &self.batch.models[i % self.batch.models.len()];
+            for r in 0..2 {
+                self.batch.state.thrust_cmd[r][i] = thrusts[2 * i + r].clamp(m.thrust_min, m.thrust_max);
+            }
+        }
+        Ok(())
+    }
+
+    /// The instruction set of the CPU backend.
+    pub fn cpu_simd(&self) -> crate::cpu::SimdLevel {
+        self.cpu.simd()
+    }
+
+    /// Which backend runs the batch, in words (e.g. for a run summary).
+    pub fn backend_note(&self) -> String {
+        format!(
+            "cpu backend ({} lanes, {} threads), planar drone",
+            self.cpu.simd().name(),
+            rayon::current_num_threads()
+        )
+    }
+}

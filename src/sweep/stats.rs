@@ -1,0 +1,206 @@
+//! Per-gain-set reduction of the per-drone metrics, and the cost that ranks gain sets.
+
+use super::spec::{CostSpec, Statistic};
+use serde::{Deserialize, Serialize};
+
+/// Number of [`Metric`]s.
+pub const METRICS: usize = 7;
+
+/// A per-drone quantity reduced over each gain set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Metric {
+    /// RMS position error over the flight, `sqrt(∫‖e‖²dt / T)` (m).
+    RmsError,
+    /// Integrated squared position error `∫‖e‖²dt` (m²·s).
+    Ise,
+    /// Largest position error (m).
+    MaxError,
+    /// Position error at the end of the horizon (m).
+    FinalError,
+    /// End of the last step outside the settle band (s).
+    SettleTime,
+    /// `∫ΣT_i² dt` divided by its value at hover thrust over the same time (1 = hover).
+    Effort,
+    /// Fraction of the flight during which a rotor command was clamped.
+    Saturation,
+}
+
+impl Metric {
+    /// Every metric, in CSV column order.
+    pub const ALL: [Metric; METRICS] = [
+        Metric::RmsError,
+        Metric::Ise,
+        Metric::MaxError,
+        Metric::FinalError,
+        Metric::SettleTime,
+        Metric::Effort,
+        Metric::Saturation,
+    ];
+
+    /// Column prefix and cost-weight name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::RmsError => "rms_error",
+            Metric::Ise => "ise",
+            Metric::MaxError => "max_error",
+            Metric::FinalError => "final_error",
+            Metric::SettleTime => "settle_time",
+            Metric::Effort => "effort",
+            Metric::Saturation => "saturation",
+        }
+    }
+
+    /// Unit, for tables.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Metric::RmsError | Metric::MaxError | Metric::FinalError => "m",
+            Metric::Ise => "m²·s",
+            Metric::SettleTime => "s",
+            Metric::Effort | Metric::Saturation => "1",
+        }
+    }
+
+    /// This metric's weight in the cost.
+    pub fn weight(self, c: &CostSpec) -> f64 {
+        match self {
+            Metric::RmsError => c.rms_error,
+            Metric::Ise => c.ise,
+            Metric::MaxError => c.max_error,
+            Metric::FinalError => c.final_error,
+            Metric::SettleTime => c.settle_time,
+            Metric::Effort => c.effort,
+            Metric::Saturation => c.saturation,
+        }
+    }
+}
+
+/// Mean and order statistics of one metric over the drones of a gain set that did not
+/// fail (all `NaN` when every drone failed).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Mean.
+    pub mean: f64,
+    /// Median (nearest rank).
+    pub p50: f64,
+    /// 90th percentile (nearest rank).
+    pub p90: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Summary {
+    /// Column suffixes, in CSV order.
+    pub const FIELDS: [&'static str; 4] = ["mean", "p50", "p90", "max"];
+
+    /// Summarizes `values` (sorted in place); `NaN`s if empty.
+    pub fn of(values: &mut [f64]) -> Summary {
+        if values.is_empty() {
+            return Summary { mean: f64::NAN, p50: f64::NAN, p90: f64::NAN, max: f64::NAN };
+        }
+        values.sort_by(f64::total_cmp);
+        let n = values.len();
+        let at = |q: f64| values[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
+        // Summed in sorted order: the same bits whatever produced the values.
+        let mean = values.iter().sum::<f64>() / n as f64;
+        Summary { mean, p50: at(0.5), p90: at(0.9), max: values[n - 1] }
+    }
+
+    /// The fields in [`Summary::FIELDS`] order.
+    pub fn to_array(self) -> [f64; 4] {
+        [self.mean, self.p50, self.p90, self.max]
+    }
+
+    /// Inverse of [`Summary::to_array`].
+    pub fn from_array(a: [f64; 4]) -> Summary {
+        Summary { mean: a[0], p50: a[1], p90: a[2], max: a[3] }
+    }
+
+    /// The statistic the cost uses.
+    pub fn get(&self, s: Statistic) -> f64 {
+        match s {
+            Statistic::Mean => self.mean,
+            Statistic::P50 => self.p50,
+            Statistic::P90 => self.p90,
+            Statistic::Max => self.max,
+        }
+    }
+}
+
+/// Everything known about one gain set after its drones flew.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GainSetStats {
+    /// Drones flown.
+    pub drones: u32,
+    /// Drones flagged crashed (below the ground).
+    pub crashed: u32,
+    /// Drones flagged diverged (non-finite, too far, spinning too fast).
+    pub diverged: u32,
+    /// One summary per [`Metric::ALL`], over the drones that did not fail.
+    pub metrics: [Summary; METRICS],
+}
+
+impl GainSetStats {
+    /// Fraction of the drones that crashed or diverged.
+    pub fn failure_rate(&self) -> f64 {
+        if self.drones == 0 {
+            0.0
+        } else {
+            (self.crashed + self.diverged) as f64 / self.drones as f64
+        }
+    }
+
+    /// Drones that did not fail.
+    pub fn survived(&self) -> u32 {
+        self.drones - self.crashed - self.diverged
+    }
+
+    /// The summary of one metric.
+    pub fn metric(&self, m: Metric) -> &Summary {
+        &self.metrics[Metric::ALL.iter().position(|&x| x == m).unwrap_or(0)]
+    }
+
+    /// The cost of this gain set under `c`: `inf` if every drone failed.
+    pub fn cost(&self, c: &CostSpec) -> f64 {
+        if self.survived() == 0 {
+            return f64::INFINITY;
+        }
+        let mut cost = c.failure_rate * self.failure_rate();
+        for (m, s) in Metric::ALL.iter().zip(&self.metrics) {
+            let w = m.weight(c);
+            if w != 0.0 {
+                cost += w * s.get(c.statistic);
+            }
+        }
+        cost
+    }
+}
+
+/// Ranks (1 = best) of `costs`: by cost, ties by position.
+pub fn ranks(costs: &[f64]) -> Vec<u32> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+    let mut rank = vec![0; costs.len()];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i] = r as u32 + 1;
+    }
+    rank
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_rank_percentiles_and_cost() {
+        let mut v: Vec<f64> = (1..=10).rev().map(|x| x as f64).collect();
+        let s = Summary::of(&mut v);
+        assert_eq!((s.mean, s.p50, s.p90, s.max), (5.5, 5.0, 9.0, 10.0));
+        assert!(Summary::of(&mut []).mean.is_nan());
+        let mut stats = GainSetStats { drones: 4, crashed: 1, diverged: 0, metrics: [s; METRICS] };
+        let c = CostSpec::default();
+        assert_eq!(stats.cost(&c), 5.5 + 10.0 * 0.25);
+        stats.diverged = 3;
+        assert_eq!(stats.cost(&c), f64::INFINITY);
+        assert_eq!(ranks(&[3.0, f64::INFINITY, 1.0, 3.0]), vec![2, 4, 1, 3]);
+    }
+}
