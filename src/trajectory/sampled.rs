@@ -408,7 +408,7 @@ mod tests {
         assert!((v - 0.6 * std::f32::consts::TAU / 8.0).abs() < 1e-3, "speed {v}"); // |d/dt (a sin φ, b sin φ cos φ)| at φ = 3π/2
         let end = f8.sample(24.0);
         assert!((end.pos[0] - 1.0).abs() < 1e-5 && (end.pos[1] - 2.0).abs() < 1e-5 && end.vel == [0.0; 3]);
-        let c = Trajectory::circle([0.0; 3], 2.0, 4.0, 1).unwrap();
+        let c = Trajectory::circle([0.0; 3], 2.0, 4.0, 2).unwrap();
         let s = c.sample(5.0); // the 4 s ramp covers half a lap, then a quarter: φ = 3π/2
         assert!(s.pos[0].abs() < 1e-4 && (s.pos[1] + 2.0).abs() < 1e-4, "{:?}", s.pos);
         let l = Trajectory::lemniscate([0.0; 3], 1.0, 4.0, 1).unwrap();
