@@ -66,6 +66,9 @@ impl SweepSpec {
                 "`cascaded` (the only controller with sweepable gains so far)",
             ));
         }
+        if self.vehicle.kind == Some(crate::scenario::VehicleKind::Planar) {
+            return Err(bad("vehicle.kind", "planar", "`quadrotor` (the planar drone cannot be swept yet)"));
+        }
         self.params().validate("vehicle")?;
         self.base_gains().validate("gains")?;
         self.check_task()?;
@@ -107,7 +110,7 @@ impl SweepSpec {
                 return Err(bad(
                     "task.kind",
                     "trajectory",
-                    "`step` or `hover` (trajectories are not sampled in the step yet)",
+                    "`step` or `hover` (trajectory tasks are not built by the sweep yet)",
                 ))
             }
             TaskKind::Step => {
