@@ -115,9 +115,9 @@ const STREAM_IMPULSE_TORQUE: u32 = 6u;
 /// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse hits
 /// (`u < rate · dt`) (`streams::IMPULSE_TRIGGER`).
 const STREAM_IMPULSE_TRIGGER: u32 = 64u;
-/// The step key of the gust's stationary initial draw (`streams::GUST_INIT_STEP`; drawn
-/// on the host when the batch is built, never on the device).
-const STREAM_GUST_INIT_STEP: u32 = 0xffffffffu;
+/// Normal streams of the gust's stationary initial draw, x, y, z (`streams::GUST_INIT`;
+/// drawn on the host at step 0 when the batch is built, never on the device).
+const STREAM_GUST_INIT: u32 = 9u;
 
 /// The standard-normal (and uniform) draws one step of one drone uses (Rust:
 /// `StepNoise<f32>`), drawn by `draw_noise` in `main.wgsl`.

@@ -91,28 +91,28 @@ impl Error {
 }
 
 /// Checks that `value` is finite and `> 0`.
-pub(crate) fn check_positive(field: &str, value: f32) -> Result<()> {
+pub(crate) fn check_positive(field: impl std::fmt::Display, value: f32) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "a finite number > 0"))
+        Err(Error::invalid(field.to_string(), value, "a finite number > 0"))
     }
 }
 
 /// Checks that `value` is finite and `>= 0`.
-pub(crate) fn check_non_negative(field: &str, value: f32) -> Result<()> {
+pub(crate) fn check_non_negative(field: impl std::fmt::Display, value: f32) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "a finite number >= 0"))
+        Err(Error::invalid(field.to_string(), value, "a finite number >= 0"))
     }
 }
 
 /// Checks that `value` is finite.
-pub(crate) fn check_finite(field: &str, value: f32) -> Result<()> {
+pub(crate) fn check_finite(field: impl std::fmt::Display, value: f32) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, "a finite number"))
+        Err(Error::invalid(field.to_string(), value, "a finite number"))
     }
 }

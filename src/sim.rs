@@ -394,12 +394,7 @@ fn gust_start(config: &SimConfig, id: u32) -> [f32; 3] {
     }
     let key = crate::rng::drone_key(d.seed, id);
     std::array::from_fn(|a| {
-        d.gust_std[a]
-            * crate::rng::normal_fast_keyed(
-                key,
-                crate::step::streams::GUST_INIT_STEP,
-                crate::step::streams::GUST + a as u32,
-            )
+        d.gust_std[a] * crate::rng::normal_fast_keyed(key, 0, crate::step::streams::GUST_INIT + a as u32)
     })
 }
 

@@ -81,8 +81,7 @@ impl<R: Real> StepConstants<R> {
 /// `2k`, `2k + 1`); a `hash` stream is [`hash_step`](crate::rng::hash_step)`(key, step, k)`.
 /// The key is [`drone_key`](crate::rng::drone_key)`(seed, id_offset + drone)`.
 pub mod streams {
-    /// Normal streams of the gust innovations, x, y, z (the stationary start of the gust
-    /// uses the same streams at step `u32::MAX`).
+    /// Normal streams of the gust innovations, x, y, z.
     pub const GUST: u32 = 0;
     /// Normal streams of the force-impulse components, x, y, z.
     pub const IMPULSE_FORCE: u32 = 3;
@@ -91,8 +90,9 @@ pub mod streams {
     /// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse
     /// hits (`u < rate · dt`).
     pub const IMPULSE_TRIGGER: u32 = 64;
-    /// The step key of the gust's stationary initial draw.
-    pub const GUST_INIT_STEP: u32 = u32::MAX;
+    /// Normal streams of the gust's stationary initial draw, x, y, z, drawn on the host
+    /// at step 0 (a stream of its own, so that no step of a run repeats it).
+    pub const GUST_INIT: u32 = 9;
 }
 
 /// The standard-normal (and uniform) draws one step of one drone uses, drawn by the

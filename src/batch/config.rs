@@ -126,16 +126,16 @@ impl RandomDisturbance {
     /// Checks every field (`field` prefixes the names, e.g. `config.disturbance`).
     pub fn validate(&self, field: &str) -> Result<()> {
         for (k, &s) in self.gust_std.iter().enumerate() {
-            check_non_negative(&format!("{field}.gust_std[{k}]"), s)?;
+            check_non_negative(format_args!("{field}.gust_std[{k}]"), s)?;
         }
         if self.has_gust() {
-            check_positive(&format!("{field}.gust_tau"), self.gust_tau)?;
+            check_positive(format_args!("{field}.gust_tau"), self.gust_tau)?;
         } else {
-            check_non_negative(&format!("{field}.gust_tau"), self.gust_tau)?;
+            check_non_negative(format_args!("{field}.gust_tau"), self.gust_tau)?;
         }
-        check_non_negative(&format!("{field}.impulse_rate"), self.impulse_rate)?;
-        check_non_negative(&format!("{field}.impulse_force_std"), self.impulse_force_std)?;
-        check_non_negative(&format!("{field}.impulse_torque_std"), self.impulse_torque_std)?;
+        check_non_negative(format_args!("{field}.impulse_rate"), self.impulse_rate)?;
+        check_non_negative(format_args!("{field}.impulse_force_std"), self.impulse_force_std)?;
+        check_non_negative(format_args!("{field}.impulse_torque_std"), self.impulse_torque_std)?;
         Ok(())
     }
 }

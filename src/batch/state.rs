@@ -263,12 +263,12 @@ impl InitialState {
     /// Checks that every component is finite and the attitude is not the zero quaternion.
     pub fn validate(&self, field: &str) -> Result<()> {
         for k in 0..3 {
-            check_finite(&format!("{field}.position[{k}]"), self.position[k])?;
-            check_finite(&format!("{field}.velocity[{k}]"), self.velocity[k])?;
-            check_finite(&format!("{field}.omega[{k}]"), self.omega[k])?;
+            check_finite(format_args!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(format_args!("{field}.velocity[{k}]"), self.velocity[k])?;
+            check_finite(format_args!("{field}.omega[{k}]"), self.omega[k])?;
         }
         for k in 0..4 {
-            check_finite(&format!("{field}.attitude[{k}]"), self.attitude[k])?;
+            check_finite(format_args!("{field}.attitude[{k}]"), self.attitude[k])?;
         }
         let n: f32 = self.attitude.iter().map(|x| x * x).sum();
         if n < 1e-12 {

@@ -47,8 +47,8 @@ impl Gains<f32> {
         ];
         for (name, values) in groups {
             for (k, &v) in values.iter().enumerate() {
-                check_finite(&format!("{field}.{name}[{k}]"), v)?;
-                check_non_negative(&format!("{field}.{name}[{k}]"), v)?;
+                check_finite(format_args!("{field}.{name}[{k}]"), v)?;
+                check_non_negative(format_args!("{field}.{name}[{k}]"), v)?;
             }
         }
         Ok(())
@@ -97,11 +97,11 @@ impl Setpoint {
     /// Checks that every component is finite.
     pub fn validate(&self, field: &str) -> Result<()> {
         for k in 0..3 {
-            check_finite(&format!("{field}.position[{k}]"), self.position[k])?;
-            check_finite(&format!("{field}.velocity[{k}]"), self.velocity[k])?;
-            check_finite(&format!("{field}.acceleration[{k}]"), self.acceleration[k])?;
+            check_finite(format_args!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(format_args!("{field}.velocity[{k}]"), self.velocity[k])?;
+            check_finite(format_args!("{field}.acceleration[{k}]"), self.acceleration[k])?;
         }
-        check_finite(&format!("{field}.yaw"), self.yaw)
+        check_finite(format_args!("{field}.yaw"), self.yaw)
     }
 
     /// The step's reference: the setpoint with `cos(ψ/2)`, `sin(ψ/2)` precomputed.

@@ -311,7 +311,7 @@ impl LqrGain<f32> {
     pub fn validate(&self, field: &str) -> Result<()> {
         for (i, row) in self.k.iter().enumerate() {
             for (j, &x) in row.iter().enumerate() {
-                crate::error::check_finite(&format!("{field}.k[{i}][{j}]"), x)?;
+                crate::error::check_finite(format_args!("{field}.k[{i}][{j}]"), x)?;
             }
         }
         Ok(())

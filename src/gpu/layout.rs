@@ -135,7 +135,7 @@ pub const STREAM_CONSTANTS: [(&str, u32); 5] = [
     ("STREAM_IMPULSE_FORCE", crate::step::streams::IMPULSE_FORCE),
     ("STREAM_IMPULSE_TORQUE", crate::step::streams::IMPULSE_TORQUE),
     ("STREAM_IMPULSE_TRIGGER", crate::step::streams::IMPULSE_TRIGGER),
-    ("STREAM_GUST_INIT_STEP", crate::step::streams::GUST_INIT_STEP),
+    ("STREAM_GUST_INIT", crate::step::streams::GUST_INIT),
 ];
 
 /// Where each [`Metrics`] component lives in the metrics buffer (WGSL: `METRIC_*`).

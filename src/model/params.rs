@@ -63,9 +63,9 @@ impl QuadParams {
 
     /// Checks every field; `field` prefixes the names in the error (e.g. `params[3]`).
     pub fn validate(&self, field: &str) -> Result<()> {
-        check_positive(&format!("{field}.mass"), self.mass)?;
+        check_positive(format_args!("{field}.mass"), self.mass)?;
         for (k, &j) in self.inertia.iter().enumerate() {
-            check_positive(&format!("{field}.inertia[{k}]"), j)?;
+            check_positive(format_args!("{field}.inertia[{k}]"), j)?;
         }
         let [a, b, c] = self.inertia;
         // Principal moments of a real body satisfy the triangle inequality.
@@ -79,13 +79,13 @@ impl QuadParams {
             }
         }
         for (i, r) in self.rotors.iter().enumerate() {
-            check_finite(&format!("{field}.rotors[{i}].position[0]"), r.position[0])?;
-            check_finite(&format!("{field}.rotors[{i}].position[1]"), r.position[1])?;
+            check_finite(format_args!("{field}.rotors[{i}].position[0]"), r.position[0])?;
+            check_finite(format_args!("{field}.rotors[{i}].position[1]"), r.position[1])?;
         }
-        check_positive(&format!("{field}.thrust_coeff"), self.thrust_coeff)?;
-        check_non_negative(&format!("{field}.torque_ratio"), self.torque_ratio)?;
-        check_non_negative(&format!("{field}.thrust_min"), self.thrust_min)?;
-        check_positive(&format!("{field}.thrust_max"), self.thrust_max)?;
+        check_positive(format_args!("{field}.thrust_coeff"), self.thrust_coeff)?;
+        check_non_negative(format_args!("{field}.torque_ratio"), self.torque_ratio)?;
+        check_non_negative(format_args!("{field}.thrust_min"), self.thrust_min)?;
+        check_positive(format_args!("{field}.thrust_max"), self.thrust_max)?;
         if self.thrust_max <= self.thrust_min {
             return Err(Error::invalid(
                 format!("{field}.thrust_max"),
@@ -93,10 +93,10 @@ impl QuadParams {
                 format!("greater than thrust_min ({})", self.thrust_min),
             ));
         }
-        check_non_negative(&format!("{field}.tau_up"), self.tau_up)?;
-        check_non_negative(&format!("{field}.tau_down"), self.tau_down)?;
+        check_non_negative(format_args!("{field}.tau_up"), self.tau_up)?;
+        check_non_negative(format_args!("{field}.tau_down"), self.tau_down)?;
         for (k, &d) in self.drag.iter().enumerate() {
-            check_non_negative(&format!("{field}.drag[{k}]"), d)?;
+            check_non_negative(format_args!("{field}.drag[{k}]"), d)?;
         }
         self.mixer_named(field)?;
         Ok(())
@@ -117,8 +117,8 @@ impl Disturbance {
     /// Checks that every component is finite.
     pub fn validate(&self, field: &str) -> Result<()> {
         for k in 0..3 {
-            check_finite(&format!("{field}.force[{k}]"), self.force[k])?;
-            check_finite(&format!("{field}.torque[{k}]"), self.torque[k])?;
+            check_finite(format_args!("{field}.force[{k}]"), self.force[k])?;
+            check_finite(format_args!("{field}.torque[{k}]"), self.torque[k])?;
         }
         Ok(())
     }
