@@ -410,9 +410,9 @@ impl Scenario {
             t.build().map_err(wrap)?;
         }
         for k in 0..3 {
-            check_non_negative(&format!("initial.position_spread[{k}]"), self.initial.position_spread[k])
+            check_non_negative(format_args!("initial.position_spread[{k}]"), self.initial.position_spread[k])
                 .map_err(wrap)?;
-            check_non_negative(&format!("initial.velocity_spread[{k}]"), self.initial.velocity_spread[k])
+            check_non_negative(format_args!("initial.velocity_spread[{k}]"), self.initial.velocity_spread[k])
                 .map_err(wrap)?;
         }
         check_non_negative("initial.yaw_spread", self.initial.yaw_spread).map_err(wrap)?;

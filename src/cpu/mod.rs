@@ -14,11 +14,12 @@ use crate::model::DroneModel;
 use crate::rng::{drone_key_lanes, hash_step_lanes, normal_fast_lanes};
 use crate::sim::Batch;
 use crate::step::{step_drone, streams, trajectory_reference, Controller, StepConstants, StepNoise};
-use crate::trajectory::{
-    find_segment, held_factor, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample, TrajSegment,
-    TRAJ_COEFFS,
-};
-use rayon::prelude::*;
+use crate::trajectory::{TrajHeader, TrajSegment};
+use chunks::{advance_chunks, GroupKernel};
+use trajectory::{LaneSample, LaneTrajectory};
+
+pub(crate) mod chunks;
+pub(crate) mod trajectory;
 
 /// Drones per rayon task (a multiple of [`LANES`]).
 pub(crate) const CHUNK: usize = 256;
@@ -108,7 +109,7 @@ impl CpuBackend {
 
     /// Advances every drone of `batch` by `steps` physics steps.
     pub(crate) fn advance(&self, batch: &mut Batch, steps: u32) {
-        let shared = Shared {
+        let kernel = QuadKernel {
             models: &batch.models,
             gains: &batch.gains,
             lqr: &batch.lqr,
@@ -123,27 +124,13 @@ impl CpuBackend {
             config: batch.config,
             dt: batch.config.dt as f64,
         };
-        let mut states = batch.state.map_mut(|v| v.chunks_mut(CHUNK));
-        let mut metrics = batch.metrics.map_mut(|v| v.chunks_mut(CHUNK));
-        let chunks: Vec<Chunk<'_>> = batch
-            .status
-            .chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(c, status)| Chunk {
-                start: c * CHUNK,
-                state: states.map_mut(|it| it.next().unwrap_or_default()),
-                metrics: metrics.map_mut(|it| it.next().unwrap_or_default()),
-                status,
-            })
-            .collect();
-        let simd = self.simd;
-        chunks.into_par_iter().for_each(|mut chunk| run_chunk(simd, &mut chunk, &shared));
+        advance_chunks(self.simd, &kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
         batch.step += steps as u64;
     }
 }
 
-/// What every chunk reads.
-struct Shared<'a> {
+/// The quadrotor's step loop for 16 drones, and what it reads.
+struct QuadKernel<'a> {
     models: &'a [DroneModel],
     gains: &'a [Gains],
     lqr: &'a [LqrGain],
@@ -159,48 +146,13 @@ struct Shared<'a> {
     dt: f64,
 }
 
-/// The drones one rayon task advances.
-struct Chunk<'a> {
-    start: usize,
-    state: QuadState<&'a mut [f32]>,
-    metrics: Metrics<&'a mut [f32]>,
-    status: &'a mut [u32],
-}
+impl GroupKernel for QuadKernel<'_> {
+    type State = QuadState;
 
-fn run_chunk(simd: SimdLevel, chunk: &mut Chunk<'_>, shared: &Shared<'_>) {
-    match simd {
-        // SAFETY: `CpuBackend::with_simd` and `SimdLevel::detect` only hand out levels
-        // that `is_x86_feature_detected!` confirmed on this processor.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => unsafe { run_chunk_avx512(chunk, shared) },
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => unsafe { run_chunk_avx2(chunk, shared) },
-        _ => run_chunk_generic(chunk, shared),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
-fn run_chunk_avx512(chunk: &mut Chunk<'_>, shared: &Shared<'_>) {
-    run_chunk_generic(chunk, shared)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn run_chunk_avx2(chunk: &mut Chunk<'_>, shared: &Shared<'_>) {
-    run_chunk_generic(chunk, shared)
-}
-
-/// Loads 16 drones at a time, runs all steps on them, stores them back.
-#[inline(always)]
-fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
-    let len = chunk.status.len();
-    for off in (0..len).step_by(LANES) {
-        let start = chunk.start + off;
-        let mut state = chunk.state.map(|s| Lanes::load(&s[off..]));
-        let mut metrics = chunk.metrics.map(|s| Lanes::load(&s[off..]));
-        let codes = &chunk.status[off..];
-        let mut status = Lanes::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
+    /// Gathers the group's per-drone constants once, then runs every step.
+    #[inline(always)]
+    fn run_group(&self, start: usize, state: &mut QuadState<Lanes>, metrics: &mut Metrics<Lanes>, status: &mut Lanes) {
+        let sh = self;
         let model = DroneModel::gather(sh.models, &LaneIndex::new(start, sh.models.len()));
         // Only the running controller's gains are gathered.
         let (gains, lqr);
@@ -216,7 +168,8 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
             ControllerKind::Direct => Controller::Direct,
         };
         let setpoint = Reference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
-        let traj = (!sh.traj_headers.is_empty()).then(|| LaneTrajectory::new(sh, start));
+        let mut traj =
+            (!sh.traj_headers.is_empty()).then(|| LaneTrajectory::new(sh.traj_headers, sh.traj_segments, start));
         let keys = (sh.k.gust || sh.k.impulses).then(|| {
             let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
             drone_key_lanes(sh.config.disturbance.seed, &ids)
@@ -226,11 +179,12 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
             let step = sh.first_step + s;
             let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
             let run_controller = sh.config.is_control_step(step);
-            let target_after = match &traj {
+            let target_after = match &mut traj {
                 None => setpoint.pos,
                 Some(tr) => {
                     if run_controller {
-                        reference = tr.reference((step as f64 * sh.dt) as f32, &setpoint, sh.traj_any_yaw);
+                        let sample = tr.sample((step as f64 * sh.dt) as f32);
+                        reference = quad_reference(&sample, &setpoint, sh.traj_any_yaw);
                     }
                     tr.position(((step + 1) as f64 * sh.dt) as f32)
                 }
@@ -240,9 +194,9 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
                 Some(keys) => draw_noise(keys, step as u32, &sh.k),
             };
             step_drone(
-                &mut state,
-                &mut metrics,
-                &mut status,
+                state,
+                metrics,
+                status,
                 &model,
                 controller,
                 &reference,
@@ -253,10 +207,28 @@ fn run_chunk_generic(chunk: &mut Chunk<'_>, sh: &Shared<'_>) {
                 time_after,
             );
         }
-        chunk.state.zip_with(&state, |dst, v| v.store(&mut dst[off..]));
-        chunk.metrics.zip_with(&metrics, |dst, v| v.store(&mut dst[off..]));
-        for (dst, code) in chunk.status[off..].iter_mut().zip(status.0) {
-            *dst = code as u32;
+    }
+}
+
+/// The quadrotor reference of a trajectory sample: the trajectory's yaw where it has
+/// one (the half-angle cosine and sine of a shared sample taken in `f32`), the
+/// setpoint's elsewhere; `any_yaw` is false when no trajectory of the batch has yaw.
+#[inline(always)]
+fn quad_reference(sample: &LaneSample, setpoint: &Reference<Lanes>, any_yaw: bool) -> Reference<Lanes> {
+    match sample {
+        LaneSample::Shared(s, has_yaw) => {
+            let yaw_cs = has_yaw.then(|| {
+                let (sn, c) = (0.5 * s.yaw).sin_cos();
+                (Lanes::splat(c as f64), Lanes::splat(sn as f64))
+            });
+            trajectory_reference(&sample.lanes(), Mask16([*has_yaw; LANES]), setpoint, yaw_cs)
+        }
+        LaneSample::PerDrone(s, has_yaw) => {
+            let yaw_cs = any_yaw.then(|| {
+                let (sn, c) = (s.yaw * Lanes::splat(0.5)).sin_cos();
+                (c, sn)
+            });
+            trajectory_reference(s, *has_yaw, setpoint, yaw_cs)
         }
     }
 }
@@ -277,92 +249,4 @@ fn draw_noise(keys: &[u32; LANES], step: u32, k: &StepConstants<Lanes>) -> StepN
             std::array::from_fn(|a| normal_fast_lanes(keys, step, streams::IMPULSE_TORQUE + a as u32));
     }
     noise
-}
-
-/// The trajectories of 16 drones: one shared trajectory (sampled once, in `f32`, and
-/// broadcast) or one per drone (segment found per lane, coefficients gathered).
-#[allow(clippy::large_enum_variant)] // one per 16-drone group, on the stack
-enum LaneTrajectory<'a> {
-    Shared { segments: &'a [TrajSegment], has_yaw: bool },
-    PerDrone { segments: [&'a [TrajSegment]; LANES], has_yaw: Mask16 },
-}
-
-impl<'a> LaneTrajectory<'a> {
-    fn new(sh: &Shared<'a>, start: usize) -> Self {
-        let idx = LaneIndex::new(start, sh.traj_headers.len());
-        let slice = |h: &TrajHeader| &sh.traj_segments[h.first as usize..(h.first + h.count) as usize];
-        if idx.shared {
-            let h = &sh.traj_headers[0];
-            LaneTrajectory::Shared { segments: slice(h), has_yaw: h.has_yaw != 0 }
-        } else {
-            LaneTrajectory::PerDrone {
-                segments: std::array::from_fn(|l| slice(&sh.traj_headers[idx.index[l]])),
-                has_yaw: Mask16(std::array::from_fn(|l| sh.traj_headers[idx.index[l]].has_yaw != 0)),
-            }
-        }
-    }
-
-    /// The reference at time `t`.
-    #[inline(always)]
-    fn reference(&self, t: f32, setpoint: &Reference<Lanes>, any_yaw: bool) -> Reference<Lanes> {
-        match self {
-            LaneTrajectory::Shared { segments, has_yaw } => {
-                let seg = &segments[find_segment(segments, t)];
-                let s = sample_segment(&seg.coeffs, seg_tau(seg, t), seg.inv_duration, held_factor(seg, t));
-                let yaw_cs = has_yaw.then(|| {
-                    let (sn, c) = (0.5 * s.yaw).sin_cos();
-                    (Lanes::splat(c as f64), Lanes::splat(sn as f64))
-                });
-                trajectory_reference(&splat_sample(&s), Mask16([*has_yaw; LANES]), setpoint, yaw_cs)
-            }
-            LaneTrajectory::PerDrone { segments, has_yaw } => {
-                let segs: [&TrajSegment; LANES] = std::array::from_fn(|l| &segments[l][find_segment(segments[l], t)]);
-                let coeffs = gather_coeffs(&segs);
-                let tau = Lanes::from_fn(|l| seg_tau(segs[l], t));
-                let inv = Lanes::from_fn(|l| segs[l].inv_duration);
-                let moving = Lanes::from_fn(|l| held_factor(segs[l], t));
-                let s = sample_segment(&coeffs, tau, inv, moving);
-                let yaw_cs = any_yaw.then(|| {
-                    let (sn, c) = (s.yaw * Lanes::splat(0.5)).sin_cos();
-                    (c, sn)
-                });
-                trajectory_reference(&s, *has_yaw, setpoint, yaw_cs)
-            }
-        }
-    }
-
-    /// The reference position at time `t`.
-    #[inline(always)]
-    fn position(&self, t: f32) -> [Lanes; 3] {
-        match self {
-            LaneTrajectory::Shared { segments, .. } => {
-                let seg = &segments[find_segment(segments, t)];
-                sample_position(&seg.coeffs, seg_tau(seg, t)).map(|x| Lanes::splat(x as f64))
-            }
-            LaneTrajectory::PerDrone { segments, .. } => {
-                let segs: [&TrajSegment; LANES] = std::array::from_fn(|l| &segments[l][find_segment(segments[l], t)]);
-                let tau = Lanes::from_fn(|l| seg_tau(segs[l], t));
-                sample_position(&gather_coeffs(&segs), tau)
-            }
-        }
-    }
-}
-
-pub(crate) fn gather_coeffs(segs: &[&TrajSegment; LANES]) -> [[Lanes; TRAJ_COEFFS]; 4] {
-    std::array::from_fn(|a| std::array::from_fn(|k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
-}
-
-fn splat_sample(s: &TrajSample<f32>) -> TrajSample<Lanes> {
-    let v = |a: [f32; 3]| a.map(|x| Lanes::splat(x as f64));
-    let x = |x: f32| Lanes::splat(x as f64);
-    TrajSample {
-        pos: v(s.pos),
-        vel: v(s.vel),
-        acc: v(s.acc),
-        jerk: v(s.jerk),
-        snap: v(s.snap),
-        yaw: x(s.yaw),
-        yaw_rate: x(s.yaw_rate),
-        yaw_acc: x(s.yaw_acc),
-    }
 }

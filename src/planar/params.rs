@@ -40,11 +40,11 @@ impl PlanarParams {
 
     /// Checks every field; `field` prefixes the names in the error (e.g. `planar[3]`).
     pub fn validate(&self, field: &str) -> Result<()> {
-        check_positive(&format!("{field}.mass"), self.mass)?;
-        check_positive(&format!("{field}.inertia"), self.inertia)?;
-        check_positive(&format!("{field}.arm"), self.arm)?;
-        check_non_negative(&format!("{field}.thrust_min"), self.thrust_min)?;
-        check_positive(&format!("{field}.thrust_max"), self.thrust_max)?;
+        check_positive(format_args!("{field}.mass"), self.mass)?;
+        check_positive(format_args!("{field}.inertia"), self.inertia)?;
+        check_positive(format_args!("{field}.arm"), self.arm)?;
+        check_non_negative(format_args!("{field}.thrust_min"), self.thrust_min)?;
+        check_positive(format_args!("{field}.thrust_max"), self.thrust_max)?;
         if self.thrust_max <= self.thrust_min {
             return Err(Error::invalid(
                 format!("{field}.thrust_max"),
@@ -52,10 +52,10 @@ impl PlanarParams {
                 format!("greater than thrust_min ({})", self.thrust_min),
             ));
         }
-        check_non_negative(&format!("{field}.tau_up"), self.tau_up)?;
-        check_non_negative(&format!("{field}.tau_down"), self.tau_down)?;
+        check_non_negative(format_args!("{field}.tau_up"), self.tau_up)?;
+        check_non_negative(format_args!("{field}.tau_down"), self.tau_down)?;
         for (k, &d) in self.drag.iter().enumerate() {
-            check_non_negative(&format!("{field}.drag[{k}]"), d)?;
+            check_non_negative(format_args!("{field}.drag[{k}]"), d)?;
         }
         Ok(())
     }
@@ -74,9 +74,9 @@ pub struct PlanarDisturbance {
 impl PlanarDisturbance {
     /// Checks that every component is finite.
     pub fn validate(&self, field: &str) -> Result<()> {
-        check_finite(&format!("{field}.force[0]"), self.force[0])?;
-        check_finite(&format!("{field}.force[1]"), self.force[1])?;
-        check_finite(&format!("{field}.torque"), self.torque)
+        check_finite(format_args!("{field}.force[0]"), self.force[0])?;
+        check_finite(format_args!("{field}.force[1]"), self.force[1])?;
+        check_finite(format_args!("{field}.torque"), self.torque)
     }
 }
 

@@ -42,11 +42,11 @@ impl PlanarInitialState {
     /// Checks that every component is finite; `field` prefixes the names.
     pub fn validate(&self, field: &str) -> Result<()> {
         for k in 0..2 {
-            check_finite(&format!("{field}.position[{k}]"), self.position[k])?;
-            check_finite(&format!("{field}.velocity[{k}]"), self.velocity[k])?;
+            check_finite(format_args!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(format_args!("{field}.velocity[{k}]"), self.velocity[k])?;
         }
-        check_finite(&format!("{field}.theta"), self.theta)?;
-        check_finite(&format!("{field}.omega"), self.omega)
+        check_finite(format_args!("{field}.theta"), self.theta)?;
+        check_finite(format_args!("{field}.omega"), self.omega)
     }
 }
 
