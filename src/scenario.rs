@@ -222,7 +222,7 @@ pub enum VehicleKind {
     /// The quadrotor ([`Sim`]); the default.
     #[default]
     Quadrotor,
-    /// The planar (2-D) drone ([`PlanarSim`], CPU backend only).
+    /// The planar (2-D) drone ([`PlanarSim`], on the scenario's `backend` like the quadrotor).
     ///
     /// Read as follows: `vehicle.preset` must be `crazyflie` (the planar preset
     /// [`PlanarPreset::Crazyflie`] and its gains are used); of the overrides, `mass`,
@@ -455,13 +455,6 @@ impl Scenario {
         if self.disturbance != RandomDisturbance::default() {
             return Err(not_planar("disturbance", "random disturbances are not supported for the planar drone yet"));
         }
-        if self.backend == BackendKind::Gpu {
-            return Err(Error::invalid(
-                "backend",
-                "gpu",
-                "cpu or auto (the planar drone runs on the CPU backend only)",
-            ));
-        }
         self.setpoint.validate("setpoint")
     }
 
@@ -556,6 +549,7 @@ impl Scenario {
     pub fn planar_builder(&self) -> Result<PlanarSimBuilder> {
         let p = self.setpoint;
         let builder = PlanarSim::builder(self.drones)
+            .backend(self.backend)
             .params(self.planar_params()?)
             .gains(self.planar_gains()?)
             .config(self.config())

@@ -273,6 +273,13 @@ fn best_kd_at_fixed_kp_is_critically_damped() {
     }
 }
 
+/// A figure-8 `[trajectory]` table.
+const FIG8: &str = "[trajectory]\nkind = \"figure8\"\ncenter = [0.0, 0.0, 1.0]\na = 1.0\nb = 0.5\nperiod = 2.0\n";
+/// A valid LQR weight sweep.
+const LQR: &str = "[sim]\ncontroller = \"lqr\"\n[sweep]\n[sweep.gains.q_pos]\nvalues = [25.0]\n";
+/// A valid planar sweep.
+const PLANAR_BASE: &str = "[vehicle]\nkind = \"planar\"\n[sweep]\n[sweep.gains.kp_pos_y]\nvalues = [6.0]\n[task]\nstart = [0.0, 1.0, 0.0]\ntarget = [0.0, 1.3, 0.0]\nyaw = 0.0\n";
+
 #[test]
 fn spec_errors_name_the_key() {
     let base = "[sweep]\n[sweep.gains.kp_pos]\nmin = 1.0\nmax = 2.0\nsteps = 3\n";
@@ -304,12 +311,50 @@ fn spec_errors_name_the_key() {
         ),
         ("[sweep]\nmethod = \"halton\"\n[sweep.gains.kp_pos]\nvalues = [1.0]\n", "halton"),
         ("[sweep]\n", "gains"),
-        (&format!("{base}[task]\nkind = \"trajectory\"\n"), "task.kind"),
+        (&format!("{base}[task]\nkind = \"trajectory\"\n"), "[trajectory] table"),
+        (&format!("{base}{FIG8}[task]\nkind = \"trajectory\"\nstart = [0.0, 0.0, 1.0]\n"), "task.start"),
+        (&format!("{base}{FIG8}[task]\nkind = \"trajectory\"\ntarget = [0.0, 0.0, 1.0]\n"), "task.target"),
+        (&format!("{base}{FIG8}"), "`trajectory`"),
+        (&format!("{base}{}[task]\nkind = \"trajectory\"\n", FIG8.replace("a = 1.0", "a = -1.0")), "trajectory.a"),
+        (
+            &format!("{base}[task]\nkind = \"trajectory\"\n[trajectory]\nkind = \"waypoints\"\npoints = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]\ntimes = [0.0]\n"),
+            "trajectory.times",
+        ),
+        (
+            &format!("{base}[task]\nkind = \"trajectory\"\n[trajectory]\nkind = \"waypoints\"\npoints = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]\ntimes = [0.0, -1.0]\n"),
+            "trajectory.times[1]",
+        ),
+        (&format!("{base}{}[task]\nkind = \"trajectory\"\n", FIG8.replace("1.0]", "0.0]")), "`trajectory`"),
         (&format!("{base}[task]\nkind = \"hover\"\ntarget = [0.0, 0.0, 1.0]\n"), "task.target"),
         (&format!("{base}[sim]\ndt = 0.0\n"), "sim.dt"),
         (&format!("{base}[sim]\nduration = -1.0\n"), "sim.duration"),
         (&format!("{base}[sim]\nctrl_decimation = 0\n"), "sim.ctrl_decimation"),
-        (&format!("{base}[sim]\ncontroller = \"lqr\"\n"), "sim.controller"),
+        (&format!("{base}[sim]\ncontroller = \"lqr\"\n"), "sweep.gains.kp_pos"),
+        (&format!("{base}[sim]\ncontroller = \"direct\"\n"), "sim.controller"),
+        (&format!("{base}[sim]\nfeedforward = \"some\"\n"), "some"),
+        (&format!("{base}[lqr]\nq_diag = []\nr_diag = []\n"), "`lqr`"),
+        (&format!("{LQR}[lqr]\nq_diag = [1.0]\nr_diag = [1.0, 1.0, 1.0, 1.0]\n"), "lqr.q_diag"),
+        (
+            &format!("{LQR}[lqr]\nq_diag = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr_diag = [1.0, 0.0, 1.0, 1.0]\n"),
+            "lqr.r_diag[1]",
+        ),
+        (&LQR.replace("q_pos", "kp_pos"), "sweep.gains.kp_pos"),
+        (&LQR.replace("[sweep.gains.q_pos]\nvalues = [25.0]", "[sweep.gains.r_thrust]\nvalues = [0.0]"), "sweep.gains.r_thrust.values[0]"),
+        (&LQR.replace("[sweep.gains.q_pos]\nvalues = [25.0]", "[sweep.gains.q_att_rp]\nvalues = [-1.0]"), "sweep.gains.q_att_rp.values[0]"),
+        (&PLANAR_BASE.replace("kp_pos_y", "kp_pos_z"), "sweep.gains.kp_pos_z"),
+        (&PLANAR_BASE.replace("kp_pos_y", "kp_att_roll"), "sweep.gains.kp_att_roll"),
+        (&format!("{PLANAR_BASE}[gains]\nkp_pos = [1.0, 1.0, 1.0]\n"), "`gains`"),
+        (&PLANAR_BASE.replace("[vehicle]", "[vehicle]\ninertia = [1e-5, 1e-5, 2e-5]"), "vehicle.inertia"),
+        (&PLANAR_BASE.replace("[vehicle]", "[vehicle]\npreset = \"hummingbird\""), "vehicle.preset"),
+        (&PLANAR_BASE.replace("[vehicle]", "[vehicle]\nmass = 0.0"), "vehicle.mass"),
+        (&PLANAR_BASE.replace("[vehicle]", "[sim]\ncontroller = \"lqr\"\n[vehicle]"), "sim.controller"),
+        (&PLANAR_BASE.replace("target = [0.0, 1.3, 0.0]", "target = [0.0, 1.3, 1.0]"), "task.target[2]"),
+        (&PLANAR_BASE.replace("start = [0.0, 1.0, 0.0]", "start = [0.0, 0.0, 0.0]"), "task.start[1]"),
+        (&PLANAR_BASE.replace("yaw = 0.0", "yaw = 0.3"), "task.yaw"),
+        (&format!("{PLANAR_BASE}[randomize]\nthrust_coeff = 0.1\n"), "randomize.thrust_coeff"),
+        (&format!("{PLANAR_BASE}[randomize]\nyaw = 0.1\n"), "randomize.yaw"),
+        (&format!("{PLANAR_BASE}[randomize]\nposition = [0.1, 0.1, 0.1]\n"), "randomize.position[2]"),
+        (&format!("{PLANAR_BASE}[disturbance]\nwind = [0.0, 0.0, 0.01]\n"), "disturbance.wind[2]"),
         (&format!("{base}[randomize]\nmass = 1.5\n"), "randomize.mass"),
         (&format!("{base}[randomize]\nposition = [0.0, -1.0, 0.0]\n"), "randomize.position[1]"),
         (&format!("{base}[randomize]\nposition = [0.0, 0.0, 2.0]\n"), "task.start[2]"),
@@ -330,7 +375,15 @@ fn spec_errors_name_the_key() {
             }
         }
     }
-    spec(base); // and the base itself is fine
+    // And the bases themselves are fine.
+    for text in [
+        base.to_string(),
+        LQR.to_string(),
+        PLANAR_BASE.to_string(),
+        format!("{base}{FIG8}[task]\nkind = \"trajectory\"\n"),
+    ] {
+        spec(&text);
+    }
     let e = sweep::run(
         &spec(RANDOMIZED),
         &RunOptions { max_batch: 3, ..RunOptions::default() },
@@ -351,7 +404,14 @@ fn builtin_and_example_specs_are_valid() {
     assert_eq!(b.steps(), 2500);
     assert!(b.config().disturbance.has_gust());
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
-    for (file, sets) in [("sweep_grid.toml", 8 * 8), ("sweep_random.toml", 256), ("sweep_lhs.toml", 128)] {
+    for (file, sets) in [
+        ("sweep_grid.toml", 8 * 8),
+        ("sweep_random.toml", 256),
+        ("sweep_lhs.toml", 128),
+        ("sweep_figure8.toml", 12 * 12),
+        ("sweep_planar.toml", 16 * 16),
+        ("sweep_lqr.toml", 10 * 10),
+    ] {
         let s = SweepSpec::load(&dir.join(file)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(s.gain_set_count().unwrap(), sets, "{file}");
     }
@@ -365,8 +425,9 @@ fn builtin_and_example_specs_are_valid() {
         for g in 0..64 {
             let r = sets.row(g);
             assert!((2.0..=20.0).contains(&r[0]) && (1.0..=3.0).contains(&r[1]), "{method}: {r:?}");
-            assert_eq!(sets.gains(g).kp_pos, [r[0]; 3]);
-            assert_eq!(sets.gains(g).kd_att[2], r[1]);
+            let gains = *sets.set(g).cascaded().unwrap();
+            assert_eq!(gains.kp_pos, [r[0]; 3]);
+            assert_eq!(gains.kd_att[2], r[1]);
         }
         // Log scale: about half the samples below the geometric midpoint √40.
         let below = (0..64).filter(|&g| (sets.row(g)[0] as f64) < 40f64.sqrt()).count();
@@ -407,13 +468,20 @@ fn cpu_and_gpu_sweeps_agree() {
         impulse_force_std = 0.002
     "#,
     );
-    let cpu = run(&s);
+    assert_cpu_gpu_agree(&s, ctx, 40); // two batches: the GPU sees the drone-id offsets too
+}
+
+/// Runs `s` on both backends (the GPU in batches of `max_batch` drones) and checks the
+/// per-gain-set means within the tolerances of [`cpu_and_gpu_sweeps_agree`].
+#[cfg(feature = "gpu")]
+fn assert_cpu_gpu_agree(s: &SweepSpec, ctx: std::sync::Arc<quadbatch::gpu::GpuContext>, max_batch: usize) {
+    let cpu = run(s);
     let gpu = run_with(
-        &s,
+        s,
         &RunOptions {
             backend: Some(quadbatch::BackendKind::Gpu),
             gpu_context: Some(ctx),
-            max_batch: 40, // two batches: the GPU sees the drone-id offsets too
+            max_batch,
             ..RunOptions::default()
         },
     );
@@ -441,6 +509,25 @@ fn cpu_and_gpu_sweeps_agree() {
         assert!((c.cost - g.cost).abs() <= 1e-5 + 1e-3 * c.cost, "set {}: cost {} vs {}", c.index, c.cost, g.cost);
     }
     println!("cpu vs gpu ({}): worst mean differences {worst:?}", gpu.info.backend_note);
+}
+
+/// CPU ↔ GPU for the newer sweep kinds: a figure-8 trajectory with gusts, LQR weights
+/// (a `K` per gain set) and the planar drone.
+#[cfg(feature = "gpu")]
+#[test]
+fn cpu_and_gpu_agree_on_trajectory_lqr_and_planar_sweeps() {
+    let Some(ctx) = crate::gpu::context() else { return };
+    let mut traj = figure8_sweep("full");
+    traj.sim.duration = 3.0;
+    traj.disturbance.gust_std = [0.003, 0.003, 0.002];
+    traj.disturbance.gust_tau = 0.5;
+    assert_cpu_gpu_agree(&traj, ctx.clone(), 9);
+    let mut lqr = lqr_step("[2.0, 8.0, 32.0]");
+    lqr.sim.duration = 2.0;
+    assert_cpu_gpu_agree(&lqr, ctx.clone(), 8);
+    let mut planar = spec(PLANAR);
+    planar.sim.duration = 1.0;
+    assert_cpu_gpu_agree(&planar, ctx, 25);
 }
 
 fn quadbatch(args: &[&str]) -> (i32, String, String) {
@@ -519,4 +606,272 @@ fn sweep_and_merge_commands_end_to_end() {
     assert_eq!(code, 0);
     assert_eq!(SweepSpec::from_toml(&out, Path::new("printed")).unwrap(), SweepSpec::builtin().unwrap());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs `s` at 1 and 2 threads, and at 2 threads in batches of `small_batch` drones:
+/// the CSV bytes must be identical.
+fn assert_deterministic(s: &SweepSpec, small_batch: usize) -> String {
+    let at = |threads: usize, max_batch: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| csv(s, &run_with(s, &RunOptions { max_batch, ..RunOptions::default() }).rows))
+    };
+    let one = at(1, 1 << 20);
+    assert_eq!(one, at(2, 1 << 20), "1 vs 2 threads");
+    assert_eq!(one, at(2, small_batch), "one batch vs batches of {small_batch} drones");
+    one
+}
+
+/// The figure-8 of tests/trajectory.rs with one lap (10 s), a position-gain grid.
+fn figure8_sweep(feedforward: &str) -> SweepSpec {
+    spec(&format!(
+        r#"
+        seed = 6
+        [sim]
+        duration = 10.5
+        feedforward = "{feedforward}"
+        [sweep]
+        repetitions = 3
+        [sweep.gains.kp_pos]
+        values = [4.0, 8.0, 16.0]
+        [sweep.gains.kd_pos]
+        values = [3.0, 5.0, 8.0]
+        [task]
+        kind = "trajectory"
+        [trajectory]
+        kind = "figure8"
+        center = [0.0, 0.0, 1.0]
+        a = 1.0
+        b = 0.5
+        period = 5.0
+        laps = 1
+        [randomize]
+        position = [0.02, 0.02, 0.02]
+        "#
+    ))
+}
+
+/// Without feed-forward, each axis of the PD position loop tracks a sinusoid of
+/// amplitude `A` and frequency `ω` with the error `A ω² / |kp − ω² + i kd ω|` (the
+/// transfer function `s² / (s² + kd s + kp)` from reference to error); the figure-8 is
+/// `x = sin φ`, `y = 0.25 sin 2φ` with `φ̇ = 2π/5 s` at full speed, RMS = amplitude/√2.
+/// The one-lap flight is all ramps (speed up, then down, then held), which scales every
+/// gain set's error by about the same factor (measured 0.55–0.58). So, with feed-forward
+/// off, the sweep must rank the gain sets exactly in the order of this formula, with
+/// measured/predicted ratios within 15 % of each other; and the flatness feed-forward
+/// must beat "off" by at least the margin tests/trajectory.rs shows for the preset's
+/// gains (full < ¼ of off) on every gain set, the best full-feed-forward gain set
+/// tracking to under 1 cm RMS (measured 3.2 mm).
+#[test]
+fn figure8_sweep_ranks_by_tracking_error_and_feedforward_wins() {
+    let off = run(&figure8_sweep("off"));
+    let full = run(&figure8_sweep("full"));
+    let w = std::f64::consts::TAU / 5.0;
+    let predicted = |kp: f64, kd: f64| {
+        let axis = |a: f64, w: f64| a * w * w / ((kp - w * w).powi(2) + (kd * w).powi(2)).sqrt();
+        ((axis(1.0, w).powi(2) + axis(0.25, 2.0 * w).powi(2)) / 2.0).sqrt()
+    };
+    let mut ratios = Vec::new();
+    for (o, f) in off.rows.iter().zip(&full.rows) {
+        let (kp, kd) = (o.gains[0] as f64, o.gains[1] as f64);
+        let (eo, ef) = (o.stats.metric(Metric::RmsError).mean, f.stats.metric(Metric::RmsError).mean);
+        println!("kp {kp} kd {kd}: off {eo:.4} (predicted {:.4} at full speed), full {ef:.4}", predicted(kp, kd));
+        assert_eq!(o.stats.failure_rate() + f.stats.failure_rate(), 0.0, "kp {kp} kd {kd}");
+        assert!(ef < 0.25 * eo, "kp {kp} kd {kd}: full feed-forward {ef} vs off {eo}");
+        ratios.push(eo / predicted(kp, kd));
+    }
+    let (lo, hi) = ratios.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
+    assert!(hi < 1.15 * lo && hi < 1.0, "measured / predicted off errors: {ratios:?}");
+    let order = |key: &dyn Fn(&GainSetResult) -> f64| {
+        let mut idx: Vec<usize> = (0..off.rows.len()).collect();
+        idx.sort_by(|&a, &b| key(&off.rows[a]).total_cmp(&key(&off.rows[b])));
+        idx
+    };
+    assert_eq!(
+        order(&|r| r.cost),
+        order(&|r| predicted(r.gains[0] as f64, r.gains[1] as f64)),
+        "feed-forward off: the sweep ranks as linear theory predicts"
+    );
+    let best = full.rows.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)).unwrap();
+    assert!(best.cost < 0.01, "best full feed-forward gain set: {:?} RMS {}", best.gains, best.cost);
+
+    // With gusts and independent drones, the trajectory sweep is deterministic too.
+    let mut gusty = figure8_sweep("full");
+    gusty.randomize.common = false;
+    gusty.disturbance.gust_std = [0.003, 0.003, 0.002];
+    gusty.disturbance.gust_tau = 0.5;
+    gusty.sim.duration = 3.0;
+    assert_deterministic(&gusty, 6);
+}
+
+/// A planar sweep with every source of randomness the planar drone has: LHS gain
+/// samples, spread of mass, inertia, arm, rotor lags, start and wind.
+const PLANAR: &str = r#"
+seed = 13
+[vehicle]
+kind = "planar"
+[sim]
+duration = 2.0
+[sweep]
+method = "lhs"
+samples = 20
+repetitions = 5
+[sweep.gains.kp_pos]
+min = 3.0
+max = 12.0
+scale = "log"
+[sweep.gains.kd_pos_y]
+min = 2.0
+max = 7.0
+[sweep.gains.kd_att]
+min = 20.0
+max = 35.0
+[task]
+start = [0.0, 1.0, 0.0]
+target = [0.5, 1.3, 0.0]
+[randomize]
+common = false
+mass = 0.1
+inertia = 0.1
+rotor_tau = 0.2
+arm_length = 0.05
+position = [0.3, 0.3, 0.0]
+velocity = [0.2, 0.2, 0.0]
+tilt = 0.1
+wind = [0.003, 0.003, 0.0]
+"#;
+
+#[test]
+fn planar_sweep_is_deterministic_and_spread() {
+    let s = spec(PLANAR);
+    let one = assert_deterministic(&s, 15);
+    assert!(one.starts_with("index,kp_pos,kd_pos_y,kd_att,drones"), "{}", &one[..60]);
+    let out = run(&s);
+    assert_eq!(out.rows.len(), 20);
+    assert!(out.info.backend_note.contains("planar"), "{}", out.info.backend_note);
+    for r in &out.rows {
+        let rms = r.stats.metric(Metric::RmsError);
+        assert_eq!(r.stats.failure_rate(), 0.0, "{:?}", r);
+        assert!(rms.max > rms.p50, "the 5 drones of a gain set differ: {rms:?}");
+        // The 0.58 m step from a start spread by ±0.3 m: the RMS error over 2 s is a
+        // sizeable fraction of the step, and the effort is about hover's.
+        assert!((0.05..0.6).contains(&rms.mean), "{rms:?}");
+        let effort = r.stats.metric(Metric::Effort).mean;
+        assert!((0.9..1.5).contains(&effort), "effort relative to hover {effort}");
+    }
+    let mut other = s.clone();
+    other.seed = 14;
+    assert_ne!(one, csv(&other, &run(&other).rows));
+}
+
+/// The planar altitude loop with rotor lag τ: `τ y⁽³⁾ + ÿ + (kd + c/m) ẏ + kp y = 0`
+/// (c/m ≈ 0.2 1/s: the preset's drag along the thrust axis) is stable iff
+/// `kd + c/m > τ kp` (Routh–Hurwitz). With τ = 0.05 s and kp ≥ 25, `kd_pos_y = 0`
+/// violates it (the oscillation grows like `e^{(τ kp − c/m) t / 2}`, ≥ e^5 in 10 s) and
+/// must crash into the ground (y = 0); kd ≥ 4 satisfies it.
+#[test]
+fn unstable_planar_altitude_gains_crash_and_rank_last() {
+    let s = spec(
+        r#"
+        [vehicle]
+        kind = "planar"
+        tau_up = 0.05
+        tau_down = 0.05
+        [sim]
+        duration = 10.0
+        [sweep]
+        repetitions = 4
+        [sweep.gains.kp_pos_y]
+        values = [25.0, 36.0]
+        [sweep.gains.kd_pos_y]
+        values = [0.0, 4.0, 8.0]
+        [task]
+        start = [0.0, 1.0, 0.0]
+        target = [0.0, 1.3, 0.0]
+        [randomize]
+        position = [0.1, 0.1, 0.0]
+        "#,
+    );
+    let out = run(&s);
+    let ranks = sweep::ranks(&out.rows.iter().map(|r| r.cost).collect::<Vec<_>>());
+    for (r, rank) in out.rows.iter().zip(ranks) {
+        let (kp, kd) = (r.gains[0], r.gains[1]);
+        println!("kp {kp} kd {kd}: {:?} cost {} rank {rank}", (r.stats.crashed, r.stats.diverged), r.cost);
+        if kd == 0.0 {
+            assert_eq!(r.stats.crashed, 4, "kp {kp}, kd 0 must crash: {:?}", r.stats);
+            assert!(r.cost.is_infinite());
+            assert!(rank > 4, "kp {kp}, kd 0 ranked {rank} of 6");
+        } else {
+            assert_eq!(r.stats.failure_rate(), 0.0, "kp {kp}, kd {kd} is stable: {:?}", r.stats);
+            assert!(r.cost < 0.2, "kp {kp}, kd {kd}: cost {}", r.cost);
+        }
+    }
+}
+
+/// An LQR step with only the position weight swept.
+fn lqr_step(q_pos: &str) -> SweepSpec {
+    spec(&format!(
+        r#"
+        seed = 9
+        [sim]
+        controller = "lqr"
+        duration = 4.0
+        [sweep]
+        repetitions = 4
+        [sweep.gains.q_pos]
+        values = {q_pos}
+        [task]
+        start = [0.0, 0.0, 1.0]
+        target = [1.0, 0.0, 1.5]
+        [randomize]
+        mass = 0.05
+        position = [0.1, 0.1, 0.1]
+        "#
+    ))
+}
+
+/// For the double integrator `ẍ = u` with `Q = diag(q, q_v)`, `R = r`, LQR gives
+/// `k_p = √(q/r)`, `k_d = √(q_v/r + 2 k_p)` (tests in src/control/lqr.rs): raising the
+/// position weight raises the loop's natural frequency `k_p^{1/2} ∝ q^{1/4}`. The hover
+/// linearization's translational loops are that chain behind the attitude loop, so a
+/// larger `q_pos` must lower the RMS error and the settle time of a step.
+#[test]
+fn lqr_position_weight_speeds_up_the_step() {
+    let s = lqr_step("[0.5, 2.0, 8.0, 32.0]");
+    let out = run(&s);
+    assert_eq!(out.info.backend, "cpu");
+    for w in out.rows.windows(2) {
+        let (a, b) = (&w[0].stats, &w[1].stats);
+        let (ra, rb) = (a.metric(Metric::RmsError).mean, b.metric(Metric::RmsError).mean);
+        let (sa, sb) = (a.metric(Metric::SettleTime).mean, b.metric(Metric::SettleTime).mean);
+        println!(
+            "q_pos {} -> {}: rms {ra:.4} -> {rb:.4}, settle {sa:.3} -> {sb:.3}, failed {} {}, sat {}",
+            w[0].gains[0],
+            w[1].gains[0],
+            a.failure_rate(),
+            b.failure_rate(),
+            b.metric(Metric::Saturation).mean
+        );
+        assert_eq!(a.failure_rate() + b.failure_rate(), 0.0);
+        assert!(rb < ra, "q_pos {} -> {}: rms {ra} -> {rb}", w[0].gains[0], w[1].gains[0]);
+        assert!(sb < sa, "q_pos {} -> {}: settle {sa} -> {sb}", w[0].gains[0], w[1].gains[0]);
+    }
+    assert_deterministic(&s, 8);
+
+    // q_pos = 0 leaves the positions (integrators) out of the cost: (A, Q) is not
+    // detectable and the design fails, with an error naming the gain set and weight.
+    let e = sweep::run(&lqr_step("[25.0, 0.0]"), &RunOptions::default(), &AtomicBool::new(false), |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("lqr") && e.contains("gain set 1") && e.contains("q_pos = 0"), "{e}");
+}
+
+/// Random gusts on the planar drone: either the planar batch supports them or the sweep
+/// says so naming `disturbance`; never a panic.
+#[test]
+fn planar_gusts_are_flown_or_rejected_by_key() {
+    let text = format!("{PLANAR_BASE}[disturbance]\ngust_std = [0.003, 0.003, 0.0]\ngust_tau = 0.5\n");
+    match SweepSpec::from_toml(&text, Path::new("gusty.toml")) {
+        Err(e) => assert!(e.to_string().contains("`disturbance") && e.to_string().contains("gusty.toml"), "{e}"),
+        Ok(s) => assert_eq!(run(&s).rows.len(), 1),
+    }
 }

@@ -1,52 +1,103 @@
 //! [`GpuBackend`]: the device-resident copy of a batch, split into sub-batches ("slabs")
 //! that each fit the device's storage-binding limit, and the dispatches that advance it.
+//!
+//! The machinery is [`SlabEngine`], written once for every vehicle: it is generic over
+//! [`DeviceBatch`] (the quadrotor's `Batch`, the planar drone's batch), which says how
+//! many state components a drone has, which per-drone constant arrays it binds and which
+//! WGSL program advances it. [`GpuBackend`] is the quadrotor's public face of it.
 
 use super::context::{GpuContext, PipelineKey};
 use super::layout::{
-    push_traj_header, push_traj_segment, StepUniforms, METRIC_COMPONENTS, METRIC_INDEX, STATE_COMPONENTS, STATE_INDEX,
-    TRAJ_HEADER_WORDS, TRAJ_SEGMENT_WORDS, WORKGROUP_SIZE,
+    push_traj_header, push_traj_segment, StepUniforms, METRIC_COMPONENTS, TRAJ_HEADER_WORDS, TRAJ_SEGMENT_WORDS,
+    WORKGROUP_SIZE,
 };
+use super::vehicle::{ConstantArray, DeviceBatch, SoaComponents};
 use super::{gpu_error, GpuOptions};
-use crate::batch::{ControllerKind, Metrics, QuadState};
-use crate::control::lqr::LqrGain;
-use crate::control::{Gains, Reference};
 use crate::error::Result;
-use crate::model::DroneModel;
 use crate::sim::Batch;
+use crate::trajectory::{TrajHeader, TrajSegment};
 use std::ops::Range;
 use std::sync::Arc;
 
-/// Bytes per drone that a readback copies: state, metrics and status.
-const READBACK_BYTES_PER_DRONE: u64 = 4 * (STATE_COMPONENTS + METRIC_COMPONENTS + 1) as u64;
-
-/// Number of per-drone constant arrays: models, gains, references, LQR gains.
-const CONSTANTS: usize = 4;
-
-/// Bytes of one element of each per-drone constant array, in [`constant_lens`] order.
-const CONSTANT_BYTES: [usize; CONSTANTS] = [
-    std::mem::size_of::<DroneModel>(),
-    std::mem::size_of::<Gains>(),
-    std::mem::size_of::<Reference>(),
-    std::mem::size_of::<LqrGain>(),
-];
-
-/// Device-resident copy of a batch and the pipeline that advances it.
+/// Device-resident copy of a quadrotor batch and the pipeline that advances it.
 ///
 /// The batch is split into slabs of consecutive drones, each with its own buffers and
 /// bind group, so that no binding exceeds the device's `max_storage_buffer_binding_size`;
 /// each slab's dispatch is two-dimensional when it needs more workgroups than one
 /// dimension allows. Steps are split into dispatches of at most
-/// [`GpuOptions::max_drone_steps_per_dispatch`] drone-steps.
+/// [`GpuOptions::max_drone_steps_per_dispatch`] drone-steps. (The planar drone's batch
+/// runs on the same machinery, through [`PlanarSim`](crate::planar::PlanarSim).)
 pub struct GpuBackend {
+    engine: SlabEngine,
+}
+
+impl std::fmt::Debug for GpuBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.engine.fmt(f)
+    }
+}
+
+impl GpuBackend {
+    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch, with
+    /// the context's [`GpuOptions`].
+    pub fn new(context: Arc<GpuContext>, batch: &Batch) -> Result<Self> {
+        Ok(GpuBackend { engine: SlabEngine::new(context, batch)? })
+    }
+
+    /// Name of the adapter.
+    pub fn adapter_name(&self) -> String {
+        self.engine.adapter_name()
+    }
+
+    /// The context this backend runs on.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        self.engine.context()
+    }
+
+    /// Number of sub-batches the batch is split into (1 unless it exceeds the storage
+    /// binding limit).
+    pub fn slab_count(&self) -> usize {
+        self.engine.slab_count()
+    }
+
+    /// The dispatch grid `(x, y)` in workgroups of each sub-batch.
+    pub fn dispatch_grids(&self) -> Vec<(u32, u32)> {
+        self.engine.dispatch_grids()
+    }
+
+    /// Advances `batch` by `steps` on the device; reads results back into `batch` if
+    /// `readback`.
+    ///
+    /// Constants (and, when the host is current, the state) are uploaded first if the
+    /// host changed them since the last upload. Without `readback` the host state,
+    /// metrics and status are stale until [`GpuBackend::read_back`], but the step counter
+    /// advances. On error (validation error, device lost) the host state is left as it
+    /// was at the last readback, the step counter is reset to match it, and the next call
+    /// uploads the host state again.
+    pub fn advance(&mut self, batch: &mut Batch, steps: u32, readback: bool) -> Result<()> {
+        self.engine.advance(batch, steps, readback)
+    }
+
+    /// Copies device state, metrics and status into `batch` (one submission, one wait for
+    /// all slabs). Does nothing if the host is already current.
+    pub fn read_back(&mut self, batch: &mut Batch) -> Result<()> {
+        self.engine.read_back(batch)
+    }
+}
+
+/// The device copy of any vehicle's batch ([`DeviceBatch`]): slabs, uploads, dispatches
+/// and readbacks. [`GpuBackend`]'s docs describe the behaviour; each method takes the
+/// host batch it was built for.
+pub(crate) struct SlabEngine {
     context: Arc<GpuContext>,
     key: PipelineKey,
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     options: GpuOptions,
     drones: usize,
-    /// Lengths of the per-drone constant arrays the slabs were built for (models, gains,
-    /// references, LQR gains; see [`constant_lens`]).
-    lens: [usize; CONSTANTS],
+    /// Lengths of the per-drone constant arrays the slabs were built for (in
+    /// [`DeviceBatch::constants`] order).
+    lens: Vec<usize>,
     /// Shape of the trajectory tables the slabs were built for (see [`traj_shape`]).
     traj_shape: TrajShape,
     slabs: Vec<Slab>,
@@ -58,10 +109,11 @@ pub struct GpuBackend {
     host_step: u64,
 }
 
-impl std::fmt::Debug for GpuBackend {
+impl std::fmt::Debug for SlabEngine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GpuBackend")
             .field("adapter", &self.context.adapter_name())
+            .field("vehicle", &self.key.vehicle)
             .field("drones", &self.drones)
             .field("slabs", &self.slabs.len())
             .field("host_stale", &self.host_stale)
@@ -74,10 +126,11 @@ struct Slab {
     start: usize,
     drones: usize,
     /// Lengths of this slab's constant buffers (1 or `drones` each).
-    lens: [usize; CONSTANTS],
+    lens: Vec<usize>,
     uniform: wgpu::Buffer,
-    /// Models, gains, references and LQR gains (a 1-element dummy unless LQR).
-    constants: [wgpu::Buffer; CONSTANTS],
+    /// The per-drone constant arrays, in [`DeviceBatch::constants`] order (a zeroed
+    /// 1-element dummy for an empty one).
+    constants: Vec<wgpu::Buffer>,
     /// The slab's trajectory headers and segments, as `u32` words (a 1-word dummy
     /// without a trajectory; layout in `shaders/README.md`).
     traj: wgpu::Buffer,
@@ -91,11 +144,13 @@ struct Slab {
     staging: Option<wgpu::Buffer>,
     /// Workgroups in x and y.
     grid: (u32, u32),
+    /// State components per drone.
+    state_components: usize,
 }
 
 impl Slab {
     fn state_bytes(&self) -> u64 {
-        (STATE_COMPONENTS as usize * self.drones * 4) as u64
+        (self.state_components * self.drones * 4) as u64
     }
     fn metrics_bytes(&self) -> u64 {
         (METRIC_COMPONENTS as usize * self.drones * 4) as u64
@@ -105,80 +160,85 @@ impl Slab {
     }
 }
 
-impl GpuBackend {
-    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch, with
-    /// the context's [`GpuOptions`].
-    pub fn new(context: Arc<GpuContext>, batch: &Batch) -> Result<Self> {
-        check_batch(batch)?;
+/// Bytes per drone that a readback of `B` copies: state, metrics and status.
+fn readback_bytes_per_drone<B: DeviceBatch>() -> u64 {
+    4 * (B::State::COMPONENTS + METRIC_COMPONENTS as usize + 1) as u64
+}
+
+/// The pipeline key of `batch`.
+fn key_of<B: DeviceBatch>(batch: &B) -> PipelineKey {
+    PipelineKey { vehicle: B::VEHICLE, integrator: batch.config().integrator, controller: batch.config().controller }
+}
+
+/// Lengths of a batch's per-drone constant arrays.
+fn constant_lens<B: DeviceBatch>(batch: &B) -> Vec<usize> {
+    batch.constants().iter().map(|c| c.len).collect()
+}
+
+impl SlabEngine {
+    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch.
+    pub(crate) fn new<B: DeviceBatch>(context: Arc<GpuContext>, batch: &B) -> Result<Self> {
+        batch.check()?;
         let options = context.options();
-        let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
+        let key = key_of(batch);
         let pipeline = context.pipeline(key)?;
-        let layout = context.bind_group_layout()?;
-        let mut backend = GpuBackend {
+        let layout = context.bind_group_layout(B::VEHICLE)?;
+        let mut engine = SlabEngine {
             context,
             key,
             pipeline,
             layout,
             options,
-            drones: batch.drones,
+            drones: batch.drones(),
             lens: constant_lens(batch),
             traj_shape: traj_shape(batch),
             slabs: Vec::new(),
             uploaded_version: None,
             host_stale: false,
-            host_step: batch.step,
+            host_step: batch.step(),
         };
-        backend.build_slabs(batch)?;
-        backend.upload(batch)?;
-        Ok(backend)
+        engine.build_slabs(batch)?;
+        engine.upload(batch)?;
+        Ok(engine)
     }
 
     /// Name of the adapter.
-    pub fn adapter_name(&self) -> String {
+    pub(crate) fn adapter_name(&self) -> String {
         self.context.adapter_name()
     }
 
-    /// The context this backend runs on.
-    pub fn context(&self) -> &Arc<GpuContext> {
+    /// The context this engine runs on.
+    pub(crate) fn context(&self) -> &Arc<GpuContext> {
         &self.context
     }
 
-    /// Number of sub-batches the batch is split into (1 unless it exceeds the storage
-    /// binding limit).
-    pub fn slab_count(&self) -> usize {
+    /// Number of sub-batches.
+    pub(crate) fn slab_count(&self) -> usize {
         self.slabs.len()
     }
 
     /// The dispatch grid `(x, y)` in workgroups of each sub-batch.
-    pub fn dispatch_grids(&self) -> Vec<(u32, u32)> {
+    pub(crate) fn dispatch_grids(&self) -> Vec<(u32, u32)> {
         self.slabs.iter().map(|s| s.grid).collect()
     }
 
-    /// Advances `batch` by `steps` on the device; reads results back into `batch` if
-    /// `readback`.
-    ///
-    /// Constants (and, when the host is current, the state) are uploaded first if the
-    /// host changed them since the last upload. Without `readback` the host state,
-    /// metrics and status are stale until [`GpuBackend::read_back`], but the step counter
-    /// advances. On error (validation error, device lost) the host state is left as it
-    /// was at the last readback, the step counter is reset to match it, and the next call
-    /// uploads the host state again.
-    pub fn advance(&mut self, batch: &mut Batch, steps: u32, readback: bool) -> Result<()> {
+    /// See [`GpuBackend::advance`].
+    pub(crate) fn advance<B: DeviceBatch>(&mut self, batch: &mut B, steps: u32, readback: bool) -> Result<()> {
         let result = self.advance_inner(batch, steps, readback);
         if result.is_err() {
             self.uploaded_version = None;
             self.host_stale = false;
-            batch.step = self.host_step;
+            batch.set_step(self.host_step);
         }
         result
     }
 
-    fn advance_inner(&mut self, batch: &mut Batch, steps: u32, readback: bool) -> Result<()> {
-        if batch.drones != self.drones {
-            return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
+    fn advance_inner<B: DeviceBatch>(&mut self, batch: &mut B, steps: u32, readback: bool) -> Result<()> {
+        if batch.drones() != self.drones {
+            return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones(), self.drones)));
         }
-        check_batch(batch)?;
-        let key = PipelineKey { integrator: batch.config.integrator, controller: batch.config.controller };
+        batch.check()?;
+        let key = key_of(batch);
         if key != self.key {
             self.pipeline = self.context.pipeline(key)?;
             self.key = key;
@@ -195,12 +255,12 @@ impl GpuBackend {
             self.build_slabs(batch)?;
             self.uploaded_version = None;
         }
-        if self.uploaded_version != Some(batch.host_version) {
+        if self.uploaded_version != Some(batch.host_version()) {
             self.upload(batch)?;
         }
         if steps > 0 {
             self.dispatch(batch, steps)?;
-            batch.step += steps as u64;
+            batch.set_step(batch.step() + steps as u64);
             self.host_stale = true;
         }
         if readback {
@@ -209,47 +269,47 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Copies device state, metrics and status into `batch` (one submission, one wait for
-    /// all slabs). Does nothing if the host is already current.
-    pub fn read_back(&mut self, batch: &mut Batch) -> Result<()> {
+    /// See [`GpuBackend::read_back`].
+    pub(crate) fn read_back<B: DeviceBatch>(&mut self, batch: &mut B) -> Result<()> {
         let result = self.read_back_inner(batch);
         if result.is_err() {
             self.uploaded_version = None;
             self.host_stale = false;
-            batch.step = self.host_step;
+            batch.set_step(self.host_step);
         }
         result
     }
 
     /// Splits the batch into slabs and creates their buffers and bind groups.
-    fn build_slabs(&mut self, batch: &Batch) -> Result<()> {
+    fn build_slabs<B: DeviceBatch>(&mut self, batch: &B) -> Result<()> {
         let limits = self.context.limits();
         let binding_limit = self
             .options
             .max_binding_bytes
             .map_or(limits.max_storage_buffer_binding_size, |b| b.min(limits.max_storage_buffer_binding_size));
         let buffer_limit = limits.max_buffer_size;
+        let state_components = B::State::COMPONENTS;
+        let constants = batch.constants();
         // A shared (or dummy) constant takes one element whatever the slab's size.
-        let per_drone = |len: usize, bytes: usize| if len <= 1 { 0 } else { bytes as u64 };
+        let per_drone = |c: &ConstantArray<'_>| if c.len <= 1 { 0 } else { c.element_bytes as u64 };
         // Per-drone trajectories: a header and (at most) the longest one's segments each.
         let traj_bytes = |segments: u64| 4 * (TRAJ_HEADER_WORDS as u64 + segments * TRAJ_SEGMENT_WORDS as u64);
-        let longest = batch.traj_headers.iter().map(|h| h.count as u64).max().unwrap_or(0);
-        if batch.traj_headers.len() == 1 && traj_bytes(longest) > binding_limit.min(buffer_limit) {
+        let headers = batch.traj_headers();
+        let longest = headers.iter().map(|h| h.count as u64).max().unwrap_or(0);
+        if headers.len() == 1 && traj_bytes(longest) > binding_limit.min(buffer_limit) {
             return Err(gpu_error(format!(
                 "the trajectory needs {} bytes in one binding, the device allows {binding_limit}",
                 traj_bytes(longest)
             )));
         }
-        let widest = self
-            .lens
+        let widest = constants
             .iter()
-            .zip(CONSTANT_BYTES)
-            .map(|(&len, bytes)| per_drone(len, bytes))
-            .chain([STATE_COMPONENTS as u64 * 4])
-            .chain((batch.traj_headers.len() > 1).then(|| traj_bytes(longest)))
+            .map(per_drone)
+            .chain([state_components as u64 * 4])
+            .chain((headers.len() > 1).then(|| traj_bytes(longest)))
             .max()
             .unwrap_or(1);
-        let fit = (binding_limit.min(buffer_limit) / widest).min(buffer_limit / READBACK_BYTES_PER_DRONE);
+        let fit = (binding_limit.min(buffer_limit) / widest).min(buffer_limit / readback_bytes_per_drone::<B>());
         if fit == 0 {
             return Err(gpu_error(format!(
                 "one drone needs {widest} bytes per binding, the device allows {binding_limit}"
@@ -263,6 +323,7 @@ impl GpuBackend {
         let grid_fit = (max_x as u64).pow(2) * WORKGROUP_SIZE as u64;
         let per_slab = fit.min(grid_fit).min(self.drones as u64) as usize;
         let device = self.context.device();
+        let bindings = B::VEHICLE.bindings().len();
         let slabs = self.context.scoped("creating the batch's buffers", || {
             let mut slabs = Vec::new();
             let mut start = 0;
@@ -271,7 +332,7 @@ impl GpuBackend {
                 let workgroups = n.div_ceil(WORKGROUP_SIZE as usize) as u64;
                 let x = workgroups.min(max_x as u64);
                 let y = workgroups.div_ceil(x);
-                let lens = self.lens.map(|len| if len <= 1 { 1 } else { n });
+                let lens: Vec<usize> = self.lens.iter().map(|&len| if len <= 1 { 1 } else { n }).collect();
                 let storage = |label: &str, bytes: u64, extra: wgpu::BufferUsages| {
                     device.create_buffer(&wgpu::BufferDescriptor {
                         label: Some(label),
@@ -286,29 +347,28 @@ impl GpuBackend {
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     mapped_at_creation: false,
                 });
-                let labels = ["quadbatch models", "quadbatch gains", "quadbatch references", "quadbatch lqr gains"];
-                let constants: [wgpu::Buffer; CONSTANTS] = std::array::from_fn(|c| {
-                    storage(labels[c], (lens[c] * CONSTANT_BYTES[c]) as u64, wgpu::BufferUsages::empty())
-                });
+                let constant_buffers: Vec<wgpu::Buffer> = constants
+                    .iter()
+                    .zip(&lens)
+                    .map(|(c, &len)| storage(c.label, (len * c.element_bytes) as u64, wgpu::BufferUsages::empty()))
+                    .collect();
                 let src = wgpu::BufferUsages::COPY_SRC;
-                let state = storage("quadbatch state", (STATE_COMPONENTS as usize * n * 4) as u64, src);
+                let state = storage("quadbatch state", (state_components * n * 4) as u64, src);
                 let metrics = storage("quadbatch metrics", (METRIC_COMPONENTS as usize * n * 4) as u64, src);
                 let status = storage("quadbatch status", (n * 4) as u64, src);
-                let traj_slice = TrajSlice::of(batch, start, n);
+                let traj_slice = TrajSlice::of(headers, start, n);
                 let traj =
                     storage("quadbatch trajectories", 4 * traj_slice.words() as u64, wgpu::BufferUsages::empty());
-                // In binding order (`layout::BINDINGS`).
-                let buffers: [&wgpu::Buffer; super::layout::BINDINGS.len()] = [
-                    &uniform,
-                    &constants[0],
-                    &constants[1],
-                    &constants[2],
-                    &state,
-                    &metrics,
-                    &status,
-                    &constants[3],
-                    &traj,
-                ];
+                // In binding order (see `DeviceBatch`): params, the first three constant
+                // arrays, state, metrics, status, the further constant arrays, trajectories.
+                let (first, further) = constant_buffers.split_at(constant_buffers.len().min(3));
+                let buffers: Vec<&wgpu::Buffer> = std::iter::once(&uniform)
+                    .chain(first)
+                    .chain([&state, &metrics, &status])
+                    .chain(further)
+                    .chain([&traj])
+                    .collect();
+                debug_assert_eq!(buffers.len(), bindings);
                 let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
                     .iter()
                     .enumerate()
@@ -324,7 +384,7 @@ impl GpuBackend {
                     drones: n,
                     lens,
                     uniform,
-                    constants,
+                    constants: constant_buffers,
                     traj,
                     traj_slice,
                     state,
@@ -333,6 +393,7 @@ impl GpuBackend {
                     bind_group,
                     staging: None,
                     grid: (x as u32, y as u32),
+                    state_components,
                 });
                 start += n;
             }
@@ -344,32 +405,29 @@ impl GpuBackend {
 
     /// Uploads the per-drone constants, and the state, metrics and status unless the
     /// device is ahead of the host (then the device keeps its own, newer state).
-    fn upload(&mut self, batch: &Batch) -> Result<()> {
+    fn upload<B: DeviceBatch>(&mut self, batch: &B) -> Result<()> {
         let upload_state = !self.host_stale;
         let context = self.context.clone();
         let queue = context.queue();
+        let constants = batch.constants();
+        let (state, metrics, status) = batch.results();
         context.scoped("uploading the batch", || {
             for slab in &self.slabs {
-                write_constants(queue, &slab.constants[0], &batch.models, slab);
-                write_constants(queue, &slab.constants[1], &batch.gains, slab);
-                write_constants(queue, &slab.constants[2], &batch.refs, slab);
-                // Empty unless the controller is LQR: the dummy stays zero.
-                write_constants(queue, &slab.constants[3], &batch.lqr, slab);
+                for (buffer, values) in slab.constants.iter().zip(&constants) {
+                    write_constants(queue, buffer, values, slab);
+                }
                 // Without a trajectory the 1-word dummy stays zero.
                 if slab.traj_slice.headers > 0 {
-                    queue.write_buffer(
-                        &slab.traj,
-                        0,
-                        bytemuck::cast_slice(&slab.traj_slice.words_of(batch, slab.start)),
-                    );
+                    let words = slab.traj_slice.words_of(batch.traj_headers(), batch.traj_segments(), slab.start);
+                    queue.write_buffer(&slab.traj, 0, bytemuck::cast_slice(&words));
                 }
                 if upload_state {
-                    write_soa(queue, &slab.state, slab, &batch.state, &STATE_INDEX)?;
-                    write_soa(queue, &slab.metrics, slab, &batch.metrics, &METRIC_INDEX)?;
+                    write_soa(queue, &slab.state, slab, state)?;
+                    write_soa(queue, &slab.metrics, slab, metrics)?;
                     queue.write_buffer(
                         &slab.status,
                         0,
-                        bytemuck::cast_slice(&batch.status[slab.start..slab.start + slab.drones]),
+                        bytemuck::cast_slice(&status[slab.start..slab.start + slab.drones]),
                     );
                 }
             }
@@ -377,15 +435,15 @@ impl GpuBackend {
             Ok(())
         })?;
         if upload_state {
-            self.host_step = batch.step;
+            self.host_step = batch.step();
         }
-        self.uploaded_version = Some(batch.host_version);
+        self.uploaded_version = Some(batch.host_version());
         Ok(())
     }
 
-    /// Records and submits the dispatches for `steps` steps starting at `batch.step`.
-    fn dispatch(&mut self, batch: &Batch, steps: u32) -> Result<()> {
-        let config = &batch.config;
+    /// Records and submits the dispatches for `steps` steps starting at `batch.step()`.
+    fn dispatch<B: DeviceBatch>(&mut self, batch: &B, steps: u32) -> Result<()> {
+        let config = batch.config();
         let widest = self.slabs.iter().map(|s| s.drones).max().unwrap_or(1) as u64;
         let per_dispatch = (self.options.max_drone_steps_per_dispatch / widest).clamp(1, u32::MAX as u64) as u32;
         let decimation = config.ctrl_decimation.max(1);
@@ -397,29 +455,30 @@ impl GpuBackend {
         context.scoped("advancing the batch", || {
             let mut done = 0u32;
             while done < steps {
-                let first = batch.step + done as u64;
+                let first = batch.step() + done as u64;
                 let time_step = first + 1;
                 // Keep `time_step_lo + s` (s < chunk) from wrapping inside one dispatch.
                 let room = (u32::MAX - time_step as u32) as u64 + 1;
                 let chunk = (steps - done).min(per_dispatch).min(room.min(u32::MAX as u64) as u32);
                 for slab in &self.slabs {
+                    let len = |c: usize| slab.lens.get(c).copied().unwrap_or(1) as u32;
                     let u = StepUniforms {
                         drones: slab.drones as u32,
-                        model_len: slab.lens[0] as u32,
-                        gains_len: slab.lens[1] as u32,
-                        ref_len: slab.lens[2] as u32,
+                        model_len: len(0),
+                        gains_len: len(1),
+                        ref_len: len(2),
                         steps: chunk,
                         ctrl_phase: (first % decimation as u64) as u32,
                         ctrl_decimation: decimation,
                         time_step_lo: time_step as u32,
                         time_step_hi: (time_step >> 32) as u32,
-                        lqr_len: slab.lens[3] as u32,
+                        lqr_len: len(3),
                         traj_len: slab.traj_slice.headers as u32,
                         traj_seg_base: (slab.traj_slice.headers * TRAJ_HEADER_WORDS) as u32,
                         seed_lo: seed as u32,
                         seed_hi: (seed >> 32) as u32,
                         // The CPU's `id_offset.wrapping_add(global index as u32)`.
-                        id_base: batch.id_offset.wrapping_add(slab.start as u32),
+                        id_base: batch.id_offset().wrapping_add(slab.start as u32),
                         gust_on: k.gust as u32,
                         impulses_on: k.impulses as u32,
                         dt: k.dt,
@@ -460,18 +519,19 @@ impl GpuBackend {
         })
     }
 
-    fn read_back_inner(&mut self, batch: &mut Batch) -> Result<()> {
+    fn read_back_inner<B: DeviceBatch>(&mut self, batch: &mut B) -> Result<()> {
         if !self.host_stale {
             return Ok(());
         }
         let context = self.context.clone();
         let (device, queue) = (context.device(), context.queue());
+        let per_drone = readback_bytes_per_drone::<B>();
         context.scoped("reading the batch back", || {
             for slab in &mut self.slabs {
                 if slab.staging.is_none() {
                     slab.staging = Some(device.create_buffer(&wgpu::BufferDescriptor {
                         label: Some("quadbatch readback"),
-                        size: READBACK_BYTES_PER_DRONE * slab.drones as u64,
+                        size: per_drone * slab.drones as u64,
                         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                         mapped_at_creation: false,
                     }));
@@ -552,17 +612,18 @@ impl GpuBackend {
                 }
             }
         }
+        let (state, metrics, status) = batch.results_mut();
         for (slab, view) in self.slabs.iter().zip(&views) {
             let bytes: &[u8] = view;
             let (s, m) = (slab.state_bytes() as usize, slab.metrics_bytes() as usize);
-            read_soa(&bytes[..s], slab, &mut batch.state, &STATE_INDEX);
-            read_soa(&bytes[s..s + m], slab, &mut batch.metrics, &METRIC_INDEX);
-            read_u32s(&mut batch.status[slab.start..slab.start + slab.drones], &bytes[s + m..]);
+            read_soa(&bytes[..s], slab, state);
+            read_soa(&bytes[s..s + m], slab, metrics);
+            read_u32s(&mut status[slab.start..slab.start + slab.drones], &bytes[s + m..]);
         }
         drop(views);
         self.unmap_all(&mapped);
         self.host_stale = false;
-        self.host_step = batch.step;
+        self.host_step = batch.step();
         Ok(())
     }
 
@@ -575,18 +636,12 @@ impl GpuBackend {
     }
 }
 
-/// Lengths of the models, gains, references and LQR gains arrays (1 or N each; the LQR
-/// gains are empty unless the controller is LQR).
-fn constant_lens(batch: &Batch) -> [usize; CONSTANTS] {
-    [batch.models.len(), batch.gains.len(), batch.refs.len(), batch.lqr.len()]
-}
-
 /// The shape of a batch's trajectory tables: (headers, segments).
 type TrajShape = (usize, usize);
 
 /// The [`TrajShape`] of `batch` (a change rebuilds the slabs: buffer sizes depend on it).
-fn traj_shape(batch: &Batch) -> TrajShape {
-    (batch.traj_headers.len(), batch.traj_segments.len())
+fn traj_shape<B: DeviceBatch>(batch: &B) -> TrajShape {
+    (batch.traj_headers().len(), batch.traj_segments().len())
 }
 
 /// Which part of the batch's trajectory tables one slab's trajectory buffer holds:
@@ -601,12 +656,11 @@ struct TrajSlice {
 
 impl TrajSlice {
     /// The slice for the slab of drones `start .. start + n`: the span from the lowest
-    /// to the highest segment its drones fly. `SimBuilder` lays per-drone trajectories
+    /// to the highest segment its drones fly. Both builders lay per-drone trajectories
     /// out in drone order, so that span is exactly the slab's own segments (the slab
     /// size in `build_slabs` assumes it).
-    fn of(batch: &Batch, start: usize, n: usize) -> TrajSlice {
-        let h = &batch.traj_headers;
-        let span = |x: &crate::trajectory::TrajHeader| x.first as usize..(x.first + x.count) as usize;
+    fn of(h: &[TrajHeader], start: usize, n: usize) -> TrajSlice {
+        let span = |x: &TrajHeader| x.first as usize..(x.first + x.count) as usize;
         match h.len() {
             0 => TrajSlice { headers: 0, segments: 0..0 },
             1 => TrajSlice { headers: 1, segments: span(&h[0]) },
@@ -625,56 +679,49 @@ impl TrajSlice {
     }
 
     /// The buffer's contents for the slab starting at drone `start`.
-    fn words_of(&self, batch: &Batch, start: usize) -> Vec<u32> {
+    fn words_of(&self, h: &[TrajHeader], segments: &[TrajSegment], start: usize) -> Vec<u32> {
         let mut words = Vec::with_capacity(self.words());
-        let h = &batch.traj_headers;
         let base = self.segments.start as u32;
         for i in 0..self.headers {
             let header = &h[(start + i) % h.len()];
             push_traj_header(&mut words, header, header.first - base);
         }
-        for segment in &batch.traj_segments[self.segments.clone()] {
+        for segment in &segments[self.segments.clone()] {
             push_traj_segment(&mut words, segment);
         }
         words
     }
 }
 
-/// Refuses a batch whose controller has no gains to read (the shader would read the
-/// zeroed dummy instead).
-fn check_batch(batch: &Batch) -> Result<()> {
-    if batch.config.controller == ControllerKind::Lqr && batch.lqr.is_empty() {
-        return Err(gpu_error("the LQR controller needs LQR gains, the batch has none"));
-    }
-    Ok(())
-}
-
 /// Writes a slab's share of a per-drone constant array: the one shared value, or the
-/// slab's values (`values[(start + i) % len]` for `i` in the slab).
-fn write_constants<T: bytemuck::Pod>(queue: &wgpu::Queue, buffer: &wgpu::Buffer, values: &[T], slab: &Slab) {
-    let (len, start, n) = (values.len(), slab.start, slab.drones);
+/// slab's values (`values[(start + i) % len]` for `i` in the slab). An empty array
+/// writes nothing (its 1-element dummy stays zero).
+fn write_constants(queue: &wgpu::Queue, buffer: &wgpu::Buffer, values: &ConstantArray<'_>, slab: &Slab) {
+    let (len, start, n, size) = (values.len, slab.start, slab.drones, values.element_bytes);
     if len == 1 {
-        queue.write_buffer(buffer, 0, bytemuck::cast_slice(values));
+        queue.write_buffer(buffer, 0, values.bytes);
     } else if start + n <= len {
-        queue.write_buffer(buffer, 0, bytemuck::cast_slice(&values[start..start + n]));
+        queue.write_buffer(buffer, 0, &values.bytes[start * size..(start + n) * size]);
     } else if len > 0 {
-        let wrapped: Vec<T> = (0..n).map(|i| values[(start + i) % len]).collect();
-        queue.write_buffer(buffer, 0, bytemuck::cast_slice(&wrapped));
+        let wrapped: Vec<u8> = (0..n)
+            .flat_map(|i| {
+                let j = (start + i) % len;
+                values.bytes[j * size..(j + 1) * size].iter().copied()
+            })
+            .collect();
+        queue.write_buffer(buffer, 0, &wrapped);
     }
 }
 
 /// Writes a slab's share of SoA host arrays into a device buffer laid out
 /// `[component * n + i]`.
-fn write_soa<S>(queue: &wgpu::Queue, buffer: &wgpu::Buffer, slab: &Slab, host: &S, index: &S::Index) -> Result<()>
-where
-    S: SoaComponents,
-{
+fn write_soa<S: SoaComponents>(queue: &wgpu::Queue, buffer: &wgpu::Buffer, slab: &Slab, host: &S) -> Result<()> {
     let n = slab.drones;
     let Some(size) = wgpu::BufferSize::new((S::COMPONENTS * n * 4) as u64) else { return Ok(()) };
     let Some(mut view) = queue.write_buffer_with(buffer, 0, size) else {
         return Err(gpu_error("the queue refused a buffer write"));
     };
-    S::each(host, index, |c, values| {
+    host.each(|c, values| {
         view.slice(c * n * 4..(c + 1) * n * 4)
             .copy_from_slice(bytemuck::cast_slice(&values[slab.start..slab.start + n]));
     });
@@ -682,11 +729,9 @@ where
 }
 
 /// Reads a slab's share of SoA host arrays from `[component * n + i]` bytes.
-fn read_soa<S: SoaComponents>(bytes: &[u8], slab: &Slab, host: &mut S, index: &S::Index) {
+fn read_soa<S: SoaComponents>(bytes: &[u8], slab: &Slab, host: &mut S) {
     let n = slab.drones;
-    S::each_mut(host, index, |c, values| {
-        read_f32s(&mut values[slab.start..slab.start + n], &bytes[c * n * 4..(c + 1) * n * 4])
-    });
+    host.each_mut(|c, values| read_f32s(&mut values[slab.start..slab.start + n], &bytes[c * n * 4..(c + 1) * n * 4]));
 }
 
 /// Copies little-endian `f32`s into `dst`, without assuming `src` is 4-byte aligned.
@@ -708,36 +753,3 @@ fn read_u32s(dst: &mut [u32], src: &[u8]) {
         }
     }
 }
-
-/// The host SoA structs, component by component with their buffer index.
-trait SoaComponents {
-    /// The struct of component indices.
-    type Index;
-    /// Components per drone.
-    const COMPONENTS: usize;
-    /// Calls `f(index, values)` for every component.
-    fn each(&self, index: &Self::Index, f: impl FnMut(usize, &[f32]));
-    /// Calls `f(index, values)` for every component, mutably.
-    fn each_mut(&mut self, index: &Self::Index, f: impl FnMut(usize, &mut [f32]));
-}
-
-/// Both SoA structs expose their components the same way (they come from one macro).
-macro_rules! impl_soa_components {
-    ($ty:ident, $count:expr) => {
-        impl SoaComponents for $ty {
-            type Index = $ty<u32>;
-            const COMPONENTS: usize = $count as usize;
-            fn each(&self, index: &Self::Index, mut f: impl FnMut(usize, &[f32])) {
-                for ((_, values), (_, &c)) in self.components().into_iter().zip(index.components()) {
-                    f(c as usize, values);
-                }
-            }
-            fn each_mut(&mut self, index: &Self::Index, mut f: impl FnMut(usize, &mut [f32])) {
-                self.zip_with(index, |values, &c| f(c as usize, values));
-            }
-        }
-    };
-}
-
-impl_soa_components!(QuadState, STATE_COMPONENTS);
-impl_soa_components!(Metrics, METRIC_COMPONENTS);

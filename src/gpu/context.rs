@@ -1,7 +1,7 @@
 //! [`GpuContext`]: an adapter's device and queue, and the compute pipelines built on it.
 
-use super::layout::{self, BindingKind, BINDINGS, WORKGROUP_SIZE};
-use super::shader::PROGRAM;
+use super::layout::{self, BindingKind, WORKGROUP_SIZE};
+use super::vehicle::Vehicle;
 use super::{gpu_error, GpuOptions};
 use crate::batch::ControllerKind;
 use crate::error::Result;
@@ -11,9 +11,10 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// A wgpu device and queue, created by the library ([`GpuContext::new`]) or handed in by
 /// the embedding program ([`GpuContext::from_device`]), and the pipelines built on it.
 ///
-/// Share one context (in an [`Arc`]) between batches, tests and benches: the WGSL
-/// program is compiled once per context and each pipeline (one per integrator and
-/// controller kind) once per context.
+/// Share one context (in an [`Arc`]) between batches, tests and benches: each WGSL
+/// program (the quadrotor's, the planar drone's) is compiled once per context, on first
+/// use, and each pipeline (one per vehicle, integrator and controller kind) once per
+/// context.
 pub struct GpuContext {
     shared: Arc<Shared>,
     options: GpuOptions,
@@ -28,7 +29,8 @@ struct Shared {
     /// Set by the device-lost callback and the uncaptured-error handler (contexts the
     /// library created only).
     lost: Arc<Mutex<Option<String>>>,
-    program: OnceLock<Program>,
+    /// One program per [`Vehicle`], in [`Vehicle::index`] order.
+    programs: [OnceLock<Program>; Vehicle::ALL.len()],
     pipelines: Mutex<Vec<(PipelineKey, wgpu::ComputePipeline)>>,
 }
 
@@ -49,9 +51,10 @@ struct Program {
     pipeline_layout: wgpu::PipelineLayout,
 }
 
-/// Which compiled variant of the step: the values of the WGSL overrides.
+/// Which compiled variant of the step: the program and the values of its WGSL overrides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct PipelineKey {
+    pub vehicle: Vehicle,
     pub integrator: Integrator,
     pub controller: ControllerKind,
 }
@@ -133,8 +136,15 @@ impl GpuContext {
         lost: Arc<Mutex<Option<String>>>,
     ) -> Self {
         let limits = device.limits();
-        let shared =
-            Shared { device, queue, info, limits, lost, program: OnceLock::new(), pipelines: Mutex::new(Vec::new()) };
+        let shared = Shared {
+            device,
+            queue,
+            info,
+            limits,
+            lost,
+            programs: std::array::from_fn(|_| OnceLock::new()),
+            pipelines: Mutex::new(Vec::new()),
+        };
         GpuContext { shared: Arc::new(shared), options: GpuOptions::default() }
     }
 
@@ -212,18 +222,20 @@ impl GpuContext {
         self.shared.lost.lock().ok().and_then(|l| l.clone())
     }
 
-    /// The shader module and layouts, built on first use.
-    fn program(&self) -> Result<&Program> {
-        if let Some(p) = self.shared.program.get() {
+    /// The shader module and layouts of `vehicle`'s program, built on first use.
+    fn program(&self, vehicle: Vehicle) -> Result<&Program> {
+        let slot = &self.shared.programs[vehicle.index()];
+        if let Some(p) = slot.get() {
             return Ok(p);
         }
         let device = &self.shared.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("quadbatch step"),
-            source: wgpu::ShaderSource::Wgsl(PROGRAM.into()),
+            source: wgpu::ShaderSource::Wgsl(vehicle.source().into()),
         });
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = BINDINGS
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = vehicle
+            .bindings()
             .iter()
             .map(|&(binding, _, kind)| {
                 let (ty, min_binding_size) = match kind {
@@ -251,14 +263,18 @@ impl GpuContext {
             immediate_size: 0,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_error(format!("the WGSL program does not compile on `{}`: {e}", self.shared.info.name)));
+            return Err(gpu_error(format!(
+                "the {} WGSL program does not compile on `{}`: {e}",
+                vehicle.name(),
+                self.shared.info.name
+            )));
         }
-        Ok(self.shared.program.get_or_init(|| Program { module, bind_group_layout, pipeline_layout }))
+        Ok(slot.get_or_init(|| Program { module, bind_group_layout, pipeline_layout }))
     }
 
-    /// The bind group layout of the step (see `shaders/README.md`).
-    pub(crate) fn bind_group_layout(&self) -> Result<wgpu::BindGroupLayout> {
-        Ok(self.program()?.bind_group_layout.clone())
+    /// The bind group layout of `vehicle`'s step (see `shaders/README.md`).
+    pub(crate) fn bind_group_layout(&self, vehicle: Vehicle) -> Result<wgpu::BindGroupLayout> {
+        Ok(self.program(vehicle)?.bind_group_layout.clone())
     }
 
     /// The compute pipeline for `key`, compiled on first use.
@@ -267,10 +283,8 @@ impl GpuContext {
         if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
             return Ok(p.clone());
         }
-        let controller = layout::controller_code(key.controller).ok_or_else(|| {
-            gpu_error(format!("the GPU backend has no {:?} controller (the CPU backend has)", key.controller))
-        })?;
-        let program = self.program()?;
+        let controller = key.vehicle.controller_code(key.controller)?;
+        let program = self.program(key.vehicle)?;
         let constants = [
             (layout::INTEGRATOR_OVERRIDE, layout::integrator_code(key.integrator) as f64),
             (layout::CONTROLLER_OVERRIDE, controller as f64),
@@ -280,7 +294,7 @@ impl GpuContext {
             label: Some("quadbatch step"),
             layout: Some(&program.pipeline_layout),
             module: &program.module,
-            entry_point: Some(layout::ENTRY_POINT),
+            entry_point: Some(key.vehicle.entry_point()),
             compilation_options: wgpu::PipelineCompilationOptions {
                 constants: &constants,
                 zero_initialize_workgroup_memory: false,
@@ -297,7 +311,11 @@ impl GpuContext {
 
 /// Why `limits` cannot run the step, if they cannot.
 fn check_limits(limits: &wgpu::Limits) -> std::result::Result<(), String> {
-    let storage = BINDINGS.iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32;
+    let storage = Vehicle::ALL
+        .iter()
+        .map(|v| v.bindings().iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32)
+        .max()
+        .unwrap_or(0);
     if limits.max_storage_buffers_per_shader_stage < storage {
         return Err(format!(
             "{} storage buffers per shader stage, the step binds {storage}",

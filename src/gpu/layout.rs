@@ -301,3 +301,76 @@ unsafe impl bytemuck::Pod for Reference<f32> {}
 unsafe impl bytemuck::Zeroable for LqrGain<f32> {}
 // SAFETY: see above.
 unsafe impl bytemuck::Pod for LqrGain<f32> {}
+
+// ---------------------------------------------------------------------------------------
+// The planar drone's program (`shaders/planar_*.wgsl`, entry point in `planar_main.wgsl`).
+// It shares `StepUniforms`, the status, integrator and controller codes, the metric and
+// trajectory-table layouts above; what differs is below.
+
+/// Name of the planar program's compute entry point.
+pub const PLANAR_ENTRY_POINT: &str = "advance_planar_batch";
+
+/// The bindings of the planar program's group 0, in binding order (see
+/// `shaders/README.md`): the quadrotor's without `lqr_buf`, so `traj_buf` moves to
+/// binding 7. Seven storage buffers.
+pub const PLANAR_BINDINGS: [(u32, &str, BindingKind); 8] = [
+    (0, "params", BindingKind::Uniform),
+    (1, "model_buf", BindingKind::StorageRead),
+    (2, "gains_buf", BindingKind::StorageRead),
+    (3, "ref_buf", BindingKind::StorageRead),
+    (4, "state_buf", BindingKind::StorageReadWrite),
+    (5, "metrics_buf", BindingKind::StorageReadWrite),
+    (6, "status_buf", BindingKind::StorageReadWrite),
+    (7, "traj_buf", BindingKind::StorageRead),
+];
+
+/// `f32` components of the planar state buffer per drone (WGSL: `PLANAR_STATE_COMPONENTS`).
+pub const PLANAR_STATE_COMPONENTS: u32 = crate::planar::PLANAR_STATE_FLOATS as u32;
+
+/// Where each [`PlanarState`](crate::planar::PlanarState) component lives in the planar
+/// state buffer (drone `i` of a slab of `n` at `state[c * n + i]`), in the struct's field
+/// order (WGSL: `PLANAR_STATE_POS`, …).
+pub const PLANAR_STATE_INDEX: crate::planar::PlanarState<u32> = crate::planar::PlanarState {
+    pos: [0, 1],
+    vel: [2, 3],
+    theta: [4],
+    omega: [5],
+    thrust: [6, 7],
+    thrust_cmd: [8, 9],
+    pos_int: [10, 11],
+};
+const _: () = assert!(PLANAR_STATE_INDEX.pos_int[1] + 1 == PLANAR_STATE_COMPONENTS);
+
+/// The WGSL constant naming the first component of each planar state field, with that
+/// field's first index in [`PLANAR_STATE_INDEX`].
+pub const PLANAR_STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
+    ("PLANAR_STATE_POS", PLANAR_STATE_INDEX.pos[0]),
+    ("PLANAR_STATE_VEL", PLANAR_STATE_INDEX.vel[0]),
+    ("PLANAR_STATE_THETA", PLANAR_STATE_INDEX.theta[0]),
+    ("PLANAR_STATE_OMEGA", PLANAR_STATE_INDEX.omega[0]),
+    ("PLANAR_STATE_THRUST", PLANAR_STATE_INDEX.thrust[0]),
+    ("PLANAR_STATE_THRUST_CMD", PLANAR_STATE_INDEX.thrust_cmd[0]),
+    ("PLANAR_STATE_POS_INT", PLANAR_STATE_INDEX.pos_int[0]),
+];
+
+const _: () = assert!(
+    std::mem::align_of::<crate::planar::PlanarModel<f32>>() == 4
+        && std::mem::align_of::<crate::planar::PlanarGains<f32>>() == 4
+        && std::mem::align_of::<crate::planar::PlanarReference<f32>>() == 4
+);
+
+// SAFETY: `PlanarModel<f32>`, `PlanarGains<f32>` and `PlanarReference<f32>` are
+// `#[repr(C)]` structs of `f32`s and `[f32; 2]` arrays only (sizes asserted in their
+// modules: no padding; alignment 4 asserted above), so every bit pattern is valid and
+// there are no uninitialized bytes.
+unsafe impl bytemuck::Zeroable for crate::planar::PlanarModel<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for crate::planar::PlanarModel<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Zeroable for crate::planar::PlanarGains<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for crate::planar::PlanarGains<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Zeroable for crate::planar::PlanarReference<f32> {}
+// SAFETY: see above.
+unsafe impl bytemuck::Pod for crate::planar::PlanarReference<f32> {}

@@ -2,12 +2,16 @@
 //!
 //! - [`GpuContext`]: adapter, device and queue (created here, or handed in by the
 //!   embedding program with [`GpuContext::from_device`]), and the compiled pipelines —
-//!   one per integrator and controller kind, chosen with WGSL pipeline-overridable
-//!   constants, never per drone.
+//!   one per vehicle program (quadrotor, planar drone), integrator and controller kind,
+//!   chosen with WGSL pipeline-overridable constants, never per drone.
 //! - [`GpuBackend`]: the device-resident copy of a [`Batch`](crate::sim::Batch). One
 //!   invocation per drone loads its state into registers, runs many steps in a loop and
 //!   writes back once; the host uploads constants when they change and reads state,
-//!   metrics and status back with one wait per sync.
+//!   metrics and status back with one wait per sync. The slab, upload, dispatch and
+//!   readback code is written once, generic over the vehicle's batch (`vehicle.rs`:
+//!   state components, constant arrays, WGSL program), and also runs the planar drone's
+//!   batch ([`PlanarSim`](crate::planar::PlanarSim)) on its own program
+//!   ([`shader::PLANAR_PROGRAM`]).
 //! - [`layout`]: the `#[repr(C)]` host ↔ WGSL types and the constants both sides share.
 //! - [`shader`]: the WGSL sources.
 //!
@@ -21,10 +25,13 @@ mod backend;
 mod context;
 pub mod layout;
 pub mod shader;
+mod vehicle;
 
 pub use backend::GpuBackend;
+pub(crate) use backend::SlabEngine;
 pub use context::GpuContext;
 pub use layout::{METRIC_COMPONENTS, STATE_COMPONENTS, WORKGROUP_SIZE};
+pub(crate) use vehicle::{impl_soa_components, ConstantArray, DeviceBatch, SoaComponents, Vehicle};
 /// The wgpu this crate is built against, for embedding programs that hand in their own
 /// device ([`GpuContext::from_device`]) and must use the same version.
 pub use wgpu;

@@ -1,18 +1,29 @@
-//! The WGSL program: the files of `shaders/`, compiled into the library with
+//! The WGSL programs: the files of `shaders/`, compiled into the library with
 //! `include_str!` and concatenated in dependency order (WGSL itself has no includes).
+//!
+//! Two programs share most files: [`PROGRAM`] (the quadrotor, entry point
+//! `advance_batch` in `main.wgsl`) and [`PLANAR_PROGRAM`] (the planar drone, entry point
+//! `advance_planar_batch` in `planar_main.wgsl`), which reuses the quadrotor's step
+//! constants, metrics, status codes, rotor lag, random generator and trajectory sampling
+//! (unused functions are dropped when a pipeline is built).
 
-macro_rules! shader_files {
-    ($($name:literal),* $(,)?) => {
-        /// Every file of the WGSL program, `(file name in shaders/, source)`, in the order
-        /// they are concatenated. Each file's first line names the files it requires.
-        pub const SOURCES: &[(&str, &str)] = &[$(($name, include_str!(concat!("../../shaders/", $name)))),*];
+/// Declares a program: a `&[(name, source)]` list of its files and their concatenation.
+macro_rules! program {
+    ($(#[$files_doc:meta])* $files:ident, $(#[$doc:meta])* $program:ident: $($name:literal),* $(,)?) => {
+        $(#[$files_doc])*
+        pub const $files: &[(&str, &str)] = &[$(($name, include_str!(concat!("../../shaders/", $name)))),*];
 
-        /// The whole WGSL program: [`SOURCES`] concatenated.
-        pub const PROGRAM: &str = concat!($(include_str!(concat!("../../shaders/", $name)), "\n"),*);
+        $(#[$doc])*
+        pub const $program: &str = concat!($(include_str!(concat!("../../shaders/", $name)), "\n"),*);
     };
 }
 
-shader_files!(
+program!(
+    /// Every file of the quadrotor program, `(file name in shaders/, source)`, in the
+    /// order they are concatenated. Each file's first line names the files it requires.
+    QUAD_SOURCES,
+    /// The whole quadrotor WGSL program: [`QUAD_SOURCES`] concatenated.
+    PROGRAM:
     "math.wgsl",
     "rng.wgsl",
     "quat.wgsl",
@@ -27,6 +38,57 @@ shader_files!(
     "main.wgsl"
 );
 
+program!(
+    /// Every file of the planar program, in the order they are concatenated: the
+    /// quadrotor's files up to `step.wgsl` (for `StepConstants`, `Metrics`, the status,
+    /// integrator and controller codes, `rotor_lag`, the generator and the trajectory
+    /// sampling), then the planar twins.
+    PLANAR_SOURCES,
+    /// The whole planar WGSL program: [`PLANAR_SOURCES`] concatenated.
+    PLANAR_PROGRAM:
+    "math.wgsl",
+    "rng.wgsl",
+    "quat.wgsl",
+    "rotor.wgsl",
+    "model.wgsl",
+    "dynamics.wgsl",
+    "flatness.wgsl",
+    "cascaded.wgsl",
+    "lqr.wgsl",
+    "trajectory.wgsl",
+    "step.wgsl",
+    "planar_angle.wgsl",
+    "planar_model.wgsl",
+    "planar_dynamics.wgsl",
+    "planar_flatness.wgsl",
+    "planar_control.wgsl",
+    "planar_step.wgsl",
+    "planar_main.wgsl"
+);
+
+/// Every file of `shaders/` once, `(file name, source)`: the quadrotor program's files,
+/// then the planar program's own, each list in concatenation order.
+pub const SOURCES: &[(&str, &str)] = &{
+    const N: usize = QUAD_SOURCES.len() + PLANAR_SOURCES.len() - SHARED;
+    let mut all: [(&str, &str); N] = [("", ""); N];
+    let mut k = 0;
+    while k < QUAD_SOURCES.len() {
+        all[k] = QUAD_SOURCES[k];
+        k += 1;
+    }
+    let mut j = SHARED;
+    while j < PLANAR_SOURCES.len() {
+        all[k] = PLANAR_SOURCES[j];
+        k += 1;
+        j += 1;
+    }
+    all
+};
+
+/// Files at the start of [`PLANAR_SOURCES`] that are the quadrotor program's (all but
+/// its entry point `main.wgsl`).
+const SHARED: usize = QUAD_SOURCES.len() - 1;
+
 /// The files a WGSL source says it requires on its first line
 /// (`// requires: a.wgsl b.wgsl`, or `// requires: (none)`).
 pub fn requires(source: &str) -> Vec<&str> {
@@ -36,4 +98,19 @@ pub fn requires(source: &str) -> Vec<&str> {
         .and_then(|l| l.trim().strip_prefix("// requires:"))
         .map(|rest| rest.split_whitespace().filter(|w| w.ends_with(".wgsl")).collect())
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_planar_program_starts_with_the_shared_files() {
+        for k in 0..SHARED {
+            assert_eq!(QUAD_SOURCES[k].0, PLANAR_SOURCES[k].0);
+        }
+        assert_eq!(QUAD_SOURCES[SHARED].0, "main.wgsl");
+        let names: std::collections::BTreeSet<&str> = SOURCES.iter().map(|s| s.0).collect();
+        assert_eq!(names.len(), SOURCES.len(), "a file is listed twice");
+    }
 }

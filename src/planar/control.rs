@@ -56,12 +56,12 @@ impl PlanarGains<f32> {
             [("kp_pos", &self.kp_pos), ("kd_pos", &self.kd_pos), ("ki_pos", &self.ki_pos), ("i_limit", &self.i_limit)];
         for (name, values) in pairs {
             for (k, &v) in values.iter().enumerate() {
-                check_finite(format_args!("{field}.{name}[{k}]"), v)?;
-                check_non_negative(format_args!("{field}.{name}[{k}]"), v)?;
+                check_finite(format!("{field}.{name}[{k}]"), v)?;
+                check_non_negative(format!("{field}.{name}[{k}]"), v)?;
             }
         }
-        check_non_negative(format_args!("{field}.kp_att"), self.kp_att)?;
-        check_non_negative(format_args!("{field}.kd_att"), self.kd_att)
+        check_non_negative(format!("{field}.kp_att"), self.kp_att)?;
+        check_non_negative(format!("{field}.kd_att"), self.kd_att)
     }
 
     /// The same gains in another precision.
@@ -129,8 +129,8 @@ impl PlanarReference<f32> {
         for (name, v) in
             [("pos", self.pos), ("vel", self.vel), ("acc", self.acc), ("jerk", self.jerk), ("snap", self.snap)]
         {
-            check_finite(format_args!("{field}.{name}[0]"), v[0])?;
-            check_finite(format_args!("{field}.{name}[1]"), v[1])?;
+            check_finite(format!("{field}.{name}[0]"), v[0])?;
+            check_finite(format!("{field}.{name}[1]"), v[1])?;
         }
         Ok(())
     }

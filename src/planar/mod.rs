@@ -9,14 +9,15 @@
 //!
 //! Everything that runs in the step is generic over [`Real`](crate::math::Real) and
 //! branch-free, as in the quadrotor modules: the same source runs on `f32` (the twin of
-//! a future WGSL shader), `f64` (host checks) and `Lanes` (16 drones). Since `Real` has no
+//! the WGSL shaders `shaders/planar_*.wgsl`), `f64` (host checks) and `Lanes` (16 drones). Since `Real` has no
 //! trigonometry, [`sin_cos`] and [`atan2`] are polynomial, branch-free, and `θ` is kept
 //! in `[−π, π]` by the integrator. Host-only functions (the `f64` flatness map) are
 //! marked as such. Per-drone constants ([`PlanarModel`], [`PlanarGains`],
 //! [`PlanarReference`]) are `#[repr(C)]` rows of `f32` with their sizes asserted.
 //!
 //! A batch of planar drones is a [`PlanarSim`] (built by [`PlanarSimBuilder`], advanced
-//! on the CPU backend in 16-lane groups like the quadrotor's; its docs say how
+//! on the CPU backend in 16-lane groups like the quadrotor's, or on the GPU backend by
+//! the quadrotor's slab machinery running the planar WGSL program; its docs say how
 //! [`SimConfig`](crate::SimConfig) and trajectories read for the planar drone).
 
 mod angle;
@@ -24,6 +25,8 @@ mod control;
 mod cpu;
 mod dynamics;
 mod flatness;
+#[cfg(feature = "gpu")]
+mod gpu;
 mod model;
 mod params;
 mod sim;

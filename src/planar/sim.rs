@@ -1,10 +1,13 @@
-//! [`PlanarSim`]: a batch of planar drones on the CPU backend, built and validated by
-//! [`PlanarSimBuilder`] the way [`SimBuilder`](crate::SimBuilder) builds a quadrotor batch.
+//! [`PlanarSim`]: a batch of planar drones on the CPU or the GPU backend, built and
+//! validated by [`PlanarSimBuilder`] the way [`SimBuilder`](crate::SimBuilder) builds a
+//! quadrotor batch.
 //!
 //! It reuses the quadrotor machinery: [`PerDrone`] for shared or per-drone values,
 //! [`SimConfig`] for the settings, [`Metrics`] and [`Status`]
-//! for the results, [`Trajectory`] for what the drones fly, and the CPU backend's
-//! instruction-set dispatch ([`CpuBackend`], [`SimdLevel`](crate::cpu::SimdLevel)).
+//! for the results, [`Trajectory`] for what the drones fly, [`BackendKind`] for the
+//! choice of backend, the CPU backend's instruction-set dispatch ([`CpuBackend`],
+//! [`SimdLevel`](crate::cpu::SimdLevel)) and the GPU backend's slabs, uploads and
+//! readbacks (`src/gpu/`, on the planar WGSL program).
 //!
 //! [`PlanarSim`]'s docs say how the [`SimConfig`] fields and trajectories read for the
 //! planar drone.
@@ -15,6 +18,7 @@ use crate::batch::{ControllerKind, Metrics, PerDrone, RandomDisturbance, SimConf
 use crate::cpu::CpuBackend;
 use crate::error::{check_finite, Error, Result};
 use crate::math::Real;
+use crate::sim::BackendKind;
 use crate::trajectory::{find_segment, sample_position, seg_tau, TrajHeader, TrajSample, TrajSegment, Trajectory};
 use serde::{Deserialize, Serialize};
 
@@ -42,11 +46,11 @@ impl PlanarInitialState {
     /// Checks that every component is finite; `field` prefixes the names.
     pub fn validate(&self, field: &str) -> Result<()> {
         for k in 0..2 {
-            check_finite(format_args!("{field}.position[{k}]"), self.position[k])?;
-            check_finite(format_args!("{field}.velocity[{k}]"), self.velocity[k])?;
+            check_finite(format!("{field}.position[{k}]"), self.position[k])?;
+            check_finite(format!("{field}.velocity[{k}]"), self.velocity[k])?;
         }
-        check_finite(format_args!("{field}.theta"), self.theta)?;
-        check_finite(format_args!("{field}.omega"), self.omega)
+        check_finite(format!("{field}.theta"), self.theta)?;
+        check_finite(format!("{field}.omega"), self.omega)
     }
 }
 
@@ -58,7 +62,7 @@ pub fn planar_trajectory_reference<R: Real>(s: &TrajSample<R>) -> PlanarReferenc
     PlanarReference { pos: xy(s.pos), vel: xy(s.vel), acc: xy(s.acc), jerk: xy(s.jerk), snap: xy(s.snap) }
 }
 
-/// Everything the CPU backend advances for a planar batch: per-drone constants (1 or N
+/// Everything a backend (CPU or GPU) advances for a planar batch: per-drone constants (1 or N
 /// values each), SoA state, metrics, status and the step counter.
 #[derive(Clone, Debug)]
 pub(crate) struct PlanarBatch {
@@ -75,6 +79,21 @@ pub(crate) struct PlanarBatch {
     pub(crate) metrics: Metrics,
     pub(crate) status: Vec<u32>,
     pub(crate) step: u64,
+    /// Id of drone 0 in the random streams (drone `i` draws with id `id_offset + i`);
+    /// 0 until the planar drone has random disturbances (the GPU uniforms carry it).
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+    pub(crate) id_offset: u32,
+    /// Incremented whenever the host changes per-drone constants or state, so that a
+    /// device-resident copy knows to upload again.
+    pub(crate) host_version: u64,
+}
+
+/// The engine that advances a planar batch.
+#[derive(Debug)]
+enum PlanarEngine {
+    Cpu(CpuBackend),
+    #[cfg(feature = "gpu")]
+    Gpu(Box<crate::gpu::SlabEngine>),
 }
 
 /// Collects and validates what a batch of planar drones needs.
@@ -89,6 +108,9 @@ pub struct PlanarSimBuilder {
     disturbances: PerDrone<PlanarDisturbance>,
     config: SimConfig,
     cpu: CpuBackend,
+    backend: BackendKind,
+    #[cfg(feature = "gpu")]
+    gpu_context: Option<std::sync::Arc<crate::gpu::GpuContext>>,
 }
 
 impl PlanarSimBuilder {
@@ -105,7 +127,27 @@ impl PlanarSimBuilder {
             disturbances: PlanarDisturbance::default().into(),
             config: SimConfig::default(),
             cpu: CpuBackend::default(),
+            backend: BackendKind::Cpu,
+            #[cfg(feature = "gpu")]
+            gpu_context: None,
         }
+    }
+
+    /// Which backend runs the batch (default: CPU), as for the quadrotor
+    /// ([`SimBuilder::backend`](crate::SimBuilder::backend)): [`BackendKind::Gpu`] fails
+    /// to build without a usable adapter, [`BackendKind::Auto`] falls back to the CPU and
+    /// [`PlanarSim::backend_note`] says why.
+    pub fn backend(mut self, backend: BackendKind) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// Runs the GPU backend on a context (device and queue) the caller already has, e.g.
+    /// shared with quadrotor batches (one context compiles each program once).
+    #[cfg(feature = "gpu")]
+    pub fn gpu_context(mut self, context: std::sync::Arc<crate::gpu::GpuContext>) -> Self {
+        self.gpu_context = Some(context);
+        self
     }
 
     /// Uses a preset's parameters and default gains for every drone.
@@ -249,8 +291,53 @@ impl PlanarSimBuilder {
             metrics: Metrics::zeros(n),
             status: vec![Status::Running as u32; n],
             step: 0,
+            id_offset: 0,
+            host_version: 0,
         };
-        Ok(PlanarSim { batch, cpu: self.cpu })
+        let (engine, note) = self.make_engine(&batch)?;
+        Ok(PlanarSim { batch, cpu: self.cpu, engine, note })
+    }
+
+    /// The engine [`PlanarSimBuilder::backend`] asks for, and the note that says which
+    /// one runs (the quadrotor `SimBuilder`'s choice, on the planar program).
+    #[cfg_attr(not(feature = "gpu"), allow(unused_variables))]
+    fn make_engine(&self, batch: &PlanarBatch) -> Result<(PlanarEngine, String)> {
+        let cpu_note = || {
+            format!(
+                "cpu backend ({} lanes, {} threads), planar drone",
+                self.cpu.simd().name(),
+                rayon::current_num_threads()
+            )
+        };
+        match self.backend {
+            BackendKind::Cpu => Ok((PlanarEngine::Cpu(self.cpu), cpu_note())),
+            #[cfg(feature = "gpu")]
+            BackendKind::Gpu | BackendKind::Auto => {
+                let context = match &self.gpu_context {
+                    Some(c) => Ok(c.clone()),
+                    None => crate::gpu::GpuContext::new().map(std::sync::Arc::new),
+                };
+                match context.and_then(|c| crate::gpu::SlabEngine::new(c, batch)) {
+                    Ok(gpu) => {
+                        let note = format!("gpu backend on {}, planar drone", gpu.adapter_name());
+                        Ok((PlanarEngine::Gpu(Box::new(gpu)), note))
+                    }
+                    Err(e) if self.backend == BackendKind::Auto => {
+                        Ok((PlanarEngine::Cpu(self.cpu), format!("{} (auto: no usable GPU: {e})", cpu_note())))
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+            #[cfg(not(feature = "gpu"))]
+            BackendKind::Gpu => Err(Error::Backend {
+                backend: "gpu".into(),
+                message: "quadbatch was built without the `gpu` feature".into(),
+            }),
+            #[cfg(not(feature = "gpu"))]
+            BackendKind::Auto => {
+                Ok((PlanarEngine::Cpu(self.cpu), format!("{} (auto: built without the `gpu` feature)", cpu_note())))
+            }
+        }
     }
 }
 
@@ -279,7 +366,11 @@ fn indexed(field: &str, k: usize, len: usize) -> String {
     }
 }
 
-/// A batch of planar drones and the CPU backend that advances it.
+/// A batch of planar drones and the backend (CPU or GPU) that advances it.
+///
+/// Both backends run the same step (`planar_step` and its WGSL twin in
+/// `shaders/planar_step.wgsl`) in the same order; the CPU is the reference and the GPU
+/// agrees within the named tolerances of `tests/gpu/planar.rs`.
 ///
 /// # How the [`SimConfig`] fields read for the planar drone
 ///
@@ -311,6 +402,8 @@ fn indexed(field: &str, k: usize, len: usize) -> String {
 pub struct PlanarSim {
     batch: PlanarBatch,
     cpu: CpuBackend,
+    engine: PlanarEngine,
+    note: String,
 }
 
 impl PlanarSim {
@@ -319,12 +412,60 @@ impl PlanarSim {
         PlanarSimBuilder::new(drones)
     }
 
-    /// Advances every running drone by `steps` physics steps (rayon over chunks of 256
-    /// drones, 16 at a time in registers). Bit-identical for any thread count and
-    /// instruction set.
+    /// Advances every running drone by `steps` physics steps. Host state, metrics and
+    /// status are current when it returns. On the CPU: rayon over chunks of 256 drones,
+    /// 16 at a time in registers, bit-identical for any thread count and instruction
+    /// set. On the GPU: one invocation per drone, results read back once.
     pub fn step(&mut self, steps: u32) -> Result<()> {
-        cpu::advance(self.cpu.simd(), &mut self.batch, steps);
-        Ok(())
+        self.advance(steps, true)
+    }
+
+    /// Like [`PlanarSim::step`], but on the GPU backend leaves the results on the device
+    /// (no readback); host state, metrics and status are stale until
+    /// [`PlanarSim::sync`]. On the CPU backend this is the same as `step`.
+    pub fn step_on_device(&mut self, steps: u32) -> Result<()> {
+        self.advance(steps, false)
+    }
+
+    /// Brings host state, metrics and status up to date after
+    /// [`PlanarSim::step_on_device`].
+    pub fn sync(&mut self) -> Result<()> {
+        match &mut self.engine {
+            PlanarEngine::Cpu(_) => Ok(()),
+            #[cfg(feature = "gpu")]
+            PlanarEngine::Gpu(gpu) => gpu.read_back(&mut self.batch),
+        }
+    }
+
+    #[cfg_attr(not(feature = "gpu"), allow(unused_variables))]
+    fn advance(&mut self, steps: u32, readback: bool) -> Result<()> {
+        match &mut self.engine {
+            PlanarEngine::Cpu(cpu) => {
+                cpu::advance(cpu.simd(), &mut self.batch, steps);
+                Ok(())
+            }
+            #[cfg(feature = "gpu")]
+            PlanarEngine::Gpu(gpu) => gpu.advance(&mut self.batch, steps, readback),
+        }
+    }
+
+    /// Which backend runs this batch ([`BackendKind::Cpu`] or [`BackendKind::Gpu`]).
+    pub fn backend(&self) -> BackendKind {
+        match &self.engine {
+            PlanarEngine::Cpu(_) => BackendKind::Cpu,
+            #[cfg(feature = "gpu")]
+            PlanarEngine::Gpu(_) => BackendKind::Gpu,
+        }
+    }
+
+    /// Number of sub-batches the GPU backend splits the batch into (1 unless a buffer
+    /// would exceed the device's storage-binding limit); `None` on the CPU backend.
+    pub fn gpu_slab_count(&self) -> Option<usize> {
+        match &self.engine {
+            PlanarEngine::Cpu(_) => None,
+            #[cfg(feature = "gpu")]
+            PlanarEngine::Gpu(gpu) => Some(gpu.slab_count()),
+        }
     }
 
     /// Number of drones.
@@ -392,6 +533,7 @@ impl PlanarSim {
         let sp = setpoints.into();
         sp.check_len("setpoints", self.batch.drones)?;
         self.batch.refs = sp.try_map("setpoints", |s, f| s.validate(f).map(|_| *s))?.into_values();
+        self.batch.host_version += 1;
         Ok(())
     }
 
@@ -407,26 +549,26 @@ impl PlanarSim {
         if let Some(k) = thrusts.iter().position(|t| !t.is_finite()) {
             return Err(Error::invalid(format!("rotor thrusts[{k}]"), thrusts[k], "a finite thrust (N)"));
         }
+        self.sync()?;
         for i in 0..n {
             let m = &self.batch.models[i % self.batch.models.len()];
             for r in 0..2 {
                 self.batch.state.thrust_cmd[r][i] = thrusts[2 * i + r].clamp(m.thrust_min, m.thrust_max);
             }
         }
+        self.batch.host_version += 1;
         Ok(())
     }
 
-    /// The instruction set of the CPU backend.
+    /// The instruction set of the CPU backend (the one the batch runs on, or would
+    /// run on, when the GPU backend runs it).
     pub fn cpu_simd(&self) -> crate::cpu::SimdLevel {
         self.cpu.simd()
     }
 
-    /// Which backend runs the batch, in words (e.g. for a run summary).
+    /// Which backend runs the batch and why, in words (e.g. for a run summary; the
+    /// reason `auto` fell back to the CPU). Always names the planar drone.
     pub fn backend_note(&self) -> String {
-        format!(
-            "cpu backend ({} lanes, {} threads), planar drone",
-            self.cpu.simd().name(),
-            rayon::current_num_threads()
-        )
+        self.note.clone()
     }
 }

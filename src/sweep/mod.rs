@@ -27,6 +27,7 @@
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 
+mod fly;
 mod font;
 mod gains;
 pub mod heatmap;
@@ -35,11 +36,12 @@ pub mod output;
 mod run;
 pub mod sample;
 mod spec;
+mod spread;
 mod stats;
 mod validate;
 
 pub use font::Canvas;
-pub use gains::{GainGroup, GainName};
+pub use gains::{GainFamily, GainGroup, GainName, GainSet, LqrWeights};
 pub use run::{run, GainSetResult, Progress, RunInfo, RunOptions, Shard, SweepOutcome, DEFAULT_MAX_BATCH};
 pub use sample::{gain_sets, GainSets};
 pub use spec::{

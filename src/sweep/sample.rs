@@ -3,10 +3,9 @@
 //! Every draw comes from the counter-based generator of [`crate::rng`] keyed by the gain
 //! set's index, so a gain set does not depend on which shard or batch computes it.
 
-use super::gains::GainName;
+use super::gains::{GainName, GainSet};
 use super::spec::{Dimension, Method, SweepSpec};
-use crate::control::Gains;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::rng::{hash_key, uniform};
 
 /// Most gains a Sobol sweep can have (the direction numbers below).
@@ -32,15 +31,44 @@ pub const SALT_SPREAD: u32 = 0x7370_7264;
 /// Every gain set of a sweep: `values[g * dims + k]` is gain `k` of set `g`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GainSets {
-    /// The swept gains (canonical order).
-    pub names: Vec<GainName>,
-    /// Values, row-major (one row per gain set), as the gains use them.
-    pub values: Vec<f32>,
-    /// The base gains the swept values are written into.
-    pub base: Gains,
+    names: Vec<GainName>,
+    values: Vec<f32>,
+    base: GainSet,
 }
 
 impl GainSets {
+    /// Gain sets from their swept names (canonical order), their values (row-major, one
+    /// row per gain set) and the base parameter set the values are written into. Errors
+    /// if a name belongs to another family than `base` or the values are not whole rows.
+    pub fn new(names: Vec<GainName>, values: Vec<f32>, base: GainSet) -> Result<GainSets> {
+        if let Some(n) = names.iter().find(|n| n.family() != base.family()) {
+            return Err(Error::invalid(format!("sweep.gains.{n}"), n, base.family().describe().to_string()));
+        }
+        if names.is_empty() || values.len() % names.len() != 0 {
+            return Err(Error::Length {
+                field: "gain-set values".into(),
+                got: values.len(),
+                expected: names.len() * (values.len() / names.len().max(1)),
+            });
+        }
+        Ok(GainSets { names, values, base })
+    }
+
+    /// The swept gains, in canonical order (the columns of a row).
+    pub fn names(&self) -> &[GainName] {
+        &self.names
+    }
+
+    /// Every value, row-major, as the gain sets use them.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// The base parameter set the swept values are written into.
+    pub fn base(&self) -> &GainSet {
+        &self.base
+    }
+
     /// Number of gain sets.
     pub fn len(&self) -> usize {
         if self.names.is_empty() {
@@ -55,17 +83,18 @@ impl GainSets {
         self.len() == 0
     }
 
-    /// The swept values of gain set `g`.
+    /// The swept values of gain set `g` (empty if there is no such gain set).
     pub fn row(&self, g: usize) -> &[f32] {
         let d = self.names.len();
-        &self.values[g * d..(g + 1) * d]
+        self.values.get(g * d..(g + 1) * d).unwrap_or(&[])
     }
 
-    /// The full gains of set `g`.
-    pub fn gains(&self, g: usize) -> Gains {
+    /// The full parameter set of gain set `g`: the base with its row written in.
+    pub fn set(&self, g: usize) -> GainSet {
         let mut out = self.base;
         for (name, &v) in self.names.iter().zip(self.row(g)) {
-            name.apply(&mut out, v);
+            // Every name has the base's family (checked in `new`), so each one writes.
+            name.apply_to(&mut out, v);
         }
         out
     }
@@ -98,11 +127,13 @@ pub fn gain_sets(spec: &SweepSpec) -> Result<GainSets> {
             v
         }
     };
-    Ok(GainSets { names: dims.iter().map(|d| d.name).collect(), values, base: spec.base_gains() })
+    GainSets::new(dims.iter().map(|d| d.name).collect(), values, spec.base_set()?)
 }
 
 /// Every combination, the last dimension fastest.
 fn grid(dims: &[Dimension]) -> Vec<f32> {
+    // A dimension without values (not a validated grid) gives no combinations; the
+    // product is then 0 and `%` below never sees an empty list.
     let n: usize = dims.iter().map(|d| d.values.len()).product();
     let mut out = Vec::with_capacity(n * dims.len());
     for g in 0..n {
@@ -257,13 +288,8 @@ mod tests {
 
     #[test]
     fn latin_hypercube_has_one_sample_per_stratum() {
-        let d = Dimension {
-            name: GainName::parse("kp_pos").unwrap(),
-            values: Vec::new(),
-            min: 2.0,
-            max: 6.0,
-            scale: super::super::spec::Scale::Linear,
-        };
+        let Some(name) = GainName::parse("kp_pos") else { panic!("kp_pos is a gain") };
+        let d = Dimension { name, values: Vec::new(), min: 2.0, max: 6.0, scale: super::super::spec::Scale::Linear };
         let n = 37;
         let v = latin_hypercube(&[d.clone(), d], n, 9);
         for k in 0..2 {

@@ -2,13 +2,16 @@
 //! [`Dimension`]s and settings. Every error names the key, e.g.
 //! `sweep.gains.kp_pos_xy.min`.
 
-use super::gains::GainName;
-use crate::batch::{ControllerKind, RandomDisturbance, SimConfig};
+use super::gains::{GainFamily, GainName, GainSet, LqrWeights};
+use crate::batch::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
+use crate::control::lqr::{LqrGain, QUAD_INPUTS, QUAD_STATES};
 use crate::control::Gains;
 use crate::error::{Error, Result};
 use crate::model::{Integrator, QuadParams};
-use crate::scenario::{GainOverrides, Scenario, VehicleSpec};
+use crate::planar::{PlanarParams, PlanarPreset};
+use crate::scenario::{GainOverrides, LqrSpec, Scenario, TrajectorySpec, VehicleKind, VehicleSpec};
 use crate::sim::BackendKind;
+use crate::trajectory::Trajectory;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -32,12 +35,20 @@ pub struct SweepSpec {
     /// Backend (`cpu`, `gpu`, `auto`); the command line's `--backend` overrides it.
     #[serde(default)]
     pub backend: BackendKind,
-    /// Vehicle preset and parameter overrides (as in a scenario file).
+    /// Vehicle kind (`quadrotor`, `planar`), preset and parameter overrides (as in a
+    /// scenario file; see [`VehicleKind::Planar`] for which overrides the planar drone
+    /// takes).
     #[serde(default)]
     pub vehicle: VehicleSpec,
-    /// Base gains: the preset's, with these overrides; swept gains replace them.
+    /// Base gains of the quadrotor's cascaded controller: the preset's, with these
+    /// overrides; swept gains replace them. Not allowed for the planar drone (its
+    /// preset's gains are the base).
     #[serde(default)]
     pub gains: GainOverrides,
+    /// Base LQR weights for `sim.controller = "lqr"` (`q_diag`: 12, `r_diag`: 4; default
+    /// Bryson's rule for the nominal vehicle); swept weights replace their entries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lqr: Option<LqrSpec>,
     /// Time step, integrator, control rate, horizon, failure thresholds.
     #[serde(default)]
     pub sim: SimSettings,
@@ -46,6 +57,10 @@ pub struct SweepSpec {
     /// What every drone flies.
     #[serde(default)]
     pub task: TaskSpec,
+    /// The trajectory of `task.kind = "trajectory"`: the `[trajectory]` table of scenario
+    /// files ([`TrajectorySpec`]: `figure8`, `circle`, `lemniscate`, `waypoints`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<TrajectorySpec>,
     /// Per-drone spread of parameters and initial state (the Monte-Carlo part).
     #[serde(default)]
     pub randomize: RandomizeSpec,
@@ -72,10 +87,15 @@ pub struct SimSettings {
     pub dt: f32,
     /// Integrator (`euler`, `semi-implicit-euler`, `rk4`).
     pub integrator: Integrator,
-    /// Controller; only `cascaded` has gains to sweep so far.
+    /// Controller: `cascaded` (sweeps its gains) or `lqr` (quadrotor only; sweeps the
+    /// LQR weights, one design per gain set).
     pub controller: ControllerKind,
     /// The controller runs every this many physics steps (≥ 1).
     pub ctrl_decimation: i64,
+    /// Feed-forward terms of a trajectory's reference the cascaded controller uses
+    /// (`off`, `acceleration`, `full`); a setpoint has none, so step and hover tasks do
+    /// not depend on it.
+    pub feedforward: FeedForward,
     /// Horizon: simulated time per drone (s).
     pub duration: f32,
     /// A drone counts as settled once its position error stays below this (m).
@@ -98,6 +118,7 @@ impl Default for SimSettings {
             integrator: c.integrator,
             controller: ControllerKind::Cascaded,
             ctrl_decimation: c.ctrl_decimation as i64,
+            feedforward: c.feedforward,
             duration: 5.0,
             settle_band: c.settle_band,
             ground: true,
@@ -188,7 +209,7 @@ pub struct GainRange {
     pub scale: Scale,
 }
 
-/// What a drone flies. `trajectory` is reserved for when the step samples trajectories.
+/// What a drone flies.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TaskKind {
@@ -197,7 +218,8 @@ pub enum TaskKind {
     Step,
     /// Hold `start` (the setpoint) from a scattered start, under wind and gusts.
     Hover,
-    /// Not supported yet: rejected with an error.
+    /// Fly the spec's `[trajectory]` from its start (± the position spread); the metrics
+    /// measure the error against the trajectory's position at each step.
     Trajectory,
 }
 
@@ -205,31 +227,25 @@ pub enum TaskKind {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TaskSpec {
-    /// `step` (default), `hover`; `trajectory` is rejected for now.
+    /// `step` (default), `hover` or `trajectory`.
     pub kind: TaskKind,
-    /// Nominal start position, world frame (m); for `hover` also the setpoint.
-    pub start: [f32; 3],
+    /// Nominal start position, world frame (m); for `hover` also the setpoint. Default
+    /// (0, 0, 1), or (0, 1, 0) for the planar drone (its plane is x–y, y up). Not
+    /// allowed for `trajectory` (the drones start at the trajectory's start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<[f32; 3]>,
     /// Setpoint of a `step` (m), required in a `[task]` table of kind `step`; not allowed
-    /// for `hover`. (Without a `[task]` table the task is the default step.)
+    /// for the other kinds. (Without a `[task]` table the task is the default step.)
     #[serde(default)]
     pub target: Option<[f32; 3]>,
-    /// Setpoint yaw (rad).
+    /// Setpoint yaw (rad); with a trajectory (which has no yaw of its own) the yaw held.
+    /// Quadrotor only.
     pub yaw: f32,
 }
 
 impl Default for TaskSpec {
     fn default() -> Self {
-        TaskSpec { kind: TaskKind::Step, start: [0.0, 0.0, 1.0], target: Some([1.0, 0.0, 1.5]), yaw: 0.0 }
-    }
-}
-
-impl TaskSpec {
-    /// The setpoint position every drone flies to (m).
-    pub fn setpoint(&self) -> [f32; 3] {
-        match self.kind {
-            TaskKind::Step => self.target.unwrap_or(self.start),
-            _ => self.start,
-        }
+        TaskSpec { kind: TaskKind::Step, start: Some([0.0, 0.0, 1.0]), target: Some([1.0, 0.0, 1.5]), yaw: 0.0 }
     }
 }
 
@@ -461,38 +477,140 @@ impl SweepSpec {
         Scenario { vehicle: self.vehicle.clone(), gains: self.gains.clone(), ..Scenario::default() }
     }
 
-    /// The nominal vehicle: the preset with the `[vehicle]` overrides.
+    /// The vehicle kind (`vehicle.kind`, default quadrotor).
+    pub fn vehicle_kind(&self) -> VehicleKind {
+        self.vehicle.kind.unwrap_or_default()
+    }
+
+    /// What the swept names refer to: planar gains for the planar drone, LQR weights for
+    /// `sim.controller = "lqr"`, cascaded gains otherwise.
+    pub fn family(&self) -> GainFamily {
+        match (self.vehicle_kind(), self.sim.controller) {
+            (VehicleKind::Planar, _) => GainFamily::Planar,
+            (VehicleKind::Quadrotor, ControllerKind::Lqr) => GainFamily::Lqr,
+            (VehicleKind::Quadrotor, _) => GainFamily::Cascaded,
+        }
+    }
+
+    /// The nominal quadrotor: the preset with the `[vehicle]` overrides.
     pub fn params(&self) -> QuadParams {
         self.scenario().params()
     }
 
-    /// The base gains: the preset's defaults with the `[gains]` overrides.
+    /// The nominal planar drone: the planar preset with the `[vehicle]` overrides that
+    /// apply to it (an error names one that does not).
+    pub fn planar_params(&self) -> Result<PlanarParams> {
+        self.scenario().planar_params()
+    }
+
+    /// The base gains of the quadrotor's cascaded controller: the preset's defaults with
+    /// the `[gains]` overrides.
     pub fn base_gains(&self) -> Gains {
         self.scenario().gains()
     }
 
-    /// The batch settings (the random disturbance keyed by [`SweepSpec::seed`]).
+    /// The base LQR weights: `[lqr]`'s `q_diag` and `r_diag`, else Bryson's rule for
+    /// the nominal vehicle ([`LqrGain::default_weights`]).
+    pub fn lqr_weights(&self) -> Result<LqrWeights> {
+        match &self.lqr {
+            None => {
+                let (q, r) = LqrGain::default_weights(&self.params());
+                Ok(LqrWeights { q, r })
+            }
+            Some(spec) => {
+                let q = <[f64; QUAD_STATES]>::try_from(spec.q_diag.as_slice()).map_err(|_| Error::Length {
+                    field: "lqr.q_diag".into(),
+                    got: spec.q_diag.len(),
+                    expected: QUAD_STATES,
+                })?;
+                let r = <[f64; QUAD_INPUTS]>::try_from(spec.r_diag.as_slice()).map_err(|_| Error::Length {
+                    field: "lqr.r_diag".into(),
+                    got: spec.r_diag.len(),
+                    expected: QUAD_INPUTS,
+                })?;
+                Ok(LqrWeights { q, r })
+            }
+        }
+    }
+
+    /// The base parameter set the swept values are written into, of [`SweepSpec::family`].
+    pub fn base_set(&self) -> Result<GainSet> {
+        Ok(match self.family() {
+            GainFamily::Cascaded => GainSet::Cascaded(self.base_gains()),
+            GainFamily::Planar => GainSet::Planar(PlanarPreset::Crazyflie.gains()),
+            GainFamily::Lqr => GainSet::Lqr(self.lqr_weights()?),
+        })
+    }
+
+    /// The trajectory of a `trajectory` task, solved on the host (`None` for the other
+    /// kinds). Errors name the `trajectory.*` key.
+    pub fn trajectory(&self) -> Result<Option<Trajectory>> {
+        if self.task.kind != TaskKind::Trajectory {
+            return Ok(None);
+        }
+        match &self.trajectory {
+            Some(t) => t.build().map(Some),
+            None => Err(Error::invalid(
+                "trajectory",
+                "(missing)",
+                "a [trajectory] table (kind = figure8 | circle | lemniscate | waypoints) for task.kind = trajectory",
+            )),
+        }
+    }
+
+    /// The nominal start position (m): the trajectory's start for a trajectory task,
+    /// else `task.start` (default (0, 0, 1), or (0, 1, 0) for the planar drone).
+    pub fn start(&self) -> Result<[f32; 3]> {
+        if let Some(t) = self.trajectory()? {
+            return Ok(t.sample(0.0).pos);
+        }
+        Ok(self.task.start.unwrap_or(match self.vehicle_kind() {
+            VehicleKind::Planar => [0.0, 1.0, 0.0],
+            VehicleKind::Quadrotor => [0.0, 0.0, 1.0],
+        }))
+    }
+
+    /// The setpoint position of a step or hover task (m): `task.target` for a step, the
+    /// start for a hover (and, unused, for a trajectory).
+    pub fn setpoint(&self) -> Result<[f32; 3]> {
+        match (self.task.kind, self.task.target) {
+            (TaskKind::Step, Some(t)) => Ok(t),
+            _ => self.start(),
+        }
+    }
+
+    /// The batch settings (the random disturbance keyed by [`SweepSpec::seed`]). For the
+    /// planar drone, a disturbance without gusts and impulses is
+    /// [`RandomDisturbance::default`] (the seed of a process that is off is not kept, so
+    /// the planar batch, which may not support random disturbances, sees none).
     pub fn config(&self) -> SimConfig {
         let s = &self.sim;
         let d = &self.disturbance;
+        let disturbance = RandomDisturbance {
+            seed: self.seed,
+            gust_std: d.gust_std,
+            gust_tau: d.gust_tau,
+            impulse_rate: d.impulse_rate,
+            impulse_force_std: d.impulse_force_std,
+            impulse_torque_std: d.impulse_torque_std,
+        };
+        let off = RandomDisturbance { seed: RandomDisturbance::default().seed, ..disturbance };
+        let disturbance = if self.vehicle_kind() == VehicleKind::Planar && off == RandomDisturbance::default() {
+            off
+        } else {
+            disturbance
+        };
         SimConfig {
             dt: s.dt,
             integrator: s.integrator,
             controller: s.controller,
             ctrl_decimation: s.ctrl_decimation.clamp(1, u32::MAX as i64) as u32,
+            feedforward: s.feedforward,
             settle_band: s.settle_band,
             ground_z: s.ground.then_some(s.ground_z),
             max_position: s.max_position,
             max_rate: s.max_rate,
-            disturbance: RandomDisturbance {
-                seed: self.seed,
-                gust_std: d.gust_std,
-                gust_tau: d.gust_tau,
-                impulse_rate: d.impulse_rate,
-                impulse_force_std: d.impulse_force_std,
-                impulse_torque_std: d.impulse_torque_std,
-            },
-            ..SimConfig::default()
+            disturbance,
         }
     }
 }

@@ -1,10 +1,32 @@
 //! Validation of a [`SweepSpec`]: every check names the key, e.g.
 //! `sweep.gains.kp_pos_xy.min`; the swept gains become [`Dimension`]s.
 
-use super::gains::GainName;
+use super::gains::{GainName, GainSet};
 use super::spec::{Dimension, GainRange, Method, Scale, SweepSpec, TaskKind, MAX_GAIN_SETS};
 use crate::batch::ControllerKind;
 use crate::error::{Error, Result};
+use crate::planar::PlanarSim;
+use crate::scenario::{GainOverrides, VehicleKind};
+
+/// Renames the fields of a batch-builder error into the spec's keys (`config.dt` →
+/// `sim.dt`, `config.disturbance.*` → `disturbance.*`, `params` → `vehicle`).
+pub(super) fn spec_key(e: Error) -> Error {
+    match e {
+        Error::InvalidValue { field, value, expected } => {
+            let field = if let Some(rest) = field.strip_prefix("config.disturbance") {
+                format!("disturbance{rest}")
+            } else if let Some(rest) = field.strip_prefix("config.") {
+                format!("sim.{rest}")
+            } else if let Some(rest) = field.strip_prefix("params") {
+                format!("vehicle{rest}")
+            } else {
+                field
+            };
+            Error::InvalidValue { field, value, expected }
+        }
+        other => other,
+    }
+}
 
 fn bad(field: impl Into<String>, value: impl std::fmt::Display, expected: impl Into<String>) -> Error {
     Error::invalid(field, value, expected)
@@ -59,29 +81,25 @@ impl SweepSpec {
         if !s.ground_z.is_finite() {
             return Err(bad("sim.ground_z", s.ground_z, "a finite height (m)"));
         }
-        if s.controller != ControllerKind::Cascaded {
-            return Err(bad(
-                "sim.controller",
-                s.controller.name(),
-                "`cascaded` (the only controller with sweepable gains so far)",
-            ));
-        }
-        if self.vehicle.kind == Some(crate::scenario::VehicleKind::Planar) {
-            return Err(bad("vehicle.kind", "planar", "`quadrotor` (the planar drone cannot be swept yet)"));
-        }
-        self.params().validate("vehicle")?;
-        self.base_gains().validate("gains")?;
+        self.check_vehicle_and_controller()?;
         self.check_task()?;
         self.check_randomize()?;
         self.check_cost_and_output()?;
-        self.config().validate().map_err(|e| match e {
-            Error::InvalidValue { field, value, expected } => Error::InvalidValue {
-                field: field.replacen("config.disturbance", "disturbance", 1).replacen("config.", "sim.", 1),
-                value,
-                expected,
-            },
-            other => other,
-        })?;
+        self.config().validate().map_err(spec_key)?;
+        if self.vehicle_kind() == VehicleKind::Planar {
+            // What the planar batch itself refuses (e.g. random gusts and impulses, if it
+            // does not support them), found by building one drone, named by spec key.
+            let gains = match self.base_set()? {
+                GainSet::Planar(g) => g,
+                _ => crate::planar::PlanarPreset::Crazyflie.gains(),
+            };
+            PlanarSim::builder(1)
+                .params(self.planar_params()?)
+                .gains(gains)
+                .config(self.config())
+                .build()
+                .map_err(spec_key)?;
+        }
         let dims = self.dimensions()?;
         let sets = self.gain_set_count_of(&dims)?;
         let reps = self.repetitions()?;
@@ -95,23 +113,91 @@ impl SweepSpec {
         Ok(())
     }
 
+    fn check_vehicle_and_controller(&self) -> Result<()> {
+        let c = self.sim.controller;
+        if c == ControllerKind::Direct {
+            return Err(bad("sim.controller", c.name(), "`cascaded` or `lqr` (`direct` has no gains to sweep)"));
+        }
+        if self.lqr.is_some() && c != ControllerKind::Lqr {
+            return Err(bad("lqr", "(given)", "no [lqr] table unless sim.controller = \"lqr\""));
+        }
+        match self.vehicle_kind() {
+            VehicleKind::Planar => {
+                if c == ControllerKind::Lqr {
+                    return Err(bad(
+                        "sim.controller",
+                        "lqr",
+                        "`cascaded` for vehicle.kind = \"planar\" (the planar batch has no LQR controller)",
+                    ));
+                }
+                if self.gains != GainOverrides::default() {
+                    return Err(bad(
+                        "gains",
+                        "overrides",
+                        "absent for vehicle.kind = \"planar\" (the planar preset's gains are the base; sweep them by name)",
+                    ));
+                }
+                self.planar_params()?.validate("vehicle")?;
+            }
+            VehicleKind::Quadrotor => {
+                self.params().validate("vehicle")?;
+                self.base_gains().validate("gains")?;
+                if c == ControllerKind::Lqr {
+                    let w = self.lqr_weights()?;
+                    for (k, &q) in w.q.iter().enumerate() {
+                        finite_non_negative(&format!("lqr.q_diag[{k}]"), q)?;
+                    }
+                    for (k, &r) in w.r.iter().enumerate() {
+                        if !(r.is_finite() && r > 0.0) {
+                            return Err(bad(
+                                format!("lqr.r_diag[{k}]"),
+                                r,
+                                "a finite weight > 0 (R must be positive definite)",
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn check_task(&self) -> Result<()> {
         let t = &self.task;
-        for (k, &x) in t.start.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(bad(format!("task.start[{k}]"), x, "a finite position (m)"));
+        let planar = self.vehicle_kind() == VehicleKind::Planar;
+        let in_plane = "0 for vehicle.kind = \"planar\" (its plane is x–y, y up)";
+        if let Some(start) = t.start {
+            for (k, &x) in start.iter().enumerate() {
+                if !x.is_finite() {
+                    return Err(bad(format!("task.start[{k}]"), x, "a finite position (m)"));
+                }
+            }
+            if planar && start[2] != 0.0 {
+                return Err(bad("task.start[2]", start[2], in_plane));
             }
         }
         if !t.yaw.is_finite() {
             return Err(bad("task.yaw", t.yaw, "a finite yaw (rad)"));
         }
+        if planar && t.yaw != 0.0 {
+            return Err(bad("task.yaw", t.yaw, "0 for vehicle.kind = \"planar\" (it has no yaw)"));
+        }
+        if t.kind != TaskKind::Trajectory && self.trajectory.is_some() {
+            return Err(bad("trajectory", "(given)", "no [trajectory] table unless task.kind = \"trajectory\""));
+        }
         match t.kind {
             TaskKind::Trajectory => {
-                return Err(bad(
-                    "task.kind",
-                    "trajectory",
-                    "`step` or `hover` (trajectory tasks are not built by the sweep yet)",
-                ))
+                if t.start.is_some() {
+                    return Err(bad(
+                        "task.start",
+                        "(given)",
+                        "no start for kind = trajectory (drones start at the trajectory's start, ± randomize.position)",
+                    ));
+                }
+                if t.target.is_some() {
+                    return Err(bad("task.target", "(given)", "no target for kind = trajectory"));
+                }
+                self.trajectory()?;
             }
             TaskKind::Step => {
                 let Some(target) = t.target else {
@@ -121,6 +207,9 @@ impl SweepSpec {
                     if !x.is_finite() {
                         return Err(bad(format!("task.target[{k}]"), x, "a finite position (m)"));
                     }
+                }
+                if planar && target[2] != 0.0 {
+                    return Err(bad("task.target[2]", target[2], in_plane));
                 }
             }
             TaskKind::Hover => {
@@ -157,15 +246,50 @@ impl SweepSpec {
                 return Err(bad(format!("disturbance.wind[{k}]"), d.wind[k], "a finite force (N)"));
             }
         }
-        if self.sim.ground {
-            let lowest = self.task.start[2] - r.position[2];
-            if lowest <= self.sim.ground_z {
+        if self.vehicle_kind() == VehicleKind::Planar {
+            let in_plane = "0 for vehicle.kind = \"planar\" (its plane is x–y, y up)";
+            for (field, v) in [
+                ("randomize.position[2]", r.position[2]),
+                ("randomize.velocity[2]", r.velocity[2]),
+                ("randomize.wind[2]", r.wind[2]),
+                ("disturbance.wind[2]", d.wind[2]),
+            ] {
+                if v != 0.0 {
+                    return Err(bad(field, v, in_plane));
+                }
+            }
+            if r.thrust_coeff != 0.0 {
                 return Err(bad(
-                    "task.start[2]",
-                    self.task.start[2],
+                    "randomize.thrust_coeff",
+                    r.thrust_coeff,
+                    "0 for vehicle.kind = \"planar\" (the planar model sets thrusts, it has no thrust coefficient)",
+                ));
+            }
+            if r.yaw != 0.0 {
+                return Err(bad(
+                    "randomize.yaw",
+                    r.yaw,
+                    "0 for vehicle.kind = \"planar\" (θ is spread by randomize.tilt)",
+                ));
+            }
+        }
+        if self.sim.ground {
+            // The vertical axis: z, or y for the planar drone.
+            let up = if self.vehicle_kind() == VehicleKind::Planar { 1 } else { 2 };
+            let start = self.start()?;
+            let lowest = start[up] - r.position[up];
+            if lowest <= self.sim.ground_z {
+                let field = if self.task.kind == TaskKind::Trajectory {
+                    "trajectory".to_string()
+                } else {
+                    format!("task.start[{up}]")
+                };
+                return Err(bad(
+                    field,
+                    format!("a start at height {}", start[up]),
                     format!(
-                        "above sim.ground_z ({}) by more than randomize.position[2] ({}), or drones start crashed",
-                        self.sim.ground_z, r.position[2]
+                        "a start above sim.ground_z ({}) by more than randomize.position[{up}] ({}), or drones start crashed",
+                        self.sim.ground_z, r.position[up]
                     ),
                 ));
             }
@@ -225,15 +349,11 @@ impl SweepSpec {
         if self.sweep.gains.is_empty() {
             return Err(bad("sweep.gains", "{}", "at least one swept gain, e.g. [sweep.gains.kp_pos]"));
         }
+        let family = self.family();
         let mut dims: Vec<Dimension> = Vec::new();
         for (key, range) in &self.sweep.gains {
             let field = format!("sweep.gains.{key}");
-            let name: GainName = key.parse().map_err(|e| match e {
-                Error::InvalidValue { value, expected, .. } => {
-                    Error::InvalidValue { field: field.clone(), value, expected }
-                }
-                other => other,
-            })?;
+            let name = GainName::parse_field(key, family, &field)?;
             if let Some(other) = dims.iter().find(|d| d.name.overlaps(name)) {
                 return Err(bad(&field, key, format!("a gain that does not overlap sweep.gains.{}", other.name)));
             }
@@ -283,10 +403,14 @@ impl SweepSpec {
 
 fn dimension(field: &str, name: GainName, r: &GainRange, method: Method) -> Result<Dimension> {
     let log = r.scale == Scale::Log;
+    let positive = name.group().is_input_weight();
     let check_value = |f: &str, v: f64| -> Result<()> {
         finite_non_negative(f, v)?;
         if log && v <= 0.0 {
             return Err(bad(f, v, "a number > 0 (scale = log)"));
+        }
+        if positive && v <= 0.0 {
+            return Err(bad(f, v, "a weight > 0 (R must be positive definite)"));
         }
         Ok(())
     };

@@ -8,6 +8,7 @@ mod errors;
 mod layout;
 mod lqr;
 mod parity;
+mod planar;
 mod rng;
 mod scenario;
 mod split;

@@ -1,0 +1,300 @@
+//! One batch of a sweep: whole gain sets × repetitions built as a quadrotor
+//! [`SimBuilder`](crate::sim::SimBuilder) (cascaded gains or LQR gains designed per gain
+//! set) or a [`PlanarSimBuilder`](crate::planar::PlanarSimBuilder), flown for the
+//! horizon, and reduced per gain set.
+
+use super::gains::{GainName, GainSet};
+use super::sample::GainSets;
+use super::spec::SweepSpec;
+use super::spread::Spread;
+use super::stats::{GainSetStats, Metric, Summary, METRICS};
+use super::validate::spec_key;
+use crate::batch::{Metrics, PerDrone, SimConfig, Status};
+use crate::control::lqr::LqrGain;
+use crate::control::Setpoint;
+use crate::error::{Error, Result};
+use crate::model::GRAVITY;
+use crate::planar::{PlanarReference, PlanarSim, PlanarSimBuilder};
+use crate::scenario::VehicleKind;
+use crate::sim::{BackendKind, Sim, SimBuilder};
+use crate::trajectory::Trajectory;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The engine every batch is built on: one GPU context for the whole run.
+pub(super) struct Engine {
+    backend: BackendKind,
+    /// Why the backend is not the one asked for (empty if it is).
+    pub(super) fallback_note: String,
+    #[cfg(feature = "gpu")]
+    context: Option<std::sync::Arc<crate::gpu::GpuContext>>,
+}
+
+impl Engine {
+    /// The engine for `backend`: for `gpu` and `auto` one GPU context (from `context`, or
+    /// created here) that every batch reuses; `auto` without a usable GPU falls back to
+    /// the CPU and says why.
+    #[cfg_attr(not(feature = "gpu"), allow(unused_variables))]
+    pub(super) fn new(
+        backend: BackendKind,
+        #[cfg(feature = "gpu")] context: Option<std::sync::Arc<crate::gpu::GpuContext>>,
+    ) -> Result<Engine> {
+        #[cfg(feature = "gpu")]
+        if backend != BackendKind::Cpu {
+            let made = match context {
+                Some(c) => Ok(c),
+                None => crate::gpu::GpuContext::new().map(std::sync::Arc::new),
+            };
+            return match made {
+                Ok(c) => Ok(Engine { backend, fallback_note: String::new(), context: Some(c) }),
+                Err(e) if backend == BackendKind::Auto => Ok(Engine {
+                    backend: BackendKind::Cpu,
+                    fallback_note: format!("auto: no usable GPU: {e}"),
+                    context: None,
+                }),
+                Err(e) => Err(e),
+            };
+        }
+        Ok(Engine {
+            backend,
+            fallback_note: String::new(),
+            #[cfg(feature = "gpu")]
+            context: None,
+        })
+    }
+
+    /// The backend asked for, after any fallback.
+    pub(super) fn backend(&self) -> BackendKind {
+        self.backend
+    }
+
+    fn configure(&self, builder: SimBuilder) -> SimBuilder {
+        let builder = builder.backend(self.backend);
+        #[cfg(feature = "gpu")]
+        if let Some(c) = &self.context {
+            return builder.gpu_context(c.clone());
+        }
+        builder
+    }
+
+    fn configure_planar(&self, builder: PlanarSimBuilder) -> PlanarSimBuilder {
+        let builder = builder.backend(self.backend);
+        #[cfg(feature = "gpu")]
+        if let Some(c) = &self.context {
+            return builder.gpu_context(c.clone());
+        }
+        builder
+    }
+}
+
+/// What every batch of one sweep shares.
+pub(super) struct Plan<'a> {
+    /// The spec.
+    pub(super) spec: &'a SweepSpec,
+    /// Every gain set.
+    pub(super) sets: &'a GainSets,
+    /// The per-drone spread.
+    pub(super) spread: Spread<'a>,
+    /// Batch settings.
+    pub(super) config: SimConfig,
+    /// The trajectory of a trajectory task.
+    pub(super) trajectory: Option<Trajectory>,
+    /// The setpoint of a step or hover task (m).
+    pub(super) setpoint: [f32; 3],
+    /// Drones per gain set.
+    pub(super) reps: u64,
+    /// Physics steps per drone.
+    pub(super) steps: u64,
+    /// Physics steps per call into the engine.
+    pub(super) steps_per_call: u32,
+}
+
+/// A flown batch.
+pub(super) struct Flown {
+    /// One result per gain set, in order.
+    pub(super) stats: Vec<GainSetStats>,
+    /// Wall-clock time of the stepping (s).
+    pub(super) stepping_s: f64,
+    /// The backend that ran it (`cpu` or `gpu`) and its description.
+    pub(super) backend: (String, String),
+}
+
+impl Plan<'_> {
+    /// The spread key of drone `i` of a batch whose first drone has global index `first`.
+    fn key(&self, first: u64, i: usize) -> u32 {
+        if self.spec.randomize.common {
+            (i as u64 % self.reps) as u32
+        } else {
+            (first + i as u64) as u32
+        }
+    }
+
+    /// Flies gain sets `[g0, g1)`; `on_steps(k)` is called with the steps done so far
+    /// after every call into the engine.
+    pub(super) fn fly(&self, engine: &Engine, g0: u64, g1: u64, on_steps: impl FnMut(u64)) -> Result<Flown> {
+        match self.spec.vehicle_kind() {
+            VehicleKind::Quadrotor => self.fly_quadrotor(engine, g0, g1, on_steps),
+            VehicleKind::Planar => self.fly_planar(engine, g0, g1, on_steps),
+        }
+    }
+
+    /// Per-drone values `f(key)`, or one shared value when the spread is off.
+    fn per_drone<T: Send>(&self, spread: bool, n: usize, first: u64, f: impl Fn(u32) -> T + Sync) -> PerDrone<T> {
+        if spread {
+            PerDrone::each((0..n).into_par_iter().map(|i| f(self.key(first, i))).collect())
+        } else {
+            PerDrone::shared(f(0))
+        }
+    }
+
+    fn steps_loop(&self, mut step: impl FnMut(u32) -> Result<()>, mut on_steps: impl FnMut(u64)) -> Result<f64> {
+        let t0 = Instant::now();
+        let mut done = 0u64;
+        while done < self.steps {
+            let k = (self.steps - done).min(self.steps_per_call.max(1) as u64) as u32;
+            step(k)?;
+            done += k as u64;
+            on_steps(done);
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    }
+
+    fn fly_quadrotor(&self, engine: &Engine, g0: u64, g1: u64, on_steps: impl FnMut(u64)) -> Result<Flown> {
+        let (reps, r) = (self.reps as usize, &self.spec.randomize);
+        let n = (g1 - g0) as usize * reps;
+        let first = g0 * self.reps;
+        let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.params(k));
+        let masses: Vec<f32> = params.values().iter().map(|p| p.mass).collect();
+        let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.initial(k));
+        let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.wind(k));
+        let sets: Vec<GainSet> = (g0..g1).map(|g| self.sets.set(g as usize)).collect();
+        let base_gains = self.spec.base_gains();
+        let mut builder = Sim::builder(n)
+            .params(params)
+            .setpoints(Setpoint::at(self.setpoint, self.spec.task.yaw))
+            .initial(initial)
+            .disturbances(wind)
+            .config(self.config)
+            .drone_id_offset(first as u32);
+        builder = match self.sets.base() {
+            GainSet::Lqr(_) => {
+                let designs = sets
+                    .par_iter()
+                    .enumerate()
+                    .map(|(s, set)| self.design_lqr(g0 + s as u64, set))
+                    .collect::<Result<Vec<LqrGain>>>()?;
+                let per_drone: Vec<LqrGain> = (0..n).map(|i| designs[i / reps]).collect();
+                builder.gains(base_gains).lqr_gains(PerDrone::each(per_drone))
+            }
+            _ => {
+                let gains = (0..n).map(|i| sets[i / reps].cascaded().copied().unwrap_or(base_gains)).collect();
+                builder.gains(PerDrone::each(gains))
+            }
+        };
+        if let Some(t) = &self.trajectory {
+            builder = builder.trajectories(t.clone());
+        }
+        let mut sim = engine.configure(builder).build()?;
+        let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
+        sim.sync()?;
+        let target = sim.target_position(0);
+        let pos = &sim.state().pos;
+        let final_error = |i: usize| (0..3).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
+        // Four rotors at m g / 4: Σ T_i² = (m g)² / 4.
+        let hover = |i: usize| (masses[i % masses.len()] as f64 * GRAVITY).powi(2) / 4.0;
+        let stats = reduce(sim.metrics(), sim.status_codes(), reps, final_error, hover);
+        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note().to_string()) })
+    }
+
+    /// The LQR gain of gain set `g`, designed for the nominal vehicle.
+    fn design_lqr(&self, g: u64, set: &GainSet) -> Result<LqrGain> {
+        let w = set.lqr().copied().ok_or_else(|| Error::invalid("sweep.gains", "not LQR weights", "LQR weights"))?;
+        LqrGain::design(&self.spread.nominal(), &w.q, &w.r).map(|(k, _)| k).map_err(|e| Error::Design {
+            method: "lqr".into(),
+            message: format!(
+                "the weights of gain set {g} ({}) give no stabilizing design: {e}; keep the swept \
+                 sweep.gains ranges (and [lqr]) away from weights that do not penalize position, e.g. q_pos = 0",
+                describe_row(self.sets.names(), self.sets.row(g as usize))
+            ),
+        })
+    }
+
+    fn fly_planar(&self, engine: &Engine, g0: u64, g1: u64, on_steps: impl FnMut(u64)) -> Result<Flown> {
+        let (reps, r) = (self.reps as usize, &self.spec.randomize);
+        let n = (g1 - g0) as usize * reps;
+        let first = g0 * self.reps;
+        let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.planar_params(k));
+        let masses: Vec<f32> = params.values().iter().map(|p| p.mass).collect();
+        let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.planar_initial(k));
+        let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.planar_wind(k));
+        let base = self.sets.base().planar().copied().unwrap_or(crate::planar::PlanarPreset::Crazyflie.gains());
+        let sets: Vec<_> = (g0..g1).map(|g| self.sets.set(g as usize).planar().copied().unwrap_or(base)).collect();
+        let gains = (0..n).map(|i| sets[i / reps]).collect();
+        let mut builder = PlanarSim::builder(n)
+            .params(params)
+            .gains(PerDrone::each(gains))
+            .setpoints(PlanarReference::at([self.setpoint[0], self.setpoint[1]]))
+            .initial(initial)
+            .disturbances(wind)
+            .config(self.config);
+        if let Some(t) = &self.trajectory {
+            builder = builder.trajectories(t.clone());
+        }
+        let mut sim = engine.configure_planar(builder).build().map_err(spec_key)?;
+        let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
+        sim.sync()?;
+        let target = sim.target_position(0);
+        let pos = &sim.state().pos;
+        let final_error = |i: usize| (0..2).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
+        // Two rotors at m g / 2: Σ T_i² = (m g)² / 2.
+        let hover = |i: usize| (masses[i % masses.len()] as f64 * GRAVITY).powi(2) / 2.0;
+        let stats = reduce(sim.metrics(), sim.status_codes(), reps, final_error, hover);
+        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note()) })
+    }
+}
+
+/// `kp_pos = 4, kd_pos = 2` for an error message.
+fn describe_row(names: &[GainName], row: &[f32]) -> String {
+    names.iter().zip(row).map(|(n, v)| format!("{n} = {v}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Reduces a finished batch (whole gain sets of `reps` drones each, in order):
+/// `final_error(i)` is drone `i`'s position error at the end, `hover(i)` its `Σ T_i²` at
+/// hover thrust.
+fn reduce(
+    m: &Metrics,
+    status: &[u32],
+    reps: usize,
+    final_error: impl Fn(usize) -> f64 + Sync,
+    hover: impl Fn(usize) -> f64 + Sync,
+) -> Vec<GainSetStats> {
+    (0..status.len() / reps.max(1))
+        .into_par_iter()
+        .map(|s| {
+            let (mut crashed, mut diverged) = (0, 0);
+            let mut cols: [Vec<f64>; METRICS] = Default::default();
+            for (i, &code) in status.iter().enumerate().skip(s * reps).take(reps) {
+                match Status::from_code(code) {
+                    Status::Crashed => crashed += 1,
+                    Status::Diverged => diverged += 1,
+                    _ => {
+                        let t = m.active_time[0][i] as f64;
+                        let per_t = |x: f32| if t > 0.0 { x as f64 / t } else { 0.0 };
+                        for (col, metric) in cols.iter_mut().zip(Metric::ALL) {
+                            col.push(match metric {
+                                Metric::RmsError => per_t(m.err_sq_int[0][i]).sqrt(),
+                                Metric::Ise => m.err_sq_int[0][i] as f64,
+                                Metric::MaxError => m.err_max[0][i] as f64,
+                                Metric::FinalError => final_error(i),
+                                Metric::SettleTime => m.settle_time[0][i] as f64,
+                                Metric::Effort => per_t(m.effort[0][i]) / hover(i),
+                                Metric::Saturation => per_t(m.sat_time[0][i]),
+                            });
+                        }
+                    }
+                }
+            }
+            GainSetStats { drones: reps as u32, crashed, diverged, metrics: cols.map(|mut c| Summary::of(&mut c)) }
+        })
+        .collect()
+}
