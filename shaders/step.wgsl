@@ -218,7 +218,7 @@ fn step_drone(
         var out: ControlOutput;
         let r = apply_feedforward(reference, k);
         if CONTROLLER == CONTROLLER_LQR {
-            out = lqr_control(body, r, lqr, model);
+            out = lqr_control(body, r, lqr, model, k.ff_acc);
         } else {
             out = cascaded_control(body, r, gains, model, (*state).pos_int, k.dt_ctrl, k.ff_acc);
         }

@@ -167,7 +167,7 @@ pub fn apply_feedforward<R: Real>(reference: &Reference<R>, k: &StepConstants<R>
 pub enum Controller<'a, R> {
     /// Cascaded position/attitude control.
     Cascaded(&'a Gains<R>),
-    /// LQR about hover.
+    /// LQR about hover, with the flat reference's inputs as feed-forward.
     Lqr(&'a LqrGain<R>),
     /// Rotor commands held as set by the host.
     Direct,
@@ -209,7 +209,7 @@ pub fn step_drone<R: Real>(
             let r = apply_feedforward(reference, k);
             Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl, k.ff_acc))
         }
-        Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model)),
+        Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model, k.ff_acc)),
         Controller::Direct => None,
     };
     if let Some(out) = output {

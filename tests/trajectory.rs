@@ -11,9 +11,14 @@ pub fn figure8() -> Trajectory {
     Trajectory::figure8([0.0, 0.0, 1.0], 1.0, 0.5, 5.0, 2).unwrap()
 }
 
-/// RMS tracking error (m) of one Crazyflie flying `traj` for its duration + 1 s.
+/// RMS and max tracking error (m) and final status of one drone flying `traj` for its
+/// duration + 1 s with the cascaded controller.
 fn fly(preset: Preset, traj: &Trajectory, ff: FeedForward) -> (f32, f32, Status) {
-    let config = SimConfig { feedforward: ff, ..Default::default() };
+    fly_with(preset, traj, SimConfig { feedforward: ff, ..Default::default() })
+}
+
+/// [`fly`] with any configuration.
+fn fly_with(preset: Preset, traj: &Trajectory, config: SimConfig) -> (f32, f32, Status) {
     let start = traj.sample(0.0).pos;
     let mut sim = Sim::builder(1)
         .preset(preset)
@@ -45,6 +50,35 @@ fn figure8_tracking_improves_with_each_feedforward_term() {
         assert!(full.1 < 0.03, "{preset:?}: max error with full feed-forward {} m", full.1);
         assert!(acc.0 < 0.5 * off.0, "{preset:?}: acceleration feed-forward {} vs off {}", acc.0, off.0);
         assert!(full.0 < 0.5 * acc.0, "{preset:?}: jerk/snap feed-forward {} vs acceleration only {}", full.0, acc.0);
+    }
+}
+
+/// LQR (designed about hover, default weights) with the flat reference's inputs as
+/// feed-forward: the reference attitude and thrust from the acceleration, body rates and
+/// angular acceleration from jerk and snap. Each term must pay for itself on the
+/// figure-8, as it does for the cascaded controller.
+#[test]
+fn lqr_figure8_tracking_improves_with_each_feedforward_term() {
+    use quadbatch::ControllerKind;
+    for preset in Preset::ALL {
+        let traj = figure8();
+        let [off, acc, full] = [FeedForward::Off, FeedForward::Acceleration, FeedForward::Full].map(|ff| {
+            fly_with(
+                preset,
+                &traj,
+                SimConfig { feedforward: ff, controller: ControllerKind::Lqr, ..Default::default() },
+            )
+        });
+        println!(
+            "{preset:?} LQR figure-8 RMS error: off {:.4} m, acceleration {:.4} m, full {:.4} m",
+            off.0, acc.0, full.0
+        );
+        for r in [off, acc, full] {
+            assert_eq!(r.2, Status::Running);
+        }
+        assert!(full.0 < 0.01, "{preset:?}: LQR RMS with full feed-forward {} m", full.0);
+        assert!(acc.0 < 0.5 * off.0, "{preset:?}: LQR acceleration feed-forward {} vs off {}", acc.0, off.0);
+        assert!(full.0 < 0.5 * acc.0, "{preset:?}: LQR jerk/snap feed-forward {} vs acceleration {}", full.0, acc.0);
     }
 }
 

@@ -8,6 +8,7 @@
 //! form; the sizes here are at most 12 states).
 #![allow(clippy::needless_range_loop)] // index loops read like the textbook algorithms
 
+use crate::control::flatness::attitude_reference;
 use crate::control::{allocate, ControlOutput, Reference};
 use crate::error::{Error, Result};
 use crate::linalg::Matrix;
@@ -324,18 +325,25 @@ impl LqrGain<f32> {
     }
 }
 
-/// The LQR state error `[e_p, e_v, θ, ω]` in the reference's yaw frame: position and
-/// velocity errors rotated by `R_z(ψ_d)ᵀ`, and `θ = 2 sign(w) v` of
-/// `q_e = q_yaw* ⊗ q = (v, w)` (the rotation vector to first order; bounded for large
-/// errors).
+/// The LQR state error `[e_p, e_v, θ, ω]`: position and velocity errors in the
+/// reference's yaw frame (rotated by `R_z(ψ_d)ᵀ`); `θ = 2 sign(w) v` of
+/// `q_e = q_d* ⊗ q = (v, w)`, the attitude error from the reference attitude `q_d` (the
+/// rotation vector to first order; bounded for large errors); and the rate error
+/// `ω − R_eᵀ ω_d` with `ω_d` in the reference body frame. About hover, `q_d` is the yaw
+/// rotation and `ω_d = 0`.
 #[inline(always)]
-pub fn lqr_state_error<R: Real>(body: &RigidBody<R>, reference: &Reference<R>) -> [R; QUAD_STATES] {
+pub fn lqr_state_error<R: Real>(
+    body: &RigidBody<R>,
+    reference: &Reference<R>,
+    quat_d: Quat<R>,
+    omega_d: Vec3<R>,
+) -> [R; QUAD_STATES] {
     let q_yaw = Quat::new(R::zero(), R::zero(), reference.yaw_sin_half, reference.yaw_cos_half);
     let e_p = q_yaw.rotate_inv(body.pos - Vec3::from_array(reference.pos));
     let e_v = q_yaw.rotate_inv(body.vel - Vec3::from_array(reference.vel));
-    let q_e = q_yaw.conjugate().mul(body.quat);
+    let q_e = quat_d.conjugate().mul(body.quat);
     let two = R::select(q_e.w.lt(R::zero()), R::splat(-2.0), R::splat(2.0));
-    let w = body.omega;
+    let w = body.omega - q_e.rotate_inv(omega_d);
     [e_p.x, e_p.y, e_p.z, e_v.x, e_v.y, e_v.z, q_e.x * two, q_e.y * two, q_e.z * two, w.x, w.y, w.z]
 }
 
@@ -356,19 +364,49 @@ fn lqr_row<R: Real>(k: &[R; QUAD_STATES], x: &[R; QUAD_STATES]) -> R {
         + k[11] * x[11])
 }
 
-/// The LQR controller: `u = −K x` on [`lqr_state_error`], thrust `T = m g + u₀`
-/// (hover thrust as feed-forward), torques `u₁..₃`, then the usual allocation with
-/// clamping.
+/// The LQR controller about a flat reference: `u = −K x` on [`lqr_state_error`] plus
+/// the reference's own inputs.
+///
+/// The reference's specific force `f = g e3 + a_d` (+ `ff_drag` × the drag its velocity
+/// meets, `R (c ∘ Rᵀ v_d) / m` at the current attitude, as in the cascaded controller)
+/// gives, through the flatness map [`attitude_reference`] (with `ḟ = j_d`, `f̈ = s_d`),
+/// the reference attitude `q_d`, body rates `ω_d` and angular acceleration `ω̇_d`. Then
+/// thrust `T = m ‖f‖ + u₀` and torque
+/// `τ = u₁..₃ + J (R_eᵀ ω̇_d − ω × R_eᵀ ω_d) + ω × J ω` (the rotational feed-forward
+/// of the attitude loop, and the gyroscopic term the hover linearization leaves out),
+/// then the usual allocation with clamping. About hover (`a_d = j_d = s_d = 0`, as the
+/// feed-forward mode `off` makes them) this is `T = m g + u₀`, `τ = u₁..₃ + ω × J ω`:
+/// the hover LQR.
 #[inline(always)]
 pub fn lqr_control<R: Real>(
     body: &RigidBody<R>,
     reference: &Reference<R>,
     gain: &LqrGain<R>,
     model: &DroneModel<R>,
+    ff_drag: R,
 ) -> ControlOutput<R> {
-    let x = lqr_state_error(body, reference);
-    let thrust = model.mass * R::splat(GRAVITY) + lqr_row(&gain.k[0], &x);
-    let torque = Vec3::new(lqr_row(&gain.k[1], &x), lqr_row(&gain.k[2], &x), lqr_row(&gain.k[3], &x));
+    let q = body.quat;
+    let drag = q.rotate(q.rotate_inv(Vec3::from_array(reference.vel)).mul_elem(Vec3::from_array(model.drag)));
+    let f = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY))
+        + Vec3::from_array(reference.acc)
+        + drag.scale(model.inv_mass * ff_drag);
+    let att = attitude_reference(
+        f,
+        Vec3::from_array(reference.jerk),
+        Vec3::from_array(reference.snap),
+        reference.yaw_cos_half,
+        reference.yaw_sin_half,
+        reference.yaw_rate,
+        reference.yaw_acc,
+    );
+    let x = lqr_state_error(body, reference, att.quat, att.omega);
+    let thrust = model.mass * f.norm() + lqr_row(&gain.k[0], &x);
+    let q_e = att.quat.conjugate().mul(q);
+    let omega_r = q_e.rotate_inv(att.omega);
+    let j = Vec3::from_array(model.inertia);
+    let w = body.omega;
+    let torque_ff = (q_e.rotate_inv(att.omega_dot) - w.cross(omega_r)).mul_elem(j) + w.cross(w.mul_elem(j));
+    let torque = Vec3::new(lqr_row(&gain.k[1], &x), lqr_row(&gain.k[2], &x), lqr_row(&gain.k[3], &x)) + torque_ff;
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int: Vec3::zero() }
 }

@@ -22,7 +22,7 @@ use crate::common::randomized;
 use quadbatch::batch::FeedForward;
 use quadbatch::gpu::GpuContext;
 use quadbatch::trajectory::{octic_rest_to_rest, Polynomial, Trajectory};
-use quadbatch::{BackendKind, PerDrone, Preset, Sim, SimBuilder, SimConfig, Status};
+use quadbatch::{BackendKind, ControllerKind, InitialState, PerDrone, Preset, Sim, SimBuilder, SimConfig, Status};
 use std::f64::consts::TAU;
 use std::sync::Arc;
 
@@ -128,11 +128,13 @@ pub fn per_drone(n: usize) -> PerDrone<Trajectory> {
 }
 
 /// `DRONES` randomized Crazyflies (parameters, gains, start positions, setpoint yaws)
-/// flying `trajectories` with feed-forward `ff`.
-fn builder(trajectories: PerDrone<Trajectory>, ff: FeedForward) -> SimBuilder {
+/// flying `trajectories` with feed-forward `ff` and `controller` (LQR: each drone's
+/// default design for its own parameters).
+fn builder(trajectories: PerDrone<Trajectory>, ff: FeedForward, controller: ControllerKind) -> SimBuilder {
     randomized(Preset::Crazyflie, DRONES, 0x7a9).trajectories(trajectories).config(SimConfig {
         ctrl_decimation: DECIMATION,
         feedforward: ff,
+        controller,
         ..SimConfig::default()
     })
 }
@@ -164,8 +166,25 @@ fn median_rms(sim: &Sim) -> f32 {
 /// Flies `trajectories` on both backends and checks every final quantity; returns the
 /// GPU's median RMS tracking error.
 fn check(what: &str, trajectories: PerDrone<Trajectory>, ff: FeedForward) -> Option<f32> {
+    check_with(what, trajectories, ff, ControllerKind::Cascaded)
+}
+
+/// [`check`] with any controller.
+fn check_with(
+    what: &str,
+    trajectories: PerDrone<Trajectory>,
+    ff: FeedForward,
+    controller: ControllerKind,
+) -> Option<f32> {
     let ctx = super::context()?;
-    let b = builder(trajectories.clone(), ff);
+    let mut b = builder(trajectories.clone(), ff, controller);
+    if controller == ControllerKind::Lqr {
+        // The LQR is a local design (about hover): from the randomized starts, up to 2 m
+        // from a circle's start, some drones tumble. Start on the trajectory instead.
+        let starts: Vec<InitialState> =
+            (0..DRONES).map(|i| InitialState::at(trajectories.get(i).expect("trajectory").sample(0.0).pos)).collect();
+        b = b.initial(PerDrone::each(starts));
+    }
     let cpu = run(b.clone(), BackendKind::Cpu, None, STEPS);
     let gpu = run(b, BackendKind::Gpu, Some(&ctx), STEPS);
     assert_eq!(cpu.steps_taken(), gpu.steps_taken());
@@ -197,6 +216,15 @@ fn shared_figure8_with_and_without_feedforward() {
         // The feed-forward runs on the GPU too: it tracks better with it (the RMS includes
         // the transient from the randomized starts, up to 1.7 m off the path).
         assert!(full < 0.95 * off, "median RMS with feed-forward {full} m, without {off} m");
+    }
+}
+
+#[test]
+fn lqr_flies_per_drone_trajectories_with_feedforward_on_both_backends() {
+    // The LQR's flatness feed-forward (reference attitude, rates, angular acceleration and
+    // thrust from acceleration, jerk and snap) in the WGSL twin.
+    for ff in [FeedForward::Off, FeedForward::Full] {
+        check_with("per-drone trajectories, LQR", per_drone(DRONES), ff, ControllerKind::Lqr);
     }
 }
 
