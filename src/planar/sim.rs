@@ -14,7 +14,7 @@
 
 use super::cpu;
 use super::{PlanarDisturbance, PlanarGains, PlanarModel, PlanarParams, PlanarPreset, PlanarReference, PlanarState};
-use crate::batch::{ControllerKind, Metrics, PerDrone, RandomDisturbance, SimConfig, Status};
+use crate::batch::{ControllerKind, Metrics, PerDrone, SimConfig, Status};
 use crate::cpu::CpuBackend;
 use crate::error::{check_finite, Error, Result};
 use crate::math::Real;
@@ -223,7 +223,8 @@ impl PlanarSimBuilder {
                 "cascaded or direct (the planar batch has no LQR controller yet)",
             ));
         }
-        if self.config.disturbance != RandomDisturbance::default() {
+        let random = &self.config.disturbance;
+        if random.has_gust() || random.has_impulses() {
             return Err(Error::invalid(
                 "config.disturbance",
                 "random gusts or impulses",
@@ -384,8 +385,8 @@ fn indexed(field: &str, k: usize, len: usize) -> String {
 /// - `ground_z`: the ground height along world **y**, the planar drone's vertical axis.
 /// - `max_rate`: the bound on `|ω|`.
 /// - `disturbance`: random gusts and impulses are **not supported** for the planar drone
-///   yet; anything but [`RandomDisturbance::default()`] is rejected
-///   (`config.disturbance`). Constant forces and torques are supported
+///   yet; a nonzero gust σ or impulse rate is rejected (`config.disturbance`; the seed
+///   alone is accepted and unused). Constant forces and torques are supported
 ///   ([`PlanarSimBuilder::disturbances`]).
 ///
 /// # Trajectories
