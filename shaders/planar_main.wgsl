@@ -7,7 +7,8 @@
 // the planar CPU backend's chunk loop (`run_chunk_generic` in `src/planar/cpu.rs`): the
 // trajectory sampled on control steps (and held in between) and at the end of every step
 // for the metrics, its x and y axes taken as the planar reference
-// (`planar_trajectory_reference`, `src/planar/sim.rs`).
+// (`planar_trajectory_reference`, `src/planar/sim.rs`), and the step's noise drawn
+// (`draw_planar_noise`).
 
 /// Invocations per workgroup (Rust: `gpu::WORKGROUP_SIZE`).
 const WORKGROUP_SIZE: u32 = 64u;
@@ -16,7 +17,7 @@ const WORKGROUP_SIZE: u32 = 64u;
 /// `gpu::layout::PLANAR_STATE_COMPONENTS`). The state buffer is structure-of-arrays:
 /// component `c` of drone `i` is `state_buf[c * params.drones + i]`, components in this
 /// order:
-const PLANAR_STATE_COMPONENTS: u32 = 12u;
+const PLANAR_STATE_COMPONENTS: u32 = 14u;
 /// First component of `pos` (2 components).
 const PLANAR_STATE_POS: u32 = 0u;
 /// First component of `vel` (2).
@@ -31,6 +32,8 @@ const PLANAR_STATE_THRUST: u32 = 6u;
 const PLANAR_STATE_THRUST_CMD: u32 = 8u;
 /// First component of `pos_int` (2).
 const PLANAR_STATE_POS_INT: u32 = 10u;
+/// First component of `gust` (2).
+const PLANAR_STATE_GUST: u32 = 12u;
 
 /// Number of `f32` components of `Metrics` in the metrics buffer (Rust:
 /// `gpu::METRIC_COMPONENTS`); component `c` of drone `i` is `metrics_buf[c * n + i]`.
@@ -195,6 +198,34 @@ fn planar_trajectory_reference(s: TrajSample) -> PlanarReference {
     );
 }
 
+/// The random draws of one step of one planar drone (only the enabled processes, and of
+/// them only the planar components: gust and force x, y, the first torque component; the
+/// others are zero), twin of `draw_noise` in `src/cpu/mod.rs` with `NoiseAxes::PLANAR`
+/// (each component drawn as the quadrotor's `draw_noise` in `main.wgsl` draws it): `key`
+/// is the drone's `drone_key`, `step` the global step counter's low 32 bits.
+fn draw_planar_noise(key: u32, step: u32, k: StepConstants) -> StepNoise {
+    var noise = step_noise_zero();
+    if k.gust {
+        noise.gust = vec3<f32>(
+            normal_fast_keyed(key, step, STREAM_GUST),
+            normal_fast_keyed(key, step, STREAM_GUST + 1u),
+            0.0,
+        );
+    }
+    if k.impulses {
+        let h = hash_step(key, step, STREAM_IMPULSE_TRIGGER);
+        let u = f32(h >> 8u) * (1.0 / 16777216.0);
+        noise.impulse_on = select(0.0, 1.0, u < k.impulse_p);
+        noise.impulse_force = vec3<f32>(
+            normal_fast_keyed(key, step, STREAM_IMPULSE_FORCE),
+            normal_fast_keyed(key, step, STREAM_IMPULSE_FORCE + 1u),
+            0.0,
+        );
+        noise.impulse_torque = vec3<f32>(normal_fast_keyed(key, step, STREAM_IMPULSE_TORQUE), 0.0, 0.0);
+    }
+    return noise;
+}
+
 /// Component `c` of drone `i`'s state, `n` drones in the slab.
 fn load_state_component(c: u32, i: u32, n: u32) -> f32 {
     return state_buf[c * n + i];
@@ -215,6 +246,7 @@ fn load_planar_state(i: u32, n: u32) -> PlanarState {
         load_state_pair(PLANAR_STATE_THRUST, i, n),
         load_state_pair(PLANAR_STATE_THRUST_CMD, i, n),
         load_state_pair(PLANAR_STATE_POS_INT, i, n),
+        load_state_pair(PLANAR_STATE_GUST, i, n),
     );
 }
 
@@ -226,6 +258,7 @@ fn store_planar_state(i: u32, n: u32, s: PlanarState) {
         state_buf[(PLANAR_STATE_THRUST + k) * n + i] = s.thrust[k];
         state_buf[(PLANAR_STATE_THRUST_CMD + k) * n + i] = s.thrust_cmd[k];
         state_buf[(PLANAR_STATE_POS_INT + k) * n + i] = s.pos_int[k];
+        state_buf[(PLANAR_STATE_GUST + k) * n + i] = s.gust[k];
     }
     state_buf[PLANAR_STATE_THETA * n + i] = s.theta;
     state_buf[PLANAR_STATE_OMEGA * n + i] = s.omega;
@@ -306,6 +339,12 @@ fn advance_planar_batch(
         header = traj_header(i % params.traj_len);
         seg = traj_segment(header.first);
     }
+    // Noise key: the drone's global id (batch offset + slab start + index in the slab).
+    let noisy = k.gust || k.impulses;
+    var key = 0u;
+    if noisy {
+        key = drone_key(params.seed_lo, params.seed_hi, params.id_base + i);
+    }
     let steps = params.steps;
     let phase = params.ctrl_phase;
     let decimation = params.ctrl_decimation;
@@ -343,7 +382,12 @@ fn advance_planar_batch(
             }
             target_after = sample_position(seg.coeffs, seg_tau(seg, time_after)).xy;
         }
-        planar_step(&state, &metrics, &status, model, gains, reference, target_after, k, run_controller, time_after);
+        var noise = step_noise_zero();
+        if noisy {
+            // `step as u32` of the global step `first + s` (wrapping).
+            noise = draw_planar_noise(key, time_step_lo + s - 1u, k);
+        }
+        planar_step(&state, &metrics, &status, model, gains, reference, target_after, noise, k, run_controller, time_after);
     }
     store_planar_state(i, n, state);
     store_metrics(i, n, metrics);

@@ -2,8 +2,9 @@
 //
 // Twin of `src/planar/step.rs`: one physics step of one planar drone, in DESIGN.md's
 // order: reference (given) → controller (on control steps, held in between) →
-// allocation → rotor lag → wrench → integration → metrics and status. It reuses the
-// quadrotor step's `StepConstants`, `Metrics`, `STATUS_*` codes and the pipeline
+// allocation → rotor lag → wrench (with random gust and impulses) → integration →
+// metrics and status. It reuses the quadrotor step's `StepConstants`, `StepNoise`,
+// `Metrics`, `STATUS_*` codes and the pipeline
 // constants `INTEGRATOR` and `CONTROLLER` (`step.wgsl`), and `rotor_lag`
 // (`rotor.wgsl`). The loop around it is `advance_planar_batch` in `planar_main.wgsl`.
 
@@ -23,6 +24,9 @@ struct PlanarState {
     thrust_cmd: vec2<f32>,
     /// Integral of the position error (m·s), for the controller's I term.
     pos_int: vec2<f32>,
+    /// Random gust force, world frame (N), x and y: the state of the gust process (zero
+    /// when gusts are off).
+    gust: vec2<f32>,
 }
 
 /// The rigid-body part (`PlanarState::body`).
@@ -60,7 +64,10 @@ fn apply_planar_feedforward(reference: PlanarReference, k: StepConstants) -> Pla
 /// `k.max_position_sq` bounds `‖p‖²`, `k.max_rate` bounds `|ω|`. The Rust twin's
 /// `controller` argument is the pipeline constant `CONTROLLER` here (with the gains
 /// passed in; `CONTROLLER_DIRECT` runs no controller). The rotor lag acts on each
-/// rotor's thrust: `T⁺ = T_c + (T − T_c) e^{−dt/τ}`.
+/// rotor's thrust: `T⁺ = T_c + (T − T_c) e^{−dt/τ}`. Random disturbances as in the
+/// Rust twin: the gust (`gust_b.x` along x, `gust_b.y` along y) held over the step and
+/// then advanced, and an impulse's force (`noise.impulse_force.xy`) and torque
+/// (`noise.impulse_torque.x`), added to the model's constant disturbance for the step.
 fn planar_step(
     state: ptr<function, PlanarState>,
     metrics: ptr<function, Metrics>,
@@ -69,6 +76,7 @@ fn planar_step(
     gains: PlanarGains,
     reference: PlanarReference,
     target_after: vec2<f32>,
+    noise: StepNoise,
     k: StepConstants,
     run_controller: bool,
     time_after: f32,
@@ -102,9 +110,29 @@ fn planar_step(
     );
     let w = planar_model_wrench_from_thrusts(model, next.thrust);
     let wrench = PlanarWrench(w.x, w.y);
+    // Random disturbances: the gust force held over the step (then advanced by its exact
+    // discretization), and an impulse spread over this one step, added to the constant
+    // disturbance for this step.
+    var step_model = model;
+    if k.gust {
+        step_model.ext_force[0] = model.ext_force[0] + (*state).gust.x;
+        step_model.ext_force[1] = model.ext_force[1] + (*state).gust.y;
+        next.gust = vec2<f32>(
+            k.gust_a * (*state).gust.x + k.gust_b.x * noise.gust.x,
+            k.gust_a * (*state).gust.y + k.gust_b.y * noise.gust.y,
+        );
+    }
+    if k.impulses {
+        let f = noise.impulse_on * k.impulse_force;
+        let t = noise.impulse_on * k.impulse_torque;
+        step_model.ext_force[0] = step_model.ext_force[0] + noise.impulse_force.x * f;
+        step_model.ext_force[1] = step_model.ext_force[1] + noise.impulse_force.y * f;
+        step_model.ext_torque = model.ext_torque + noise.impulse_torque.x * t;
+    }
 
-    // 6. Integration (drag and the constant disturbance are inside the derivative).
-    let new_body = planar_integrate(body, wrench, model, k.dt, INTEGRATOR);
+    // 6. Integration (drag and the constant and random disturbances are inside the
+    // derivative).
+    let new_body = planar_integrate(body, wrench, step_model, k.dt, INTEGRATOR);
     planar_state_set_body(&next, new_body);
 
     // 7. Metrics and status.

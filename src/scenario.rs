@@ -231,8 +231,10 @@ pub enum VehicleKind {
     /// overrides are errors. Positions, velocities and trajectories use their x and y
     /// components as the planar `(x, y)`, y up (so a trajectory's x–y plane is the
     /// drone's vertical plane); the z components of the initial spreads must be 0, and
-    /// `initial.yaw_spread` is the spread of θ. `sim.controller = "lqr"`, `[lqr]` and
-    /// `[disturbance]` are not supported yet; `sim.ground_z` is a height along y.
+    /// `initial.yaw_spread` is the spread of θ. `[disturbance]` applies as for the
+    /// quadrotor in the plane (`gust_std[0]` along x, `gust_std[1]` along y,
+    /// `gust_std[2]` unused; see [`PlanarSim`]). `sim.controller = "lqr"` and `[lqr]` are
+    /// not supported yet; `sim.ground_z` is a height along y.
     Planar,
 }
 
@@ -451,9 +453,6 @@ impl Scenario {
                 "lqr",
                 "cascaded or direct (the planar batch has no LQR controller yet)",
             ));
-        }
-        if self.disturbance != RandomDisturbance::default() {
-            return Err(not_planar("disturbance", "random disturbances are not supported for the planar drone yet"));
         }
         self.setpoint.validate("setpoint")
     }

@@ -387,7 +387,8 @@ fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajS
 
 /// The gust force drone `id` starts with: a draw from the process's stationary
 /// distribution (σ per axis), so a run starts in steady gusts rather than calm.
-fn gust_start(config: &SimConfig, id: u32) -> [f32; 3] {
+/// Used by the planar builder too (its x and y).
+pub(crate) fn gust_start(config: &SimConfig, id: u32) -> [f32; 3] {
     let d = &config.disturbance;
     if !d.has_gust() {
         return [0.0; 3];

@@ -12,7 +12,7 @@ use quadbatch::planar::{
     PlanarParams, PlanarPreset, PlanarReference, PlanarState, PlanarWrench,
 };
 use quadbatch::rng::uniform_range;
-use quadbatch::step::StepConstants;
+use quadbatch::step::{StepConstants, StepNoise};
 use quadbatch::trajectory::{min_snap, Boundary};
 use quadbatch::Error;
 use std::f64::consts::{PI, TAU};
@@ -94,7 +94,19 @@ fn fly<R: Real>(
         let target = reference(t_after).pos.map(R::splat);
         let controller = gains.map_or(PlanarController::Direct, PlanarController::Cascaded);
         let run = i % config.ctrl_decimation as u64 == 0;
-        planar_step(state, metrics, status, model, controller, &r, target, &k, run, R::splat(t_after));
+        planar_step(
+            state,
+            metrics,
+            status,
+            model,
+            controller,
+            &r,
+            target,
+            &StepNoise::zero(),
+            &k,
+            run,
+            R::splat(t_after),
+        );
         observe(t_after, state);
     }
 }
@@ -155,6 +167,7 @@ fn state_on(flat: &PlanarReference<f64>, p: &PlanarParams) -> PlanarState<f32> {
         thrust: t,
         thrust_cmd: t,
         pos_int: [0.0; 2],
+        gust: [0.0; 2],
     }
 }
 
@@ -940,6 +953,7 @@ fn sixteen_lanes_give_the_bits_of_sixteen_scalar_drones() {
             PlanarController::Cascaded(&gains_l),
             &ref_l,
             ref_l.pos,
+            &StepNoise::zero(),
             &k_l,
             run,
             t,
@@ -953,6 +967,7 @@ fn sixteen_lanes_give_the_bits_of_sixteen_scalar_drones() {
                 PlanarController::Cascaded(&gains[i]),
                 &refs[i],
                 refs[i].pos,
+                &StepNoise::zero(),
                 &k_s,
                 run,
                 t.0[i],

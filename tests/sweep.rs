@@ -865,13 +865,11 @@ fn lqr_position_weight_speeds_up_the_step() {
     assert!(e.contains("lqr") && e.contains("gain set 1") && e.contains("q_pos = 0"), "{e}");
 }
 
-/// Random gusts on the planar drone: either the planar batch supports them or the sweep
-/// says so naming `disturbance`; never a panic.
+/// Random gusts on the planar drone: the planar batch supports them, so the sweep flies
+/// them.
 #[test]
 fn planar_gusts_are_flown_or_rejected_by_key() {
     let text = format!("{PLANAR_BASE}[disturbance]\ngust_std = [0.003, 0.003, 0.0]\ngust_tau = 0.5\n");
-    match SweepSpec::from_toml(&text, Path::new("gusty.toml")) {
-        Err(e) => assert!(e.to_string().contains("`disturbance") && e.to_string().contains("gusty.toml"), "{e}"),
-        Ok(s) => assert_eq!(run(&s).rows.len(), 1),
-    }
+    let spec = SweepSpec::from_toml(&text, Path::new("gusty.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(run(&spec).rows.len(), 1);
 }

@@ -338,12 +338,13 @@ pub const PLANAR_STATE_INDEX: crate::planar::PlanarState<u32> = crate::planar::P
     thrust: [6, 7],
     thrust_cmd: [8, 9],
     pos_int: [10, 11],
+    gust: [12, 13],
 };
-const _: () = assert!(PLANAR_STATE_INDEX.pos_int[1] + 1 == PLANAR_STATE_COMPONENTS);
+const _: () = assert!(PLANAR_STATE_INDEX.gust[1] + 1 == PLANAR_STATE_COMPONENTS);
 
 /// The WGSL constant naming the first component of each planar state field, with that
 /// field's first index in [`PLANAR_STATE_INDEX`].
-pub const PLANAR_STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
+pub const PLANAR_STATE_FIELD_CONSTANTS: [(&str, u32); 8] = [
     ("PLANAR_STATE_POS", PLANAR_STATE_INDEX.pos[0]),
     ("PLANAR_STATE_VEL", PLANAR_STATE_INDEX.vel[0]),
     ("PLANAR_STATE_THETA", PLANAR_STATE_INDEX.theta[0]),
@@ -351,6 +352,7 @@ pub const PLANAR_STATE_FIELD_CONSTANTS: [(&str, u32); 7] = [
     ("PLANAR_STATE_THRUST", PLANAR_STATE_INDEX.thrust[0]),
     ("PLANAR_STATE_THRUST_CMD", PLANAR_STATE_INDEX.thrust_cmd[0]),
     ("PLANAR_STATE_POS_INT", PLANAR_STATE_INDEX.pos_int[0]),
+    ("PLANAR_STATE_GUST", PLANAR_STATE_INDEX.gust[0]),
 ];
 
 const _: () = assert!(

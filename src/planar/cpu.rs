@@ -13,9 +13,10 @@ use super::{planar_step, PlanarController, PlanarGains, PlanarModel, PlanarRefer
 use crate::batch::{ControllerKind, Metrics, SimConfig};
 use crate::cpu::chunks::{advance_chunks, GroupKernel};
 use crate::cpu::trajectory::LaneTrajectory;
-use crate::cpu::SimdLevel;
+use crate::cpu::{draw_noise, NoiseAxes, SimdLevel};
 use crate::math::{LaneIndex, Lanes, Real};
-use crate::step::StepConstants;
+use crate::rng::drone_key_lanes;
+use crate::step::{StepConstants, StepNoise};
 use crate::trajectory::{TrajHeader, TrajSegment};
 
 /// Advances every drone of `batch` by `steps` physics steps.
@@ -26,6 +27,7 @@ pub(crate) fn advance(simd: SimdLevel, batch: &mut PlanarBatch, steps: u32) {
         refs: &batch.refs,
         traj_headers: &batch.traj_headers,
         traj_segments: &batch.traj_segments,
+        id_offset: batch.id_offset,
         k: StepConstants::new(&batch.config),
         first_step: batch.step,
         steps,
@@ -43,6 +45,7 @@ struct PlanarKernel<'a> {
     refs: &'a [PlanarReference],
     traj_headers: &'a [TrajHeader],
     traj_segments: &'a [TrajSegment],
+    id_offset: u32,
     k: StepConstants<Lanes>,
     first_step: u64,
     steps: u32,
@@ -77,6 +80,12 @@ impl GroupKernel for PlanarKernel<'_> {
         let setpoint = PlanarReference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
         let mut traj =
             (!sh.traj_headers.is_empty()).then(|| LaneTrajectory::new(sh.traj_headers, sh.traj_segments, start));
+        // The quadrotor's noise keys and draws (`drone_key(seed, id_offset + i)`), the
+        // planar axes only.
+        let keys = (sh.k.gust || sh.k.impulses).then(|| {
+            let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
+            drone_key_lanes(sh.config.disturbance.seed, &ids)
+        });
         let mut reference = setpoint;
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
@@ -92,6 +101,10 @@ impl GroupKernel for PlanarKernel<'_> {
                     [x, y]
                 }
             };
+            let noise = match &keys {
+                None => StepNoise::zero(),
+                Some(keys) => draw_noise(keys, step as u32, &sh.k, NoiseAxes::PLANAR),
+            };
             planar_step(
                 state,
                 metrics,
@@ -100,6 +113,7 @@ impl GroupKernel for PlanarKernel<'_> {
                 controller,
                 &reference,
                 target_after,
+                &noise,
                 &sh.k,
                 run_controller,
                 time_after,

@@ -1,5 +1,5 @@
 //! The planar batch on the GPU backend: how the slab machinery of `src/gpu/` reads a
-//! [`PlanarBatch`] ([`DeviceBatch`]): 12 state components (`layout::PLANAR_STATE_INDEX`),
+//! [`PlanarBatch`] ([`DeviceBatch`]): 14 state components (`layout::PLANAR_STATE_INDEX`, the gust last),
 //! three constant arrays (models, gains, references) and the planar WGSL program
 //! (`shaders/planar_*.wgsl`).
 

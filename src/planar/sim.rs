@@ -79,9 +79,8 @@ pub(crate) struct PlanarBatch {
     pub(crate) metrics: Metrics,
     pub(crate) status: Vec<u32>,
     pub(crate) step: u64,
-    /// Id of drone 0 in the random streams (drone `i` draws with id `id_offset + i`);
-    /// 0 until the planar drone has random disturbances (the GPU uniforms carry it).
-    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+    /// Id of drone 0 in the random streams (drone `i` draws with id `id_offset + i`;
+    /// [`PlanarSimBuilder::drone_id_offset`]).
     pub(crate) id_offset: u32,
     /// Incremented whenever the host changes per-drone constants or state, so that a
     /// device-resident copy knows to upload again.
@@ -107,6 +106,7 @@ pub struct PlanarSimBuilder {
     initial: PerDrone<PlanarInitialState>,
     disturbances: PerDrone<PlanarDisturbance>,
     config: SimConfig,
+    id_offset: u32,
     cpu: CpuBackend,
     backend: BackendKind,
     #[cfg(feature = "gpu")]
@@ -126,6 +126,7 @@ impl PlanarSimBuilder {
             initial: PlanarInitialState::at([0.0, 1.0]).into(),
             disturbances: PlanarDisturbance::default().into(),
             config: SimConfig::default(),
+            id_offset: 0,
             cpu: CpuBackend::default(),
             backend: BackendKind::Cpu,
             #[cfg(feature = "gpu")]
@@ -196,10 +197,20 @@ impl PlanarSimBuilder {
         self
     }
 
-    /// Time step, integrator, controller, control rate and status thresholds (see
-    /// [`PlanarSim`]: LQR and random disturbances are rejected).
+    /// Time step, integrator, controller, control rate, status thresholds and random
+    /// disturbances (see [`PlanarSim`]: LQR is rejected).
     pub fn config(mut self, config: SimConfig) -> Self {
         self.config = config;
+        self
+    }
+
+    /// Id of this batch's drone 0 in the random streams of
+    /// [`SimConfig::disturbance`](crate::SimConfig): drone `i` draws its noise as drone
+    /// `offset + i`, as [`SimBuilder::drone_id_offset`](crate::SimBuilder::drone_id_offset)
+    /// does for the quadrotor. A large job split into several batches (or shards) gives
+    /// each part its global offset and gets the same noise as one batch would (default 0).
+    pub fn drone_id_offset(mut self, offset: u32) -> Self {
+        self.id_offset = offset;
         self
     }
 
@@ -221,14 +232,6 @@ impl PlanarSimBuilder {
                 "config.controller",
                 "lqr",
                 "cascaded or direct (the planar batch has no LQR controller yet)",
-            ));
-        }
-        let random = &self.config.disturbance;
-        if random.has_gust() || random.has_impulses() {
-            return Err(Error::invalid(
-                "config.disturbance",
-                "random gusts or impulses",
-                "none (random disturbances are not supported for the planar drone yet)",
             ));
         }
         self.params.check_len("params", n)?;
@@ -277,6 +280,9 @@ impl PlanarSimBuilder {
             s.thrust_cmd = [hover; 2];
             s.vel = init.velocity;
             s.omega = [init.omega];
+            // The quadrotor's stationary start (same key and stream), x and y.
+            let [gx, gy, _] = crate::sim::gust_start(&self.config, self.id_offset.wrapping_add(i as u32));
+            s.gust = [gx, gy];
             state.set_drone(i, &s);
         }
 
@@ -292,7 +298,7 @@ impl PlanarSimBuilder {
             metrics: Metrics::zeros(n),
             status: vec![Status::Running as u32; n],
             step: 0,
-            id_offset: 0,
+            id_offset: self.id_offset,
             host_version: 0,
         };
         let (engine, note) = self.make_engine(&batch)?;
@@ -384,10 +390,18 @@ fn indexed(field: &str, k: usize, len: usize) -> String {
 ///   rejected (`config.controller`): the planar batch has no LQR controller yet.
 /// - `ground_z`: the ground height along world **y**, the planar drone's vertical axis.
 /// - `max_rate`: the bound on `|ω|`.
-/// - `disturbance`: random gusts and impulses are **not supported** for the planar drone
-///   yet; a nonzero gust σ or impulse rate is rejected (`config.disturbance`; the seed
-///   alone is accepted and unused). Constant forces and torques are supported
-///   ([`PlanarSimBuilder::disturbances`]).
+/// - `disturbance`: random gusts and impulses, as for the quadrotor restricted to the
+///   plane, with the same generator, key (`drone_key(seed, id_offset + i)`,
+///   [`PlanarSimBuilder::drone_id_offset`]) and streams ([`crate::step::streams`]), so a
+///   planar drone draws the very numbers a quadrotor with the same id draws on those
+///   streams. The gust is a world-frame force in x and y, an Ornstein–Uhlenbeck process
+///   kept in the state ([`PlanarState::gust`]) and started from its stationary
+///   distribution: **`gust_std[0]` is its σ along x and `gust_std[1]` along y;
+///   `gust_std[2]` is not used** (the plane has no z). An impulse adds a world force
+///   (`impulse_force_std`, x and y components of the force streams) and a torque about
+///   the plane normal (`impulse_torque_std`, the first torque-stream component), each
+///   held over one step. Constant forces and torques are set per drone with
+///   [`PlanarSimBuilder::disturbances`]; the random ones add to them.
 ///
 /// # Trajectories
 ///

@@ -26,10 +26,13 @@ pub struct PlanarState<S = Vec<f32>> {
     pub thrust_cmd: [S; 2],
     /// Integral of the position error (m·s), for the controller's I term.
     pub pos_int: [S; 2],
+    /// Random gust force, world frame (N): the state of the Ornstein–Uhlenbeck gust
+    /// process (`config.disturbance`; zero when gusts are off), x and y.
+    pub gust: [S; 2],
 }
 
 /// Number of components (values per drone) of a [`PlanarState`].
-pub const PLANAR_STATE_FLOATS: usize = 12;
+pub const PLANAR_STATE_FLOATS: usize = 14;
 
 impl<R: Real> PlanarState<R> {
     /// Where `mask` is set, takes the components of `other`; elsewhere keeps its own.
@@ -52,6 +55,8 @@ impl<R: Real> PlanarState<R> {
         sel!(thrust_cmd, 1);
         sel!(pos_int, 0);
         sel!(pos_int, 1);
+        sel!(gust, 0);
+        sel!(gust, 1);
     }
 
     /// The rigid-body part.
@@ -81,6 +86,7 @@ impl<S> PlanarState<S> {
             thrust: self.thrust.each_ref().map(&mut f),
             thrust_cmd: self.thrust_cmd.each_ref().map(&mut f),
             pos_int: self.pos_int.each_ref().map(&mut f),
+            gust: self.gust.each_ref().map(&mut f),
         }
     }
 
@@ -94,6 +100,7 @@ impl<S> PlanarState<S> {
             thrust: self.thrust.each_mut().map(&mut f),
             thrust_cmd: self.thrust_cmd.each_mut().map(&mut f),
             pos_int: self.pos_int.each_mut().map(&mut f),
+            gust: self.gust.each_mut().map(&mut f),
         }
     }
 
@@ -108,7 +115,8 @@ impl<S> PlanarState<S> {
             .chain(self.omega.iter_mut().zip(&other.omega))
             .chain(self.thrust.iter_mut().zip(&other.thrust))
             .chain(self.thrust_cmd.iter_mut().zip(&other.thrust_cmd))
-            .chain(self.pos_int.iter_mut().zip(&other.pos_int));
+            .chain(self.pos_int.iter_mut().zip(&other.pos_int))
+            .chain(self.gust.iter_mut().zip(&other.gust));
         for (a, b) in pairs {
             f(a, b);
         }
@@ -116,7 +124,7 @@ impl<S> PlanarState<S> {
 
     /// Every component with its name, e.g. `("pos[1]", y)`, `("theta", θ)`.
     pub fn components(&self) -> Vec<(String, &S)> {
-        let groups: [(&str, &[S]); 7] = [
+        let groups: [(&str, &[S]); 8] = [
             ("pos", &self.pos),
             ("vel", &self.vel),
             ("theta", &self.theta),
@@ -124,6 +132,7 @@ impl<S> PlanarState<S> {
             ("thrust", &self.thrust),
             ("thrust_cmd", &self.thrust_cmd),
             ("pos_int", &self.pos_int),
+            ("gust", &self.gust),
         ];
         let mut out = Vec::with_capacity(PLANAR_STATE_FLOATS);
         for (name, arr) in groups {
@@ -164,7 +173,7 @@ impl PlanarState {
 
 impl PlanarState<f32> {
     /// One drone at rest at `pos` (m) with attitude `theta` (rad, wrapped into `(−π, π]`),
-    /// both rotors commanded to and producing the hover thrust `m g / 2` of `params`.
+    /// both rotors commanded to and producing the hover thrust `m g / 2` of `params`, no gust.
     pub fn at_rest(pos: [f32; 2], theta: f32, params: &PlanarParams) -> Self {
         let hover = params.hover_thrust_per_rotor();
         use std::f64::consts::{PI, TAU};
@@ -178,6 +187,7 @@ impl PlanarState<f32> {
             thrust: [hover; 2],
             thrust_cmd: [hover; 2],
             pos_int: [0.0; 2],
+            gust: [0.0; 2],
         }
     }
 }
@@ -192,6 +202,7 @@ impl Default for PlanarState<f32> {
             thrust: [0.0; 2],
             thrust_cmd: [0.0; 2],
             pos_int: [0.0; 2],
+            gust: [0.0; 2],
         }
     }
 }

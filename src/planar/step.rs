@@ -1,13 +1,14 @@
 //! One physics step of one planar drone (or one `Lanes` of 16), in DESIGN.md's order:
 //! reference (given) → controller (on control steps, held in between) → allocation →
-//! rotor lag → wrench → integration → metrics and status. Pure math, the twin of
-//! [`crate::step::step_drone`], reusing its [`StepConstants`] and the batch's [`Metrics`].
+//! rotor lag → wrench (with random gust and impulses) → integration → metrics and
+//! status. Pure math, the twin of [`crate::step::step_drone`], reusing its
+//! [`StepConstants`], its [`StepNoise`] and the batch's [`Metrics`].
 
 use super::{planar_control, planar_integrate, PlanarGains, PlanarModel, PlanarReference, PlanarState};
 use crate::batch::{Metrics, Status};
 use crate::math::Real;
 use crate::model::rotor_lag;
-use crate::step::StepConstants;
+use crate::step::{StepConstants, StepNoise};
 
 /// The controller of a planar batch with the gains it reads for this drone (or lanes).
 #[derive(Clone, Copy, Debug)]
@@ -42,6 +43,16 @@ pub fn apply_planar_feedforward<R: Real>(reference: &PlanarReference<R>, k: &Ste
 /// `|ω|`, and `ff_acc` / `ff_high` switch the acceleration / jerk-and-snap feed-forward
 /// (as [`crate::step::apply_feedforward`] does for the quadrotor).
 ///
+/// Random disturbances, as the quadrotor's restricted to the plane: the gust force
+/// `state.gust` (world x, y) is held over the step and then advanced by its exact
+/// discretization `g⁺ = a g + b_k ξ_k` with `a = k.gust_a`, `b = k.gust_b[0]` for x and
+/// `k.gust_b[1]` for y (`gust_std[0]`, `gust_std[1]`; `gust_std[2]` is not used), `ξ` =
+/// `noise.gust[0..2]`; an impulse (`noise.impulse_on`) adds the force
+/// `k.impulse_force · noise.impulse_force[0..2]` (world x, y) and the torque
+/// `k.impulse_torque · noise.impulse_torque[0]` about the plane normal, over this one
+/// step. Both act as additions to the model's constant disturbance (`ext_force`,
+/// `ext_torque`) for the step; the other noise components are not read.
+///
 /// Rotor lag: the planar model has no rotor-speed constant, so the exactly discretized
 /// first-order lag ([`rotor_lag`]) acts on each rotor's thrust:
 /// `T⁺ = T_c + (T − T_c) e^{−dt/τ}`, `τ_up` when `T_c > T`, else `τ_down`.
@@ -55,6 +66,7 @@ pub fn planar_step<R: Real>(
     controller: PlanarController<'_, R>,
     reference: &PlanarReference<R>,
     target_after: [R; 2],
+    noise: &StepNoise<R>,
     k: &StepConstants<R>,
     run_controller: bool,
     time_after: R,
@@ -85,9 +97,30 @@ pub fn planar_step<R: Real>(
     next.thrust[0] = rotor_lag(state.thrust[0], cmd0, model.lag_up, model.lag_down);
     next.thrust[1] = rotor_lag(state.thrust[1], cmd1, model.lag_up, model.lag_down);
     let wrench = model.wrench_from_thrusts(next.thrust);
+    // Random disturbances: the gust force held over the step (then advanced by its exact
+    // discretization), and an impulse spread over this one step, added to the constant
+    // disturbance for this step.
+    let mut step_model = *model;
+    if k.gust {
+        step_model.ext_force = [model.ext_force[0] + state.gust[0], model.ext_force[1] + state.gust[1]];
+        next.gust = [
+            k.gust_a * state.gust[0] + k.gust_b[0] * noise.gust[0],
+            k.gust_a * state.gust[1] + k.gust_b[1] * noise.gust[1],
+        ];
+    }
+    if k.impulses {
+        let f = noise.impulse_on * k.impulse_force;
+        let t = noise.impulse_on * k.impulse_torque;
+        step_model.ext_force = [
+            step_model.ext_force[0] + noise.impulse_force[0] * f,
+            step_model.ext_force[1] + noise.impulse_force[1] * f,
+        ];
+        step_model.ext_torque = model.ext_torque + noise.impulse_torque[0] * t;
+    }
 
-    // 6. Integration (drag and the constant disturbance are inside the derivative).
-    let new_body = planar_integrate(&body, &wrench, model, k.dt, k.integrator);
+    // 6. Integration (drag and the constant and random disturbances are inside the
+    // derivative).
+    let new_body = planar_integrate(&body, &wrench, &step_model, k.dt, k.integrator);
     next.set_body(&new_body);
 
     // 7. Metrics and status.

@@ -236,7 +236,8 @@ impl Plan<'_> {
             .setpoints(PlanarReference::at([self.setpoint[0], self.setpoint[1]]))
             .initial(initial)
             .disturbances(wind)
-            .config(self.config);
+            .config(self.config)
+            .drone_id_offset(first as u32);
         if let Some(t) = &self.trajectory {
             builder = builder.trajectories(t.clone());
         }

@@ -582,7 +582,7 @@ impl SweepSpec {
     /// The batch settings (the random disturbance keyed by [`SweepSpec::seed`]). For the
     /// planar drone, a disturbance without gusts and impulses is
     /// [`RandomDisturbance::default`] (the seed of a process that is off is not kept, so
-    /// the planar batch, which may not support random disturbances, sees none).
+    /// a planar batch without random disturbances sees none).
     pub fn config(&self) -> SimConfig {
         let s = &self.sim;
         let d = &self.disturbance;

@@ -21,7 +21,7 @@
 //! drone by centimetres within a second; swapped rotors diverge).
 
 use super::scenario::{compare, Tolerance};
-use quadbatch::batch::{ControllerKind, FeedForward, PerDrone, SimConfig, Status};
+use quadbatch::batch::{ControllerKind, FeedForward, PerDrone, RandomDisturbance, SimConfig, Status};
 use quadbatch::gpu::layout::{self, BindingKind, StepUniforms};
 use quadbatch::gpu::shader::PLANAR_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
@@ -71,6 +71,14 @@ pub const THRUST: Tolerance = Tolerance {
     rel: 1e-4,
     reason: "the command is J·kp_att·e_θ/(2d): θ differences amplified by the attitude gain",
 };
+/// Gust force state (N, σ ~0.01): the same noise through the same linear recurrence
+/// `a g + b ξ`; only a fused multiply-add may round it differently.
+pub const GUST: Tolerance = Tolerance {
+    name: "PLANAR_GUST",
+    abs: 1e-9,
+    rel: 1e-5,
+    reason: "identical draws; the recurrence may be fused (an ulp per step, decaying)",
+};
 /// Position-error integral (m·s).
 pub const POS_INT: Tolerance =
     Tolerance { name: "PLANAR_POS_INT", abs: 2e-4, rel: 0.0, reason: "integral of errors that agree to POSITION" };
@@ -106,6 +114,7 @@ fn state_tolerance(name: &str) -> Tolerance {
         "omega" => OMEGA,
         "thrust" | "thrust_cmd" => THRUST,
         "pos_int" => POS_INT,
+        "gust" => GUST,
         other => panic!("no tolerance for state component `{other}`"),
     }
 }
@@ -656,7 +665,8 @@ fn forced_split_and_device_only_steps_change_no_bit() {
         .expect("figure-8");
     let segments = trajectories.iter().map(|t| t.segments().len()).max().unwrap_or(0);
     let p = t.sample(0.0).pos;
-    let config = SimConfig { ctrl_decimation: 2, ..SimConfig::default() };
+    // With gusts and impulses: each sub-batch draws as drones `id_offset + slab start + i`.
+    let config = SimConfig { ctrl_decimation: 2, disturbance: gusts_and_impulses(), ..SimConfig::default() };
     let builder = mixed(n, 0x5b17, 0)
         .trajectories(PerDrone::each(trajectories))
         .initial(PlanarInitialState::at([p[0], p[1]]))
@@ -683,6 +693,39 @@ fn forced_split_and_device_only_steps_change_no_bit() {
     assert_eq!(sim.steps_taken(), steps as u64);
     sim.sync().expect("sync");
     assert_bits_equal(&sim, &whole, "device-only steps vs steps with readback");
+}
+
+/// Gusts (σ 0.01 / 0.006 N, τ 0.3 s) and impulses (5 /s, force and torque).
+fn gusts_and_impulses() -> RandomDisturbance {
+    RandomDisturbance {
+        seed: 0x9a57,
+        gust_std: [0.01, 0.006, 0.0],
+        gust_tau: 0.3,
+        impulse_rate: 5.0,
+        impulse_force_std: 2e-4,
+        impulse_torque_std: 2e-7,
+    }
+}
+
+/// Hover and 1 m steps with mixed per-drone parameters under gusts and impulses, with a
+/// drone-id offset: the GPU draws the same noise (the gust state agrees to `GUST`, which
+/// other draws would miss by ~σ) and the drones fly within the calm scenario's
+/// tolerances; with direct control (no closed loop to contract differences) the gust
+/// state still agrees, and the batch without the offset draws other gusts.
+#[test]
+fn gusts_and_impulses_agree_with_the_same_noise() {
+    let config = SimConfig { disturbance: gusts_and_impulses(), ..SimConfig::default() };
+    let builder = hover_and_steps(mixed(DRONES, 0x6a57, 0), DRONES).config(config).drone_id_offset(1_000_003);
+    let Some((cpu, _)) = check_parity("gusts and impulses", builder, STEPS, 1.0) else { return };
+    assert!((0..DRONES).all(|i| cpu.status(i) == Status::Running));
+    let gusty = (0..DRONES).filter(|&i| cpu.state().gust[0][i].abs() > 1e-3).count();
+    assert!(gusty > DRONES / 2, "gusts are on: {gusty}");
+
+    let direct = SimConfig { controller: ControllerKind::Direct, max_position: 1e4, ..config };
+    let builder = PlanarSim::builder(256).config(direct).drone_id_offset(77);
+    let Some((_, gpu)) = check_parity("gusts and impulses, direct control", builder.clone(), 500, 1.0) else { return };
+    let cpu0 = run(builder.drone_id_offset(0), BackendKind::Cpu, None, 500);
+    assert_ne!(cpu0.state().gust[0], gpu.state().gust[0], "the offset changes the noise");
 }
 
 /// `auto` picks the GPU when one exists and says so; the note names the planar drone.
