@@ -8,6 +8,7 @@ use crate::cpu::CpuBackend;
 use crate::error::{Error, Result};
 use crate::model::presets::Preset;
 use crate::model::{speed_from_thrust, Disturbance, DroneModel, QuadParams};
+use crate::sweep::GainSetStats;
 use crate::trajectory::{TrajHeader, TrajSegment, Trajectory};
 
 /// Everything a backend advances: per-drone constants (1 or N values each), SoA state,
@@ -455,6 +456,44 @@ impl Sim {
             #[cfg(feature = "gpu")]
             Engine::Gpu(gpu) => gpu.read_back(&mut self.batch),
         }
+    }
+
+    /// Reduces the batch per gain set of `reps` consecutive drones on the device: the
+    /// sweep's statistics ([`GainSetStats`]: crashed and diverged counts, and mean, p50,
+    /// p90 and max of every [`Metric`](crate::sweep::Metric) over the drones that did not
+    /// fail; final errors measured from [`Sim::target_position`]`(0)`), reading back only
+    /// the per-set results, not the per-drone state. Computed in `f32`: it agrees with
+    /// [`Sim::reduce_gain_sets_on_host`] within `f32` rounding.
+    ///
+    /// `Ok(None)` on the CPU backend, or when the device cannot: `reps` is 0, above
+    /// [`REDUCE_MAX_REPS`](crate::gpu::layout::REDUCE_MAX_REPS) (256) or does not divide
+    /// the batch, or a gain set would straddle two sub-batches. The host copy of the
+    /// batch is not synced.
+    pub fn reduce_gain_sets_on_device(&mut self, reps: usize) -> Result<Option<Vec<GainSetStats>>> {
+        #[cfg(feature = "gpu")]
+        let target = self.target_position(0);
+        match &mut self.engine {
+            Engine::Cpu(_) => {
+                let _ = reps;
+                Ok(None)
+            }
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => gpu.reduce_sets(&mut self.batch, reps, target),
+        }
+    }
+
+    /// The statistics of [`Sim::reduce_gain_sets_on_device`], computed on the host in
+    /// `f64` after a [`Sim::sync`] (in parallel over gain sets). `Σ T_i²` at hover is
+    /// `(m g)²/4` with each drone's mass.
+    pub fn reduce_gain_sets_on_host(&mut self, reps: usize) -> Result<Vec<GainSetStats>> {
+        self.sync()?;
+        let target = self.target_position(0);
+        let b = &self.batch;
+        let pos = &b.state.pos;
+        let final_error = |i: usize| (0..3).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
+        // Four rotors at m g / 4: Σ T_i² = (m g)² / 4.
+        let hover = |i: usize| (b.models[i % b.models.len()].mass as f64 * crate::model::GRAVITY).powi(2) / 4.0;
+        Ok(crate::sweep::reduce_host(&b.metrics, &b.status, reps, final_error, hover))
     }
 
     /// Number of drones.

@@ -19,6 +19,8 @@ use crate::trajectory::{TrajHeader, TrajSegment};
 use std::ops::Range;
 use std::sync::Arc;
 
+mod reduce;
+
 /// Device-resident copy of a quadrotor batch and the pipeline that advances it.
 ///
 /// The batch is split into slabs of consecutive drones, each with its own buffers and
@@ -82,6 +84,17 @@ impl GpuBackend {
     /// all slabs). Does nothing if the host is already current.
     pub fn read_back(&mut self, batch: &mut Batch) -> Result<()> {
         self.engine.read_back(batch)
+    }
+
+    /// The sweep's reduction per gain set of `reps` drones, on the device (see
+    /// [`SlabEngine::reduce_sets`]); `None` when the device cannot do it.
+    pub(crate) fn reduce_sets(
+        &mut self,
+        batch: &mut Batch,
+        reps: usize,
+        target: [f32; 3],
+    ) -> Result<Option<Vec<crate::sweep::GainSetStats>>> {
+        self.engine.reduce_sets(batch, reps, target)
     }
 }
 

@@ -32,6 +32,15 @@ struct Shared {
     /// One program per [`Vehicle`], in [`Vehicle::index`] order.
     programs: [OnceLock<Program>; Vehicle::ALL.len()],
     pipelines: Mutex<Vec<(PipelineKey, wgpu::ComputePipeline)>>,
+    /// The sweep's reduction program, built on first use.
+    reduce: OnceLock<ReduceProgram>,
+}
+
+/// The reduction program's pipeline and bind group layout (`shaders/reduce.wgsl`).
+#[derive(Clone)]
+pub(crate) struct ReduceProgram {
+    pub(crate) pipeline: wgpu::ComputePipeline,
+    pub(crate) layout: wgpu::BindGroupLayout,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -144,6 +153,7 @@ impl GpuContext {
             lost,
             programs: std::array::from_fn(|_| OnceLock::new()),
             pipelines: Mutex::new(Vec::new()),
+            reduce: OnceLock::new(),
         };
         GpuContext { shared: Arc::new(shared), options: GpuOptions::default() }
     }
@@ -275,6 +285,62 @@ impl GpuContext {
     /// The bind group layout of `vehicle`'s step (see `shaders/README.md`).
     pub(crate) fn bind_group_layout(&self, vehicle: Vehicle) -> Result<wgpu::BindGroupLayout> {
         Ok(self.program(vehicle)?.bind_group_layout.clone())
+    }
+
+    /// The sweep's reduction pipeline and its bind group layout
+    /// ([`layout::REDUCE_BINDINGS`]), compiled on first use.
+    pub(crate) fn reduce_program(&self) -> Result<ReduceProgram> {
+        if let Some(p) = self.shared.reduce.get() {
+            return Ok(p.clone());
+        }
+        let device = &self.shared.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("quadbatch reduce"),
+            source: wgpu::ShaderSource::Wgsl(super::shader::REDUCE_PROGRAM.into()),
+        });
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = layout::REDUCE_BINDINGS
+            .iter()
+            .map(|&(binding, _, kind)| {
+                let (ty, min_binding_size) = match kind {
+                    BindingKind::Uniform => {
+                        (wgpu::BufferBindingType::Uniform, wgpu::BufferSize::new(layout::REDUCE_UNIFORMS_BYTES as u64))
+                    }
+                    BindingKind::StorageRead => (wgpu::BufferBindingType::Storage { read_only: true }, None),
+                    BindingKind::StorageReadWrite => (wgpu::BufferBindingType::Storage { read_only: false }, None),
+                };
+                wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size },
+                    count: None,
+                }
+            })
+            .collect();
+        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("quadbatch reduce"),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("quadbatch reduce"),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("quadbatch reduce"),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(layout::REDUCE_ENTRY_POINT),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(gpu_error(format!(
+                "the reduction WGSL program does not build on `{}`: {e}",
+                self.shared.info.name
+            )));
+        }
+        Ok(self.shared.reduce.get_or_init(|| ReduceProgram { pipeline, layout: bind_group_layout }).clone())
     }
 
     /// The compute pipeline for `key`, compiled on first use.

@@ -235,6 +235,84 @@ pub struct StepUniforms {
 pub const STEP_UNIFORMS_BYTES: usize = 128;
 const _: () = assert!(std::mem::size_of::<StepUniforms>() == STEP_UNIFORMS_BYTES);
 
+// ---------------------------------------------------------------------------------------
+// The sweep's reduction program (`shaders/reduce.wgsl`, compiled on its own).
+
+/// Name of the reduction program's compute entry point.
+pub const REDUCE_ENTRY_POINT: &str = "reduce_sets";
+
+/// Invocations per workgroup of the reduction (WGSL: `REDUCE_WORKGROUP_SIZE`): one per
+/// drone, gain sets packed as power-of-two segments.
+pub const REDUCE_WORKGROUP_SIZE: u32 = 256;
+
+/// Most drones per gain set the device reduction sorts in one workgroup (WGSL:
+/// `REDUCE_MAX_REPS`); larger gain sets are reduced on the host.
+pub const REDUCE_MAX_REPS: u32 = 256;
+
+/// Output `f32` words per gain set (WGSL: `REDUCE_OUT_WORDS`): crashed, diverged, then
+/// mean, p50, p90 and max of each metric of `sweep::stats::Metric::ALL`.
+pub const REDUCE_OUT_WORDS: u32 = 2 + 4 * 7;
+
+/// The bindings of the reduction program's group 0, in binding order: the slab's model,
+/// state, metrics and status buffers of the step (read only), and the per-set output.
+pub const REDUCE_BINDINGS: [(u32, &str, BindingKind); 6] = [
+    (0, "params", BindingKind::Uniform),
+    (1, "model_buf", BindingKind::StorageRead),
+    (2, "state_buf", BindingKind::StorageRead),
+    (3, "metrics_buf", BindingKind::StorageRead),
+    (4, "status_buf", BindingKind::StorageRead),
+    (5, "out_buf", BindingKind::StorageReadWrite),
+];
+
+/// The uniform of one reduction dispatch (WGSL: `ReduceUniforms`), one per slab.
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct ReduceUniforms {
+    /// Drones of the slab (the stride of its structure-of-arrays buffers).
+    pub drones: u32,
+    /// Gain sets of the slab (`drones / reps`).
+    pub sets: u32,
+    /// Drones per gain set (at most [`REDUCE_MAX_REPS`]).
+    pub reps: u32,
+    /// Elements of the slab's model buffer (1 = shared, else `drones`).
+    pub model_len: u32,
+    /// `f32` words per model element; the mass is word 0.
+    pub model_stride: u32,
+    /// State component of the first position coordinate.
+    pub pos_component: u32,
+    /// Position coordinates (3 for the quadrotor, 2 for the planar drone).
+    pub dims: u32,
+    /// Rotors: `Σ T_i²` at hover is `(m g)² / rotors`.
+    pub rotors: f32,
+    /// Target of the final error, x (m).
+    pub target_x: f32,
+    /// Target of the final error, y (m).
+    pub target_y: f32,
+    /// Target of the final error, z (m; unused for the planar drone).
+    pub target_z: f32,
+    /// Standard gravity (m/s²).
+    pub gravity: f32,
+    /// Invocations per gain set: the power of two ≥ `reps` (at most
+    /// [`REDUCE_WORKGROUP_SIZE`]).
+    pub segment: u32,
+    /// Padding to 64 bytes.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
+}
+
+/// Bytes of [`ReduceUniforms`].
+pub const REDUCE_UNIFORMS_BYTES: usize = 64;
+const _: () = assert!(REDUCE_MAX_REPS <= REDUCE_WORKGROUP_SIZE && REDUCE_WORKGROUP_SIZE.is_power_of_two());
+const _: () = assert!(std::mem::size_of::<ReduceUniforms>() == REDUCE_UNIFORMS_BYTES);
+// The reduction reads the mass as word 0 of each model element.
+const _: () = assert!(
+    std::mem::offset_of!(DroneModel<f32>, mass) == 0
+        && std::mem::offset_of!(crate::planar::PlanarModel<f32>, mass) == 0
+);
+
 /// `u32` words of one [`TrajHeader`] in the trajectory buffer (WGSL: `TRAJ_HEADER_WORDS`).
 pub const TRAJ_HEADER_WORDS: usize = 4;
 /// `u32` words of one [`TrajSegment`] in the trajectory buffer, the bit patterns of its

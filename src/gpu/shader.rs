@@ -5,7 +5,8 @@
 //! `advance_batch` in `main.wgsl`) and [`PLANAR_PROGRAM`] (the planar drone, entry point
 //! `advance_planar_batch` in `planar_main.wgsl`), which reuses the quadrotor's step
 //! constants, metrics, status codes, rotor lag, random generator and trajectory sampling
-//! (unused functions are dropped when a pipeline is built).
+//! (unused functions are dropped when a pipeline is built). A third, [`REDUCE_PROGRAM`],
+//! is the sweep's per-gain-set reduction (`reduce.wgsl`, self-contained).
 
 /// Declares a program: a `&[(name, source)]` list of its files and their concatenation.
 macro_rules! program {
@@ -66,10 +67,14 @@ program!(
     "planar_main.wgsl"
 );
 
+/// The sweep's reduction program (entry point `reduce_sets`): one file, `reduce.wgsl`,
+/// compiled on its own.
+pub const REDUCE_PROGRAM: &str = include_str!("../../shaders/reduce.wgsl");
+
 /// Every file of `shaders/` once, `(file name, source)`: the quadrotor program's files,
-/// then the planar program's own, each list in concatenation order.
+/// then the planar program's own, each list in concatenation order, then `reduce.wgsl`.
 pub const SOURCES: &[(&str, &str)] = &{
-    const N: usize = QUAD_SOURCES.len() + PLANAR_SOURCES.len() - SHARED;
+    const N: usize = QUAD_SOURCES.len() + PLANAR_SOURCES.len() - SHARED + 1;
     let mut all: [(&str, &str); N] = [("", ""); N];
     let mut k = 0;
     while k < QUAD_SOURCES.len() {
@@ -82,6 +87,7 @@ pub const SOURCES: &[(&str, &str)] = &{
         k += 1;
         j += 1;
     }
+    all[k] = ("reduce.wgsl", REDUCE_PROGRAM);
     all
 };
 

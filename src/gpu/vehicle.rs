@@ -116,6 +116,11 @@ pub(crate) trait DeviceBatch {
     type State: SoaComponents;
     /// The program that advances it.
     const VEHICLE: Vehicle;
+    /// State component of the first position coordinate, and the number of coordinates
+    /// (what the device reduction reads for the final error).
+    const POSITION: (u32, u32);
+    /// Rotors: `Σ T_i²` at hover is `(m g)² / ROTORS` (the device reduction's effort).
+    const ROTORS: u32;
     /// Number of drones.
     fn drones(&self) -> usize;
     /// The settings.
@@ -145,6 +150,8 @@ pub(crate) trait DeviceBatch {
 impl DeviceBatch for Batch {
     type State = QuadState;
     const VEHICLE: Vehicle = Vehicle::Quadrotor;
+    const POSITION: (u32, u32) = (STATE_INDEX.pos[0], 3);
+    const ROTORS: u32 = 4;
     fn drones(&self) -> usize {
         self.drones
     }

@@ -16,6 +16,8 @@ impl_soa_components!(PlanarState, PLANAR_STATE_INDEX, PLANAR_STATE_COMPONENTS);
 impl DeviceBatch for PlanarBatch {
     type State = PlanarState;
     const VEHICLE: Vehicle = Vehicle::Planar;
+    const POSITION: (u32, u32) = (PLANAR_STATE_INDEX.pos[0], 2);
+    const ROTORS: u32 = 2;
     fn drones(&self) -> usize {
         self.drones
     }

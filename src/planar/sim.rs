@@ -19,6 +19,7 @@ use crate::cpu::CpuBackend;
 use crate::error::{check_finite, Error, Result};
 use crate::math::Real;
 use crate::sim::BackendKind;
+use crate::sweep::GainSetStats;
 use crate::trajectory::{find_segment, sample_position, seg_tau, TrajHeader, TrajSample, TrajSegment, Trajectory};
 use serde::{Deserialize, Serialize};
 
@@ -450,6 +451,37 @@ impl PlanarSim {
             #[cfg(feature = "gpu")]
             PlanarEngine::Gpu(gpu) => gpu.read_back(&mut self.batch),
         }
+    }
+
+    /// The sweep's reduction per gain set of `reps` consecutive drones on the device, as
+    /// [`Sim::reduce_gain_sets_on_device`](crate::Sim::reduce_gain_sets_on_device) does
+    /// for the quadrotor (final errors in x–y from [`PlanarSim::target_position`]`(0)`,
+    /// `Σ T_i²` at hover `(m g)²/2`); `Ok(None)` on the CPU backend or when the device
+    /// cannot.
+    pub fn reduce_gain_sets_on_device(&mut self, reps: usize) -> Result<Option<Vec<GainSetStats>>> {
+        #[cfg(feature = "gpu")]
+        let target = self.target_position(0);
+        match &mut self.engine {
+            PlanarEngine::Cpu(_) => {
+                let _ = reps;
+                Ok(None)
+            }
+            #[cfg(feature = "gpu")]
+            PlanarEngine::Gpu(gpu) => gpu.reduce_sets(&mut self.batch, reps, [target[0], target[1], 0.0]),
+        }
+    }
+
+    /// The statistics of [`PlanarSim::reduce_gain_sets_on_device`], computed on the host
+    /// in `f64` after a [`PlanarSim::sync`].
+    pub fn reduce_gain_sets_on_host(&mut self, reps: usize) -> Result<Vec<GainSetStats>> {
+        self.sync()?;
+        let target = self.target_position(0);
+        let b = &self.batch;
+        let pos = &b.state.pos;
+        let final_error = |i: usize| (0..2).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
+        // Two rotors at m g / 2: Σ T_i² = (m g)² / 2.
+        let hover = |i: usize| (b.models[i % b.models.len()].mass as f64 * crate::model::GRAVITY).powi(2) / 2.0;
+        Ok(crate::sweep::reduce_host(&b.metrics, &b.status, reps, final_error, hover))
     }
 
     #[cfg_attr(not(feature = "gpu"), allow(unused_variables))]

@@ -7,13 +7,12 @@ use super::gains::{GainName, GainSet};
 use super::sample::GainSets;
 use super::spec::SweepSpec;
 use super::spread::Spread;
-use super::stats::{GainSetStats, Metric, Summary, METRICS};
+use super::stats::GainSetStats;
 use super::validate::spec_key;
-use crate::batch::{Metrics, PerDrone, SimConfig, Status};
+use crate::batch::{PerDrone, SimConfig};
 use crate::control::lqr::LqrGain;
 use crate::control::Setpoint;
 use crate::error::{Error, Result};
-use crate::model::GRAVITY;
 use crate::planar::{PlanarReference, PlanarSim, PlanarSimBuilder};
 use crate::scenario::VehicleKind;
 use crate::sim::{BackendKind, Sim, SimBuilder};
@@ -117,6 +116,29 @@ pub(super) struct Flown {
     pub(super) stepping_s: f64,
     /// The backend that ran it (`cpu` or `gpu`) and its description.
     pub(super) backend: (String, String),
+    /// Where its gain sets were reduced.
+    pub(super) reduction: Reduction,
+}
+
+/// Where a batch's gain sets were reduced: on the device (the GPU backend,
+/// `shaders/reduce.wgsl`) or on the host (the CPU backend, or a GPU batch the device
+/// reduction cannot take, e.g. more than 256 repetitions).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Reduction {
+    /// `shaders/reduce.wgsl`, `f32`.
+    Device,
+    /// `sweep::stats::reduce_host`, `f64`.
+    Host,
+}
+
+impl Reduction {
+    /// `device` or `host`, as `summary.json` says it.
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Reduction::Device => "device",
+            Reduction::Host => "host",
+        }
+    }
 }
 
 impl Plan<'_> {
@@ -164,7 +186,6 @@ impl Plan<'_> {
         let n = (g1 - g0) as usize * reps;
         let first = g0 * self.reps;
         let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.params(k));
-        let masses: Vec<f32> = params.values().iter().map(|p| p.mass).collect();
         let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.initial(k));
         let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.wind(k));
         let sets: Vec<GainSet> = (g0..g1).map(|g| self.sets.set(g as usize)).collect();
@@ -196,14 +217,12 @@ impl Plan<'_> {
         }
         let mut sim = engine.configure(builder).build()?;
         let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
-        sim.sync()?;
-        let target = sim.target_position(0);
-        let pos = &sim.state().pos;
-        let final_error = |i: usize| (0..3).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
-        // Four rotors at m g / 4: Σ T_i² = (m g)² / 4.
-        let hover = |i: usize| (masses[i % masses.len()] as f64 * GRAVITY).powi(2) / 4.0;
-        let stats = reduce(sim.metrics(), sim.status_codes(), reps, final_error, hover);
-        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note().to_string()) })
+        let (stats, reduction) = match sim.reduce_gain_sets_on_device(reps)? {
+            Some(stats) => (stats, Reduction::Device),
+            None => (sim.reduce_gain_sets_on_host(reps)?, Reduction::Host),
+        };
+        let backend = (sim.backend().name().to_string(), sim.backend_note().to_string());
+        Ok(Flown { stats, stepping_s, backend, reduction })
     }
 
     /// The LQR gain of gain set `g`, designed for the nominal vehicle.
@@ -224,7 +243,6 @@ impl Plan<'_> {
         let n = (g1 - g0) as usize * reps;
         let first = g0 * self.reps;
         let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.planar_params(k));
-        let masses: Vec<f32> = params.values().iter().map(|p| p.mass).collect();
         let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.planar_initial(k));
         let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.planar_wind(k));
         let base = self.sets.base().planar().copied().unwrap_or(crate::planar::PlanarPreset::Crazyflie.gains());
@@ -243,59 +261,15 @@ impl Plan<'_> {
         }
         let mut sim = engine.configure_planar(builder).build().map_err(spec_key)?;
         let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
-        sim.sync()?;
-        let target = sim.target_position(0);
-        let pos = &sim.state().pos;
-        let final_error = |i: usize| (0..2).map(|k| (pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt();
-        // Two rotors at m g / 2: Σ T_i² = (m g)² / 2.
-        let hover = |i: usize| (masses[i % masses.len()] as f64 * GRAVITY).powi(2) / 2.0;
-        let stats = reduce(sim.metrics(), sim.status_codes(), reps, final_error, hover);
-        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note()) })
+        let (stats, reduction) = match sim.reduce_gain_sets_on_device(reps)? {
+            Some(stats) => (stats, Reduction::Device),
+            None => (sim.reduce_gain_sets_on_host(reps)?, Reduction::Host),
+        };
+        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note()), reduction })
     }
 }
 
 /// `kp_pos = 4, kd_pos = 2` for an error message.
 fn describe_row(names: &[GainName], row: &[f32]) -> String {
     names.iter().zip(row).map(|(n, v)| format!("{n} = {v}")).collect::<Vec<_>>().join(", ")
-}
-
-/// Reduces a finished batch (whole gain sets of `reps` drones each, in order):
-/// `final_error(i)` is drone `i`'s position error at the end, `hover(i)` its `Σ T_i²` at
-/// hover thrust.
-fn reduce(
-    m: &Metrics,
-    status: &[u32],
-    reps: usize,
-    final_error: impl Fn(usize) -> f64 + Sync,
-    hover: impl Fn(usize) -> f64 + Sync,
-) -> Vec<GainSetStats> {
-    (0..status.len() / reps.max(1))
-        .into_par_iter()
-        .map(|s| {
-            let (mut crashed, mut diverged) = (0, 0);
-            let mut cols: [Vec<f64>; METRICS] = Default::default();
-            for (i, &code) in status.iter().enumerate().skip(s * reps).take(reps) {
-                match Status::from_code(code) {
-                    Status::Crashed => crashed += 1,
-                    Status::Diverged => diverged += 1,
-                    _ => {
-                        let t = m.active_time[0][i] as f64;
-                        let per_t = |x: f32| if t > 0.0 { x as f64 / t } else { 0.0 };
-                        for (col, metric) in cols.iter_mut().zip(Metric::ALL) {
-                            col.push(match metric {
-                                Metric::RmsError => per_t(m.err_sq_int[0][i]).sqrt(),
-                                Metric::Ise => m.err_sq_int[0][i] as f64,
-                                Metric::MaxError => m.err_max[0][i] as f64,
-                                Metric::FinalError => final_error(i),
-                                Metric::SettleTime => m.settle_time[0][i] as f64,
-                                Metric::Effort => per_t(m.effort[0][i]) / hover(i),
-                                Metric::Saturation => per_t(m.sat_time[0][i]),
-                            });
-                        }
-                    }
-                }
-            }
-            GainSetStats { drones: reps as u32, crashed, diverged, metrics: cols.map(|mut c| Summary::of(&mut c)) }
-        })
-        .collect()
 }

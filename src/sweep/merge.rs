@@ -103,11 +103,17 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SummaryFile> {
     let mut backends: Vec<&str> = runs.iter().map(|r| r.backend.as_str()).collect();
     backends.sort();
     backends.dedup();
+    let mut reductions: Vec<&str> =
+        runs.iter().flat_map(|r| r.reduction.split('+')).filter(|r| !r.is_empty()).collect();
+    // "device" before "host", as a run writes them.
+    reductions.sort();
+    reductions.dedup();
     let wall: f64 = runs.iter().map(|r| r.wall_s).sum();
     let drone_steps = sum(|r| r.drone_steps);
     let info = RunInfo {
         backend: backends.join("+"),
         backend_note: format!("merged from {count} shards; first: {}", first.run.backend_note),
+        reduction: reductions.join("+"),
         threads: runs.iter().map(|r| r.threads).max().unwrap_or(1),
         shard: Shard::default(),
         gain_sets_total: first.run.gain_sets_total,

@@ -136,6 +136,12 @@ pub struct RunInfo {
     pub backend: String,
     /// Which device and why (e.g. why `auto` fell back to the CPU).
     pub backend_note: String,
+    /// Where the gain sets were reduced: `device` (the GPU backend, in `f32` on the
+    /// device), `host` (the CPU backend, or gain sets the device reduction cannot take,
+    /// e.g. more than 256 repetitions), `device+host` if the batches differed, empty
+    /// before the first batch (and in summaries written before this field existed).
+    #[serde(default)]
+    pub reduction: String,
     /// Rayon threads.
     pub threads: usize,
     /// The shard that ran.
@@ -226,6 +232,7 @@ pub fn run(
     let mut info = RunInfo {
         backend: String::new(),
         backend_note: engine.fallback_note.clone(),
+        reduction: String::new(),
         threads: rayon::current_num_threads(),
         shard: opts.shard,
         gain_sets_total: total,
@@ -267,6 +274,12 @@ pub fn run(
             info.backend_note = join_notes(&flown.backend.1, &engine.fallback_note);
         }
         info.stepping_s += flown.stepping_s;
+        let reduction = flown.reduction.name();
+        if info.reduction.is_empty() {
+            info.reduction = reduction.to_string();
+        } else if !info.reduction.split('+').any(|r| r == reduction) {
+            info.reduction = "device+host".to_string();
+        }
         for (s, st) in flown.stats.into_iter().enumerate() {
             let g = g0 + s as u64;
             let cost = st.cost(&spec.cost);

@@ -1,6 +1,8 @@
 //! Per-gain-set reduction of the per-drone metrics, and the cost that ranks gain sets.
 
 use super::spec::{CostSpec, Statistic};
+use crate::batch::{Metrics, Status};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Number of [`Metric`]s.
@@ -184,6 +186,48 @@ pub fn ranks(costs: &[f64]) -> Vec<u32> {
         rank[i] = r as u32 + 1;
     }
     rank
+}
+
+/// Reduces a finished batch (whole gain sets of `reps` drones each, in order):
+/// `final_error(i)` is drone `i`'s position error at the end, `hover(i)` its `Σ T_i²` at
+/// hover thrust. The GPU backend's twin is `shaders/reduce.wgsl`
+/// ([`Sim::reduce_gain_sets_on_device`](crate::Sim::reduce_gain_sets_on_device)).
+pub(crate) fn reduce_host(
+    m: &Metrics,
+    status: &[u32],
+    reps: usize,
+    final_error: impl Fn(usize) -> f64 + Sync,
+    hover: impl Fn(usize) -> f64 + Sync,
+) -> Vec<GainSetStats> {
+    (0..status.len() / reps.max(1))
+        .into_par_iter()
+        .map(|s| {
+            let (mut crashed, mut diverged) = (0, 0);
+            let mut cols: [Vec<f64>; METRICS] = Default::default();
+            for (i, &code) in status.iter().enumerate().skip(s * reps).take(reps) {
+                match Status::from_code(code) {
+                    Status::Crashed => crashed += 1,
+                    Status::Diverged => diverged += 1,
+                    _ => {
+                        let t = m.active_time[0][i] as f64;
+                        let per_t = |x: f32| if t > 0.0 { x as f64 / t } else { 0.0 };
+                        for (col, metric) in cols.iter_mut().zip(Metric::ALL) {
+                            col.push(match metric {
+                                Metric::RmsError => per_t(m.err_sq_int[0][i]).sqrt(),
+                                Metric::Ise => m.err_sq_int[0][i] as f64,
+                                Metric::MaxError => m.err_max[0][i] as f64,
+                                Metric::FinalError => final_error(i),
+                                Metric::SettleTime => m.settle_time[0][i] as f64,
+                                Metric::Effort => per_t(m.effort[0][i]) / hover(i),
+                                Metric::Saturation => per_t(m.sat_time[0][i]),
+                            });
+                        }
+                    }
+                }
+            }
+            GainSetStats { drones: reps as u32, crashed, diverged, metrics: cols.map(|mut c| Summary::of(&mut c)) }
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -370,3 +370,87 @@ fn bindings_match_the_host_and_the_readme() {
         "{storage} storage bindings exceed wgpu's default limit"
     );
 }
+
+/// The reduction program (`reduce.wgsl`, compiled on its own) builds to SPIR-V, and its
+/// constants, uniform struct and bindings are the host's; its copies of the step's
+/// status codes and metric components agree with the step's.
+#[test]
+fn reduce_program_matches_the_host() {
+    use quadbatch::gpu::layout::{ReduceUniforms, REDUCE_BINDINGS};
+    use quadbatch::gpu::shader::REDUCE_PROGRAM;
+    let module = parse("reduce.wgsl", REDUCE_PROGRAM);
+    let info = validate("reduce.wgsl", &module);
+    let ep = module.entry_points.iter().find(|e| e.name == layout::REDUCE_ENTRY_POINT).expect("entry point");
+    assert_eq!(ep.workgroup_size, [layout::REDUCE_WORKGROUP_SIZE, 1, 1]);
+    assert_eq!(constant_u32(&module, "REDUCE_WORKGROUP_SIZE"), layout::REDUCE_WORKGROUP_SIZE);
+    assert_eq!(constant_u32(&module, "REDUCE_MAX_REPS"), layout::REDUCE_MAX_REPS);
+    assert_eq!(constant_u32(&module, "REDUCE_OUT_WORDS"), layout::REDUCE_OUT_WORDS);
+    assert_eq!(constant_u32(&module, "REDUCE_METRICS") as usize, quadbatch::sweep::METRICS);
+    assert_eq!(layout::REDUCE_OUT_WORDS as usize, 2 + 4 * quadbatch::sweep::METRICS);
+    for (name, status) in layout::STATUS_CODES {
+        if matches!(status, quadbatch::Status::Crashed | quadbatch::Status::Diverged) {
+            assert_eq!(constant_u32(&module, &format!("REDUCE_{name}")), status as u32, "{name}");
+        }
+    }
+    for (name, index) in layout::METRIC_CONSTANTS {
+        assert_eq!(constant_u32(&module, &format!("REDUCE_{name}")), index, "{name}");
+    }
+    assert_struct_matches(
+        &module,
+        "ReduceUniforms",
+        rust_layout!(ReduceUniforms {
+            drones: u32,
+            sets: u32,
+            reps: u32,
+            model_len: u32,
+            model_stride: u32,
+            pos_component: u32,
+            dims: u32,
+            rotors: f32,
+            target_x: f32,
+            target_y: f32,
+            target_z: f32,
+            gravity: f32,
+            segment: u32,
+            _pad1: u32,
+            _pad2: u32,
+            _pad3: u32,
+        }),
+    );
+    assert_eq!(size_of::<ReduceUniforms>(), layout::REDUCE_UNIFORMS_BYTES);
+    for (binding, name, kind) in REDUCE_BINDINGS {
+        let (_, g) = module
+            .global_variables
+            .iter()
+            .find(|(_, g)| g.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("reduce.wgsl has no binding `{name}`"));
+        assert_eq!(g.binding, Some(naga::ResourceBinding { group: 0, binding }), "{name}");
+        let want = match kind {
+            BindingKind::Uniform => naga::AddressSpace::Uniform,
+            BindingKind::StorageRead => naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD },
+            BindingKind::StorageReadWrite => {
+                naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD | naga::StorageAccess::STORE }
+            }
+        };
+        assert_eq!(g.space, want, "{name}");
+    }
+    let bound = module.global_variables.iter().filter(|(_, g)| g.binding.is_some()).count();
+    assert_eq!(bound, REDUCE_BINDINGS.len(), "reduce.wgsl binds more than the host");
+    let pipeline = naga::back::spv::PipelineOptions {
+        shader_stage: naga::ShaderStage::Compute,
+        entry_point: layout::REDUCE_ENTRY_POINT.into(),
+    };
+    naga::back::spv::write_vec(&module, &info, &naga::back::spv::Options::default(), Some(&pipeline))
+        .unwrap_or_else(|e| panic!("reduce.wgsl to SPIR-V: {e}"));
+}
+
+/// The device's nearest ranks `ceil(k / 2)` and `ceil(9 k / 10)` in integers are the
+/// host's `ceil(q k)` in `f64` for every set size the device reduces.
+#[test]
+#[allow(clippy::manual_div_ceil)] // written as `reduce.wgsl` computes them
+fn reduce_nearest_ranks_match_the_host() {
+    for k in 1..=layout::REDUCE_MAX_REPS as usize {
+        assert_eq!((k + 1) / 2, (0.5 * k as f64).ceil() as usize, "p50 of {k}");
+        assert_eq!(((9 * k + 9) / 10).max(1), (0.9 * k as f64).ceil() as usize, "p90 of {k}");
+    }
+}

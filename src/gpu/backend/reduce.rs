@@ -1,0 +1,212 @@
+//! The sweep's reduction per gain set on the device ([`SlabEngine::reduce_sets`]): one
+//! dispatch of `shaders/reduce.wgsl` per slab over the slab's own model, state, metrics
+//! and status buffers, and a readback of only the per-set results
+//! ([`REDUCE_OUT_WORDS`] words per gain set instead of the per-drone state).
+
+use super::SlabEngine;
+use crate::error::Result;
+use crate::gpu::layout::{ReduceUniforms, REDUCE_MAX_REPS, REDUCE_OUT_WORDS, REDUCE_WORKGROUP_SIZE};
+use crate::gpu::{gpu_error, DeviceBatch, GpuContext};
+use crate::sweep::{GainSetStats, Summary};
+
+impl SlabEngine {
+    /// Reduces the batch per gain set of `reps` consecutive drones on the device, as
+    /// `sweep::stats::reduce_host` does on the host (final errors measured from
+    /// `target`; the planar drone ignores its z), or `None` when the device cannot: `reps`
+    /// is 0 or above [`REDUCE_MAX_REPS`], does not divide the batch, a gain set would
+    /// straddle two slabs, or a slab's output would exceed one storage binding.
+    ///
+    /// Constants or state the host changed are uploaded first; the host copy of the
+    /// batch is left as it is (stale, if steps ran on the device since the last sync).
+    pub(crate) fn reduce_sets<B: DeviceBatch>(
+        &mut self,
+        batch: &mut B,
+        reps: usize,
+        target: [f32; 3],
+    ) -> Result<Option<Vec<GainSetStats>>> {
+        if reps == 0 || reps > REDUCE_MAX_REPS as usize || self.drones % reps != 0 {
+            return Ok(None);
+        }
+        // Bring the device copy up to date (this may rebuild the slabs).
+        self.advance(batch, 0, false)?;
+        let limits = self.context.limits().clone();
+        let out_limit = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let out_bytes = |drones: usize| (drones / reps * REDUCE_OUT_WORDS as usize * 4) as u64;
+        if self.slabs.iter().any(|s| s.start % reps != 0 || s.drones % reps != 0 || out_bytes(s.drones) > out_limit) {
+            return Ok(None);
+        }
+        let program = self.context.reduce_program()?;
+        let model_stride = (batch.constants().first().map_or(4, |c| c.element_bytes) / 4) as u32;
+        let (pos_component, dims) = B::POSITION;
+        let segment = reps.next_power_of_two() as u32;
+        let max_x = limits.max_compute_workgroups_per_dimension.max(1) as usize;
+        let context = self.context.clone();
+        let (device, queue) = (context.device(), context.queue());
+        let slabs = &self.slabs;
+        let staging = context.scoped("reducing the gain sets", || {
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("quadbatch reduce") });
+            let mut staging = Vec::with_capacity(slabs.len());
+            for slab in slabs {
+                let sets = slab.drones / reps;
+                let bytes = out_bytes(slab.drones);
+                let model = slab.constants.first().ok_or_else(|| gpu_error("the batch has no model buffer"))?;
+                let u = ReduceUniforms {
+                    drones: slab.drones as u32,
+                    sets: sets as u32,
+                    reps: reps as u32,
+                    model_len: slab.lens.first().copied().unwrap_or(1) as u32,
+                    model_stride,
+                    pos_component,
+                    dims,
+                    rotors: B::ROTORS as f32,
+                    target_x: target[0],
+                    target_y: target[1],
+                    target_z: target[2],
+                    gravity: crate::model::GRAVITY as f32,
+                    segment,
+                    ..ReduceUniforms::default()
+                };
+                let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+                    device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some(label),
+                        size,
+                        usage,
+                        mapped_at_creation: false,
+                    })
+                };
+                let uniform = buffer(
+                    "quadbatch reduce uniforms",
+                    std::mem::size_of::<ReduceUniforms>() as u64,
+                    wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                );
+                queue.write_buffer(&uniform, 0, bytemuck::bytes_of(&u));
+                let out = buffer(
+                    "quadbatch reduce output",
+                    bytes,
+                    wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                );
+                let read = buffer(
+                    "quadbatch reduce readback",
+                    bytes,
+                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                );
+                let resources = [&uniform, model, &slab.state, &slab.metrics, &slab.status, &out];
+                let entries: Vec<wgpu::BindGroupEntry<'_>> = resources
+                    .iter()
+                    .enumerate()
+                    .map(|(b, buf)| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
+                    .collect();
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("quadbatch reduce"),
+                    layout: &program.layout,
+                    entries: &entries,
+                });
+                let workgroups = sets.div_ceil(REDUCE_WORKGROUP_SIZE as usize / segment as usize);
+                let x = workgroups.clamp(1, max_x);
+                let y = workgroups.div_ceil(x).max(1);
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("quadbatch reduce"),
+                        timestamp_writes: None,
+                    });
+                    pass.set_pipeline(&program.pipeline);
+                    pass.set_bind_group(0, &bind_group, &[]);
+                    pass.dispatch_workgroups(x as u32, y as u32, 1);
+                }
+                encoder.copy_buffer_to_buffer(&out, 0, &read, 0, bytes);
+                staging.push((read, sets));
+            }
+            queue.submit([encoder.finish()]);
+            Ok(staging)
+        })?;
+        let buffers: Vec<&wgpu::Buffer> = staging.iter().map(|(b, _)| b).collect();
+        map_all(&context, &buffers)?;
+        let mut stats = Vec::with_capacity(self.drones / reps);
+        let mut failure = None;
+        for (buffer, sets) in &staging {
+            match buffer.slice(..).get_mapped_range() {
+                Ok(view) => {
+                    let words: Vec<f32> = view
+                        .chunks_exact(4)
+                        .take(sets * REDUCE_OUT_WORDS as usize)
+                        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                        .collect();
+                    stats.extend(words.chunks_exact(REDUCE_OUT_WORDS as usize).map(|w| stats_of(w, reps as u32)));
+                }
+                Err(e) => failure = failure.or(Some(e.to_string())),
+            }
+            buffer.unmap();
+        }
+        match failure {
+            Some(why) => Err(gpu_error(format!("reading the reduced gain sets back: {why}"))),
+            None => Ok(Some(stats)),
+        }
+    }
+}
+
+/// One gain set's [`GainSetStats`] from its [`REDUCE_OUT_WORDS`] output words; `NaN`
+/// summaries when every drone failed, as `Summary::of` on an empty set.
+fn stats_of(w: &[f32], reps: u32) -> GainSetStats {
+    let (crashed, diverged) = (w[0] as u32, w[1] as u32);
+    let survived = reps.saturating_sub(crashed + diverged);
+    let metrics = std::array::from_fn(|m| {
+        let o = 2 + 4 * m;
+        if survived == 0 {
+            Summary::of(&mut [])
+        } else {
+            Summary::from_array([w[o] as f64, w[o + 1] as f64, w[o + 2] as f64, w[o + 3] as f64])
+        }
+    });
+    GainSetStats { drones: reps, crashed, diverged, metrics }
+}
+
+/// Maps every buffer of `buffers` for reading and waits once (bounded) for all of them.
+fn map_all(context: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<()> {
+    let device = context.device();
+    let (tx, rx) = std::sync::mpsc::channel();
+    for (k, buffer) in buffers.iter().enumerate() {
+        let tx = tx.clone();
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send((k, r));
+        });
+    }
+    drop(tx);
+    let mut failure = device.poll(wgpu::PollType::wait_indefinitely()).err().map(|e| format!("waiting failed: {e}"));
+    let mut mapped = vec![false; buffers.len()];
+    let mut received = 0;
+    // Another thread's poll may run our callbacks a moment after our own poll returned
+    // (see `read_back_inner`): wait for them, bounded.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while failure.is_none() && received < buffers.len() {
+        match rx.recv_timeout(std::time::Duration::from_millis(50)) {
+            Ok((k, Ok(()))) => {
+                mapped[k] = true;
+                received += 1;
+            }
+            Ok((_, Err(e))) => failure = Some(format!("mapping failed: {e}")),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if std::time::Instant::now() > deadline {
+                    break;
+                }
+                if let Err(e) = device.poll(wgpu::PollType::Poll) {
+                    failure = Some(format!("waiting failed: {e}"));
+                }
+            }
+        }
+    }
+    if failure.is_none() && mapped.iter().any(|m| !m) {
+        failure = Some("the buffer was never mapped".into());
+    }
+    match failure {
+        None => Ok(()),
+        Some(why) => {
+            for (buffer, _) in buffers.iter().zip(&mapped).filter(|(_, &m)| m) {
+                buffer.unmap();
+            }
+            let lost = context.lost_reason().map(|l| format!(" ({l})")).unwrap_or_default();
+            Err(gpu_error(format!("reading the reduced gain sets back: {why}{lost}")))
+        }
+    }
+}
