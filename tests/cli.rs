@@ -144,6 +144,34 @@ fn bench_json_has_the_documented_fields() {
 }
 
 #[test]
+fn bench_runs_each_controller_and_rejects_unknown_ones() {
+    let args = ["bench", "--drones", "64", "--integrator", "rk4", "--min-time", "0.02", "--json", "--controller"];
+    let (code, out, err) = quadbatch(&[&args[..], &["lqr,direct,cascaded"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let controllers: Vec<String> = out
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["controller"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(controllers, ["lqr", "direct", "cascaded"]);
+    let (code, _, err) = quadbatch(&[&args[..], &["pid"]].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("unknown controller `pid`") && err.contains("lqr"), "{err}");
+    let (code, out, err) = quadbatch(&[
+        "bench",
+        "--drones",
+        "64",
+        "--integrator",
+        "euler",
+        "--min-time",
+        "0.02",
+        "--json",
+        "--no-controller",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\"controller\":\"direct\""), "{out}");
+}
+
+#[test]
 fn lqr_prints_gain_and_hurwitz_eigenvalues() {
     let (code, out, err) = quadbatch(&[
         "lqr",

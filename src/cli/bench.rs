@@ -27,8 +27,13 @@ pub struct BenchArgs {
     /// Keep stepping until at least this much wall time has passed (s).
     #[arg(long, default_value_t = 1.0)]
     min_time: f64,
-    /// Run without the controller (rotor commands held): isolates the dynamics.
-    #[arg(long)]
+    /// Controllers, comma-separated: cascaded, lqr (a hover LQR designed per parameter
+    /// set, with flatness feed-forward), direct (rotor commands held: isolates the
+    /// dynamics).
+    #[arg(long, value_delimiter = ',', default_value = "cascaded", value_parser = super::parse_controller)]
+    controller: Vec<ControllerKind>,
+    /// The same as `--controller direct`.
+    #[arg(long, conflicts_with = "controller")]
     no_controller: bool,
     /// Fly a shared figure-8 trajectory (sampled in the step, full flatness feed-forward)
     /// instead of a 1 m step.
@@ -62,23 +67,27 @@ struct Record {
 }
 
 pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    let controllers = if args.no_controller { vec![ControllerKind::Direct] } else { args.controller.clone() };
     let mut rows = Vec::new();
     for &backend in &args.backend {
-        for &integrator in &args.integrator {
-            for &n in &args.drones {
-                let r = measure(backend, integrator, n, &args)?;
-                if args.json {
-                    println!("{}", serde_json::to_string(&r)?);
-                } else {
-                    eprintln!(
-                        "  {} {} N={} ... {} drone-steps/s",
-                        r.backend,
-                        r.integrator,
-                        r.drones,
-                        super::table::sci(r.drone_steps_per_s)
-                    );
+        for &controller in &controllers {
+            for &integrator in &args.integrator {
+                for &n in &args.drones {
+                    let r = measure(backend, integrator, controller, n, &args)?;
+                    if args.json {
+                        println!("{}", serde_json::to_string(&r)?);
+                    } else {
+                        eprintln!(
+                            "  {} {} {} N={} ... {} drone-steps/s",
+                            r.backend,
+                            r.controller,
+                            r.integrator,
+                            r.drones,
+                            super::table::sci(r.drone_steps_per_s)
+                        );
+                    }
+                    rows.push(r);
                 }
-                rows.push(r);
             }
         }
     }
@@ -120,8 +129,13 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn measure(backend: BackendKind, integrator: Integrator, n: usize, args: &BenchArgs) -> anyhow::Result<Record> {
-    let controller = if args.no_controller { ControllerKind::Direct } else { ControllerKind::Cascaded };
+fn measure(
+    backend: BackendKind,
+    integrator: Integrator,
+    controller: ControllerKind,
+    n: usize,
+    args: &BenchArgs,
+) -> anyhow::Result<Record> {
     let disturbance = if args.gusts {
         RandomDisturbance {
             seed: 1,

@@ -46,6 +46,14 @@ fn parse_backend(s: &str) -> Result<quadbatch::BackendKind, String> {
     quadbatch::BackendKind::from_name(s).ok_or_else(|| format!("unknown backend `{s}`; expected cpu, gpu or auto"))
 }
 
+/// Parses a controller name.
+fn parse_controller(s: &str) -> Result<quadbatch::ControllerKind, String> {
+    [quadbatch::ControllerKind::Cascaded, quadbatch::ControllerKind::Lqr, quadbatch::ControllerKind::Direct]
+        .into_iter()
+        .find(|c| c.name() == s)
+        .ok_or_else(|| format!("unknown controller `{s}`; expected cascaded, lqr or direct"))
+}
+
 /// Parses an integrator name.
 fn parse_integrator(s: &str) -> Result<quadbatch::Integrator, String> {
     quadbatch::Integrator::from_name(s)

@@ -109,7 +109,21 @@ impl CpuBackend {
 
     /// Advances every drone of `batch` by `steps` physics steps.
     pub(crate) fn advance(&self, batch: &mut Batch, steps: u32) {
-        let kernel = QuadKernel {
+        match batch.config.controller {
+            ControllerKind::Cascaded => self.advance_with::<{ ControllerKind::Cascaded as u8 }>(batch, steps),
+            ControllerKind::Lqr | ControllerKind::Direct => self.advance_with::<ANY_CONTROLLER>(batch, steps),
+        }
+    }
+
+    /// [`CpuBackend::advance`] with a chunk runner of its own for controller kind `C`
+    /// (`ControllerKind as u8`, or [`ANY_CONTROLLER`]: the batch's kind, read at run
+    /// time). Which kinds get their own runner is measured, not reasoned (RK4, 65 536
+    /// drones, AVX-512, drone-steps/s): the cascaded controller's own runner is 8.0–8.3e7
+    /// against 7.0–7.3e7 in the shared one (the LQR's inlined flatness map next to it
+    /// costs it that much), while the LQR (5.0–5.9e7 vs 6.5–6.9e7) and direct control
+    /// (0.8e8 vs 1.15e8) are faster in the shared one.
+    fn advance_with<const C: u8>(&self, batch: &mut Batch, steps: u32) {
+        let kernel = QuadKernel::<C> {
             models: &batch.models,
             gains: &batch.gains,
             lqr: &batch.lqr,
@@ -129,8 +143,13 @@ impl CpuBackend {
     }
 }
 
-/// The quadrotor's step loop for 16 drones, and what it reads.
-struct QuadKernel<'a> {
+/// The controller-kind parameter of a [`QuadKernel`] that reads the batch's kind at run
+/// time.
+const ANY_CONTROLLER: u8 = u8::MAX;
+
+/// The quadrotor's step loop for 16 drones under controller kind `C`
+/// (`ControllerKind as u8`), and what it reads.
+struct QuadKernel<'a, const C: u8> {
     models: &'a [DroneModel],
     gains: &'a [Gains],
     lqr: &'a [LqrGain],
@@ -146,7 +165,7 @@ struct QuadKernel<'a> {
     dt: f64,
 }
 
-impl GroupKernel for QuadKernel<'_> {
+impl<const C: u8> GroupKernel for QuadKernel<'_, C> {
     type State = QuadState;
 
     /// Gathers the group's per-drone constants once, then runs every step.
@@ -156,16 +175,17 @@ impl GroupKernel for QuadKernel<'_> {
         let model = DroneModel::gather(sh.models, &LaneIndex::new(start, sh.models.len()));
         // Only the running controller's gains are gathered.
         let (gains, lqr);
-        let controller = match sh.config.controller {
-            ControllerKind::Cascaded => {
+        let kind = if C == ANY_CONTROLLER { sh.config.controller as u8 } else { C };
+        let controller = match kind {
+            c if c == ControllerKind::Cascaded as u8 => {
                 gains = Gains::gather(sh.gains, &LaneIndex::new(start, sh.gains.len()));
                 Controller::Cascaded(&gains)
             }
-            ControllerKind::Lqr => {
+            c if c == ControllerKind::Lqr as u8 => {
                 lqr = LqrGain::gather(sh.lqr, &LaneIndex::new(start, sh.lqr.len()));
                 Controller::Lqr(&lqr)
             }
-            ControllerKind::Direct => Controller::Direct,
+            _ => Controller::Direct,
         };
         let setpoint = Reference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
         let mut traj =
