@@ -120,7 +120,7 @@ const STREAM_IMPULSE_TRIGGER: u32 = 64u;
 const STREAM_GUST_INIT: u32 = 9u;
 
 /// The standard-normal (and uniform) draws one step of one drone uses (Rust:
-/// `StepNoise<f32>`), drawn by `draw_noise` in `main.wgsl`.
+/// `StepNoise<f32>`), drawn by `draw_noise` in `slab.wgsl`.
 struct StepNoise {
     /// Gust innovations per world axis (standard normal).
     gust: vec3<f32>,

@@ -9,7 +9,7 @@
 //
 // The functions here are pure (a segment in, a sample out). Reading the tables — the
 // bound buffer `traj_buf`, `find_segment` over one trajectory's segments, loading a
-// segment — is in `main.wgsl`, because a WGSL function cannot take a slice of a storage
+// segment — is in `slab.wgsl`, because a WGSL function cannot take a slice of a storage
 // buffer.
 
 /// Coefficients per axis per segment, degree 8 (Rust: `trajectory::TRAJ_COEFFS`).
@@ -21,7 +21,7 @@ const TRAJ_HEADER_WORDS: u32 = 4u;
 const TRAJ_SEGMENT_WORDS: u32 = 40u;
 
 /// One polynomial segment. Same layout as Rust's `#[repr(C)] TrajSegment`: 40 `f32`s
-/// (`traj_buf` holds them as `u32` bit patterns; `traj_segment` in `main.wgsl` loads one).
+/// (`traj_buf` holds them as `u32` bit patterns; `traj_segment` in `slab.wgsl` loads one).
 struct TrajSegment {
     /// Start time of the segment, simulation time (s).
     t_start: f32,

@@ -8,8 +8,8 @@
 
 use super::context::{GpuContext, PipelineKey};
 use super::layout::{
-    push_traj_header, push_traj_segment, StepUniforms, METRIC_COMPONENTS, TRAJ_HEADER_WORDS, TRAJ_SEGMENT_WORDS,
-    WORKGROUP_SIZE,
+    push_traj_header, push_traj_segment, StepUniforms, METRICS_BINDING, METRIC_COMPONENTS, PARAMS_BINDING,
+    STATE_BINDING, STATUS_BINDING, TRAJ_BINDING, TRAJ_HEADER_WORDS, TRAJ_SEGMENT_WORDS, WORKGROUP_SIZE,
 };
 use super::vehicle::{ConstantArray, DeviceBatch, SoaComponents};
 use super::{gpu_error, GpuOptions};
@@ -372,21 +372,23 @@ impl SlabEngine {
                 let traj_slice = TrajSlice::of(headers, start, n);
                 let traj =
                     storage("quadbatch trajectories", 4 * traj_slice.words() as u64, wgpu::BufferUsages::empty());
-                // In binding order (see `DeviceBatch`): params, the first three constant
-                // arrays, state, metrics, status, the further constant arrays, trajectories.
-                let (first, further) = constant_buffers.split_at(constant_buffers.len().min(3));
-                let buffers: Vec<&wgpu::Buffer> = std::iter::once(&uniform)
-                    .chain(first)
-                    .chain([&state, &metrics, &status])
-                    .chain(further)
-                    .chain([&traj])
+                // The shared bindings of `slab.wgsl`, then the constant arrays at the
+                // vehicle's bindings (see `DeviceBatch`).
+                let shared = [
+                    (PARAMS_BINDING, &uniform),
+                    (STATE_BINDING, &state),
+                    (METRICS_BINDING, &metrics),
+                    (STATUS_BINDING, &status),
+                    (TRAJ_BINDING, &traj),
+                ];
+                let constant_bindings = B::VEHICLE.constant_bindings().iter().map(|b| b.0);
+                debug_assert_eq!(constant_bindings.len(), constant_buffers.len());
+                let entries: Vec<wgpu::BindGroupEntry<'_>> = shared
+                    .into_iter()
+                    .chain(constant_bindings.zip(&constant_buffers))
+                    .map(|(binding, buf)| wgpu::BindGroupEntry { binding, resource: buf.as_entire_binding() })
                     .collect();
-                debug_assert_eq!(buffers.len(), bindings);
-                let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
-                    .iter()
-                    .enumerate()
-                    .map(|(b, buf)| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
-                    .collect();
+                debug_assert_eq!(entries.len(), bindings);
                 let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("quadbatch slab"),
                     layout: &self.layout,

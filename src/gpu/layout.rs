@@ -86,21 +86,67 @@ pub enum BindingKind {
     StorageReadWrite,
 }
 
-/// The bindings of group 0, in binding order: `(binding, WGSL variable, access)`
-/// (see `shaders/README.md` for the buffers and Rust types behind them). Eight storage
-/// buffers: the WebGPU default limit per shader stage, so a device requested with
-/// `wgpu::Limits::default()` runs the step.
-pub const BINDINGS: [(u32, &str, BindingKind); 9] = [
-    (0, "params", BindingKind::Uniform),
+/// One binding of group 0: `(binding, WGSL variable, access)` (see `shaders/README.md`
+/// for the buffers and Rust types behind them).
+pub type Binding = (u32, &'static str, BindingKind);
+
+/// Binding of the uniforms `params` ([`StepUniforms`]; WGSL: `slab.wgsl`).
+pub const PARAMS_BINDING: u32 = 0;
+/// Binding of the SoA state buffer `state_buf` (WGSL: `slab.wgsl`).
+pub const STATE_BINDING: u32 = 4;
+/// Binding of the SoA metrics buffer `metrics_buf` (WGSL: `slab.wgsl`).
+pub const METRICS_BINDING: u32 = 5;
+/// Binding of the status codes `status_buf` (WGSL: `slab.wgsl`).
+pub const STATUS_BINDING: u32 = 6;
+/// Binding of the trajectory tables `traj_buf` (WGSL: `slab.wgsl`): 8 in both programs
+/// (7 is the quadrotor's `lqr_buf`, which the planar program leaves empty).
+pub const TRAJ_BINDING: u32 = 8;
+
+/// The bindings `shaders/slab.wgsl` declares, the same in both programs: the uniforms,
+/// state, metrics, status and the trajectory tables, in binding order.
+pub const SLAB_BINDINGS: [Binding; 5] = [
+    (PARAMS_BINDING, "params", BindingKind::Uniform),
+    (STATE_BINDING, "state_buf", BindingKind::StorageReadWrite),
+    (METRICS_BINDING, "metrics_buf", BindingKind::StorageReadWrite),
+    (STATUS_BINDING, "status_buf", BindingKind::StorageReadWrite),
+    (TRAJ_BINDING, "traj_buf", BindingKind::StorageRead),
+];
+
+/// The quadrotor program's per-drone constant arrays (declared in `main.wgsl`), in the
+/// order of `DeviceBatch::constants`: models, gains, references, LQR gains.
+pub const CONSTANT_BINDINGS: [Binding; 4] = [
     (1, "model_buf", BindingKind::StorageRead),
     (2, "gains_buf", BindingKind::StorageRead),
     (3, "ref_buf", BindingKind::StorageRead),
-    (4, "state_buf", BindingKind::StorageReadWrite),
-    (5, "metrics_buf", BindingKind::StorageReadWrite),
-    (6, "status_buf", BindingKind::StorageReadWrite),
     (7, "lqr_buf", BindingKind::StorageRead),
-    (8, "traj_buf", BindingKind::StorageRead),
 ];
+
+/// The bindings of the quadrotor program's group 0, in binding order: [`SLAB_BINDINGS`]
+/// and [`CONSTANT_BINDINGS`]. Eight storage buffers: the WebGPU default limit per shader
+/// stage, so a device requested with `wgpu::Limits::default()` runs the step.
+pub const BINDINGS: [Binding; 9] = merge_bindings(&SLAB_BINDINGS, &CONSTANT_BINDINGS);
+
+/// `a` and `b` in one table sorted by binding; `N` must be their total length, and no
+/// binding may stand twice (checked at compile time where the tables are constants).
+const fn merge_bindings<const N: usize>(a: &[Binding], b: &[Binding]) -> [Binding; N] {
+    assert!(a.len() + b.len() == N, "the merged binding table has the wrong length");
+    let mut out: [Binding; N] = [(0, "", BindingKind::Uniform); N];
+    let mut k = 0;
+    while k < N {
+        out[k] = if k < a.len() { a[k] } else { b[k - a.len()] };
+        // Insertion sort: move the new entry down to its place.
+        let mut j = k;
+        while j > 0 && out[j - 1].0 >= out[j].0 {
+            assert!(out[j - 1].0 != out[j].0, "a binding stands twice");
+            let t = out[j - 1];
+            out[j - 1] = out[j];
+            out[j] = t;
+            j -= 1;
+        }
+        k += 1;
+    }
+    out
+}
 
 /// Where each [`QuadState`] component lives in the state buffer: component index `c`,
 /// so that drone `i` of a slab of `n` is at `state[c * n + i]`. Field order is the
@@ -388,19 +434,15 @@ unsafe impl bytemuck::Pod for LqrGain<f32> {}
 /// Name of the planar program's compute entry point.
 pub const PLANAR_ENTRY_POINT: &str = "advance_planar_batch";
 
+/// The planar program's per-drone constant arrays (declared in `planar_main.wgsl`), in
+/// the order of `DeviceBatch::constants`: the quadrotor's without `lqr_buf` (models,
+/// gains, references; the same bindings and names, the planar element types).
+pub const PLANAR_CONSTANT_BINDINGS: [Binding; 3] = [CONSTANT_BINDINGS[0], CONSTANT_BINDINGS[1], CONSTANT_BINDINGS[2]];
+
 /// The bindings of the planar program's group 0, in binding order (see
-/// `shaders/README.md`): the quadrotor's without `lqr_buf`, so `traj_buf` moves to
-/// binding 7. Seven storage buffers.
-pub const PLANAR_BINDINGS: [(u32, &str, BindingKind); 8] = [
-    (0, "params", BindingKind::Uniform),
-    (1, "model_buf", BindingKind::StorageRead),
-    (2, "gains_buf", BindingKind::StorageRead),
-    (3, "ref_buf", BindingKind::StorageRead),
-    (4, "state_buf", BindingKind::StorageReadWrite),
-    (5, "metrics_buf", BindingKind::StorageReadWrite),
-    (6, "status_buf", BindingKind::StorageReadWrite),
-    (7, "traj_buf", BindingKind::StorageRead),
-];
+/// `shaders/README.md`): [`SLAB_BINDINGS`] and [`PLANAR_CONSTANT_BINDINGS`], the
+/// quadrotor's without `lqr_buf`, so binding 7 stays empty. Seven storage buffers.
+pub const PLANAR_BINDINGS: [Binding; 8] = merge_bindings(&SLAB_BINDINGS, &PLANAR_CONSTANT_BINDINGS);
 
 /// `f32` components of the planar state buffer per drone (WGSL: `PLANAR_STATE_COMPONENTS`).
 pub const PLANAR_STATE_COMPONENTS: u32 = crate::planar::PLANAR_STATE_FLOATS as u32;

@@ -5,8 +5,12 @@
 //! `advance_batch` in `main.wgsl`) and [`PLANAR_PROGRAM`] (the planar drone, entry point
 //! `advance_planar_batch` in `planar_main.wgsl`), which reuses the quadrotor's step
 //! constants, metrics, status codes, rotor lag, random generator and trajectory sampling
-//! (unused functions are dropped when a pipeline is built). A third, [`REDUCE_PROGRAM`],
-//! is the sweep's per-gain-set reduction (`reduce.wgsl`, self-contained).
+//! (unused functions are dropped when a pipeline is built). Both entry points sit on
+//! `slab.wgsl`: the uniforms `StepUniforms`, the bindings the two programs share
+//! ([`layout::SLAB_BINDINGS`](super::layout::SLAB_BINDINGS)), the trajectory-table
+//! accessors, the random draws and the metrics' SoA access.
+//! A third, [`REDUCE_PROGRAM`], is the sweep's per-gain-set reduction (`reduce.wgsl`,
+//! self-contained).
 
 /// Declares a program: a `&[(name, source)]` list of its files and their concatenation.
 macro_rules! program {
@@ -36,14 +40,15 @@ program!(
     "lqr.wgsl",
     "trajectory.wgsl",
     "step.wgsl",
+    "slab.wgsl",
     "main.wgsl"
 );
 
 program!(
     /// Every file of the planar program, in the order they are concatenated: the
-    /// quadrotor's files up to `step.wgsl` (for `StepConstants`, `Metrics`, the status,
-    /// integrator and controller codes, `rotor_lag`, the generator and the trajectory
-    /// sampling), then the planar twins.
+    /// quadrotor's files up to `slab.wgsl` (for `StepConstants`, `Metrics`, the status,
+    /// integrator and controller codes, `rotor_lag`, the generator, the trajectory
+    /// sampling and the shared slab plumbing), then the planar twins.
     PLANAR_SOURCES,
     /// The whole planar WGSL program: [`PLANAR_SOURCES`] concatenated.
     PLANAR_PROGRAM:
@@ -58,6 +63,7 @@ program!(
     "lqr.wgsl",
     "trajectory.wgsl",
     "step.wgsl",
+    "slab.wgsl",
     "planar_angle.wgsl",
     "planar_model.wgsl",
     "planar_dynamics.wgsl",
@@ -115,6 +121,7 @@ mod tests {
         for k in 0..SHARED {
             assert_eq!(QUAD_SOURCES[k].0, PLANAR_SOURCES[k].0);
         }
+        assert_eq!(QUAD_SOURCES[SHARED - 1].0, "slab.wgsl");
         assert_eq!(QUAD_SOURCES[SHARED].0, "main.wgsl");
         let names: std::collections::BTreeSet<&str> = SOURCES.iter().map(|s| s.0).collect();
         assert_eq!(names.len(), SOURCES.len(), "a file is listed twice");

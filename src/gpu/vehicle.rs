@@ -50,10 +50,19 @@ impl Vehicle {
     }
 
     /// The bindings of group 0, in binding order.
-    pub(crate) fn bindings(self) -> &'static [(u32, &'static str, layout::BindingKind)] {
+    pub(crate) fn bindings(self) -> &'static [layout::Binding] {
         match self {
             Vehicle::Quadrotor => &layout::BINDINGS,
             Vehicle::Planar => &layout::PLANAR_BINDINGS,
+        }
+    }
+
+    /// The bindings of the per-drone constant arrays, in [`DeviceBatch::constants`] order
+    /// (the others are [`layout::SLAB_BINDINGS`], the same for every vehicle).
+    pub(crate) fn constant_bindings(self) -> &'static [layout::Binding] {
+        match self {
+            Vehicle::Quadrotor => &layout::CONSTANT_BINDINGS,
+            Vehicle::Planar => &layout::PLANAR_CONSTANT_BINDINGS,
         }
     }
 
@@ -107,10 +116,10 @@ impl<'a> ConstantArray<'a> {
 ///
 /// Conventions the backend relies on: [`DeviceBatch::constants`] lists the models, gains
 /// and references first (their lengths go to `StepUniforms::model_len`, `gains_len`,
-/// `ref_len`), then any further arrays (the quadrotor's LQR gains: `lqr_len`); the bind
-/// group is `params`, the first three constant arrays, state, metrics, status, the
-/// further constant arrays, and the trajectory table, in binding order (both
-/// `layout::BINDINGS` and `layout::PLANAR_BINDINGS` are laid out so).
+/// `ref_len`), then any further arrays (the quadrotor's LQR gains: `lqr_len`), one per
+/// entry of the vehicle's [`Vehicle::constant_bindings`], which names their bindings; the
+/// uniforms, state, metrics, status and trajectory table are bound at the
+/// [`layout::SLAB_BINDINGS`] of every vehicle.
 pub(crate) trait DeviceBatch {
     /// The structure-of-arrays state.
     type State: SoaComponents;

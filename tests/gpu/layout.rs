@@ -2,31 +2,20 @@
 //! integrator and controller, and the host ↔ WGSL layouts and shared constants agree
 //! with the Rust definitions. No adapter needed.
 
+use super::wgsl::{
+    assert_bindings, assert_builds_for_every_pipeline, assert_slab_constants_match, assert_step_uniforms_match,
+    assert_struct_matches, constant, constant_u32, parse, rust_layout, shader_dir, validate,
+};
 use quadbatch::batch::ControllerKind;
 use quadbatch::control::lqr::LqrGain;
 use quadbatch::control::{Gains, Reference};
-use quadbatch::gpu::layout::{self, BindingKind, StepUniforms, BINDINGS};
+use quadbatch::gpu::layout::{self, BindingKind, BINDINGS};
 use quadbatch::gpu::shader::{requires, PROGRAM, SOURCES};
 use quadbatch::gpu::wgpu::naga;
-use quadbatch::model::{DroneModel, Integrator};
+use quadbatch::model::DroneModel;
 use quadbatch::trajectory::{TrajHeader, TrajSegment, TRAJ_COEFFS};
 use std::collections::BTreeSet;
-use std::mem::{offset_of, size_of};
-
-fn parse(what: &str, source: &str) -> naga::Module {
-    naga::front::wgsl::parse_str(source)
-        .unwrap_or_else(|e| panic!("{what} does not parse:\n{}", e.emit_to_string(source)))
-}
-
-fn validate(what: &str, module: &naga::Module) -> naga::valid::ModuleInfo {
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
-        .validate(module)
-        .unwrap_or_else(|e| panic!("{what} does not validate: {e:?}"))
-}
-
-fn shader_dir() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders")
-}
+use std::mem::size_of;
 
 /// The file and, recursively, everything it requires, in `SOURCES` order.
 fn with_requirements(name: &str) -> String {
@@ -69,62 +58,16 @@ fn every_shader_file_parses_and_validates_with_its_requirements() {
 fn program_builds_for_every_integrator_and_controller() {
     let module = parse("the program", PROGRAM);
     let info = validate("the program", &module);
-    let overrides: BTreeSet<&str> = module.overrides.iter().filter_map(|(_, o)| o.name.as_deref()).collect();
-    assert_eq!(overrides, BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]));
-    for integrator in Integrator::ALL {
-        for (_, controller) in layout::CONTROLLER_CONSTANTS {
-            let mut constants = naga::back::PipelineConstants::default();
-            constants.insert(layout::INTEGRATOR_OVERRIDE.to_string(), layout::integrator_code(integrator) as f64);
-            constants.insert(
-                layout::CONTROLLER_OVERRIDE.to_string(),
-                layout::controller_code(controller).expect("code") as f64,
-            );
-            let entry = Some((naga::ShaderStage::Compute, layout::ENTRY_POINT));
-            let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, entry, &constants)
-                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: {e:?}"));
-            let pipeline = naga::back::spv::PipelineOptions {
-                shader_stage: naga::ShaderStage::Compute,
-                entry_point: layout::ENTRY_POINT.into(),
-            };
-            let spv = naga::back::spv::write_vec(&m, &i, &naga::back::spv::Options::default(), Some(&pipeline))
-                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: SPIR-V: {e:?}"));
-            assert!(spv.len() > 1000, "{integrator:?}/{controller:?}: suspiciously small SPIR-V");
-        }
-    }
-}
-
-fn constant(module: &naga::Module, name: &str) -> naga::Literal {
-    let (_, c) = module
-        .constants
-        .iter()
-        .find(|(_, c)| c.name.as_deref() == Some(name))
-        .unwrap_or_else(|| panic!("WGSL has no constant `{name}`"));
-    match module.global_expressions[c.init] {
-        naga::Expression::Literal(l) => l,
-        ref other => panic!("`{name}` is not a literal: {other:?}"),
-    }
-}
-
-fn constant_u32(module: &naga::Module, name: &str) -> u32 {
-    match constant(module, name) {
-        naga::Literal::U32(v) => v,
-        other => panic!("`{name}` is not a u32: {other:?}"),
-    }
+    let controllers: Vec<ControllerKind> = layout::CONTROLLER_CONSTANTS.iter().map(|&(_, k)| k).collect();
+    assert_builds_for_every_pipeline(&module, &info, layout::ENTRY_POINT, &controllers);
 }
 
 #[test]
 fn shared_constants_match_rust() {
     let module = parse("the program", PROGRAM);
-    assert_eq!(constant_u32(&module, "WORKGROUP_SIZE"), layout::WORKGROUP_SIZE);
-    let ep = module.entry_points.iter().find(|e| e.name == layout::ENTRY_POINT).expect("entry point");
-    assert_eq!(ep.stage, naga::ShaderStage::Compute);
-    assert_eq!(ep.workgroup_size, [layout::WORKGROUP_SIZE, 1, 1]);
+    assert_slab_constants_match(&module, layout::ENTRY_POINT);
     assert_eq!(constant_u32(&module, "STATE_COMPONENTS"), layout::STATE_COMPONENTS);
-    assert_eq!(constant_u32(&module, "METRIC_COMPONENTS"), layout::METRIC_COMPONENTS);
     assert_eq!(constant_u32(&module, "DRONE_MODEL_FLOATS") as usize, layout::DRONE_MODEL_FLOATS);
-    for (name, status) in layout::STATUS_CODES {
-        assert_eq!(constant_u32(&module, name), status as u32, "{name}");
-    }
     for (name, integrator) in layout::INTEGRATOR_CONSTANTS {
         assert_eq!(constant_u32(&module, name), layout::integrator_code(integrator), "{name}");
     }
@@ -143,9 +86,6 @@ fn shared_constants_match_rust() {
     assert_eq!(codes.len(), layout::CONTROLLER_CONSTANTS.len(), "controller codes must be distinct");
     assert_eq!(constant_u32(&module, "CONTROLLER_LQR"), 2);
     for (name, index) in layout::STATE_FIELD_CONSTANTS {
-        assert_eq!(constant_u32(&module, name), index, "{name}");
-    }
-    for (name, index) in layout::METRIC_CONSTANTS {
         assert_eq!(constant_u32(&module, name), index, "{name}");
     }
     // The state index map follows the field order of QuadState, component by component.
@@ -185,35 +125,6 @@ fn rng_constants_match_rust() {
         naga::Literal::I32(c) => assert_eq!(c, quadbatch::rng::NORMAL_FAST_CENTRE),
         other => panic!("NORMAL_FAST_CENTRE: {other:?}"),
     }
-}
-
-/// `(member, offset, size)` of a Rust struct.
-macro_rules! rust_layout {
-    ($t:ty { $($f:ident : $ft:ty),* $(,)? }) => {
-        (size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f), size_of::<$ft>())),*])
-    };
-}
-
-fn assert_struct_matches(module: &naga::Module, name: &str, (size, fields): (usize, Vec<(&str, usize, usize)>)) {
-    let ty = module
-        .types
-        .iter()
-        .find(|(_, t)| t.name.as_deref() == Some(name))
-        .unwrap_or_else(|| panic!("WGSL has no struct `{name}`"));
-    let naga::TypeInner::Struct { members, span } = &ty.1.inner else { panic!("`{name}` is not a struct") };
-    assert_eq!(*span as usize, size, "{name}: WGSL size {span}, Rust size {size}");
-    let wgsl: Vec<(String, usize, usize)> = members
-        .iter()
-        .map(|m| {
-            (
-                m.name.clone().unwrap_or_default(),
-                m.offset as usize,
-                module.types[m.ty].inner.size(module.to_ctx()) as usize,
-            )
-        })
-        .collect();
-    let rust: Vec<(String, usize, usize)> = fields.into_iter().map(|(n, o, s)| (n.to_string(), o, s)).collect();
-    assert_eq!(wgsl, rust, "{name}: members (name, offset, size) differ between WGSL and Rust");
 }
 
 #[test]
@@ -277,45 +188,7 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
     };
     assert_eq!((rows.get(), cols.get()), (4, 12), "LqrGain.k is 4 inputs × 12 states");
     assert_eq!((row_stride, col_stride), (48, 4), "LqrGain.k strides");
-    assert_struct_matches(
-        &module,
-        "StepUniforms",
-        rust_layout!(StepUniforms {
-            drones: u32,
-            model_len: u32,
-            gains_len: u32,
-            ref_len: u32,
-            steps: u32,
-            ctrl_phase: u32,
-            ctrl_decimation: u32,
-            time_step_lo: u32,
-            time_step_hi: u32,
-            lqr_len: u32,
-            traj_len: u32,
-            traj_seg_base: u32,
-            seed_lo: u32,
-            seed_hi: u32,
-            id_base: u32,
-            gust_on: u32,
-            impulses_on: u32,
-            dt: f32,
-            dt_ctrl: f32,
-            settle_band: f32,
-            ground_z: f32,
-            max_position_sq: f32,
-            max_rate: f32,
-            ff_acc: f32,
-            ff_high: f32,
-            gust_a: f32,
-            gust_b_x: f32,
-            gust_b_y: f32,
-            gust_b_z: f32,
-            impulse_p: f32,
-            impulse_force: f32,
-            impulse_torque: f32,
-        }),
-    );
-    assert_eq!(size_of::<StepUniforms>(), layout::STEP_UNIFORMS_BYTES);
+    assert_step_uniforms_match(&module);
 }
 
 /// The bindings the shader declares are the ones the host binds (`layout::BINDINGS`),
@@ -323,7 +196,7 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
 #[test]
 fn bindings_match_the_host_and_the_readme() {
     let module = parse("the program", PROGRAM);
-    let readme = std::fs::read_to_string(shader_dir().join("README.md")).expect("shaders/README.md");
+    assert_bindings(&module, &BINDINGS, "0");
     let element = |name: &str| -> (String, u32) {
         let (_, g) = module.global_variables.iter().find(|(_, g)| g.name.as_deref() == Some(name)).expect("global");
         match &module.types[g.ty].inner {
@@ -334,26 +207,6 @@ fn bindings_match_the_host_and_the_readme() {
             _ => (module.types[g.ty].name.clone().unwrap_or_default(), 0),
         }
     };
-    for (binding, name, kind) in BINDINGS {
-        let (_, g) = module
-            .global_variables
-            .iter()
-            .find(|(_, g)| g.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("WGSL has no binding `{name}`"));
-        assert_eq!(g.binding, Some(naga::ResourceBinding { group: 0, binding }), "{name}");
-        let want = match kind {
-            BindingKind::Uniform => naga::AddressSpace::Uniform,
-            BindingKind::StorageRead => naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD },
-            BindingKind::StorageReadWrite => {
-                naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD | naga::StorageAccess::STORE }
-            }
-        };
-        assert_eq!(g.space, want, "{name}");
-        let row = format!("| 0 | {binding} | `{name}` |");
-        assert!(readme.contains(&row), "shaders/README.md has no row starting `{row}`");
-    }
-    let bound = module.global_variables.iter().filter(|(_, g)| g.binding.is_some()).count();
-    assert_eq!(bound, BINDINGS.len(), "the shader binds more than the host");
     // Element strides equal the Rust sizes the host copies.
     assert_eq!(element("model_buf"), ("DroneModel".into(), size_of::<DroneModel<f32>>() as u32));
     assert_eq!(element("gains_buf"), ("Gains".into(), size_of::<Gains<f32>>() as u32));
@@ -363,12 +216,48 @@ fn bindings_match_the_host_and_the_readme() {
     assert_eq!(element("metrics_buf").1, 4);
     assert_eq!(element("status_buf").1, 4);
     assert_eq!(element("traj_buf").1, 4, "traj_buf is bound as u32 words");
-    // Within the WebGPU default limit, so a device requested with default limits runs it.
-    let storage = BINDINGS.iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32;
-    assert!(
-        storage <= quadbatch::gpu::wgpu::Limits::default().max_storage_buffers_per_shader_stage,
-        "{storage} storage bindings exceed wgpu's default limit"
+}
+
+/// `slab.wgsl`, with only what it requires, declares the uniforms and the bindings both
+/// programs share (`layout::SLAB_BINDINGS`) with their Rust layout, and the constants it
+/// shares with Rust; both programs' tables are those bindings and their own constant
+/// arrays, and the slab bindings are where the host binds its buffers.
+#[test]
+fn the_shared_slab_file_matches_rust() {
+    let unit = with_requirements("slab.wgsl");
+    let module = parse("slab.wgsl", &unit);
+    validate("slab.wgsl", &module);
+    assert_step_uniforms_match(&module);
+    let bound: Vec<(u32, String)> = module
+        .global_variables
+        .iter()
+        .filter_map(|(_, g)| Some((g.binding.as_ref()?.binding, g.name.clone()?)))
+        .collect();
+    let slab: Vec<(u32, String)> = layout::SLAB_BINDINGS.iter().map(|b| (b.0, b.1.to_string())).collect();
+    assert_eq!(bound, slab, "slab.wgsl declares exactly layout::SLAB_BINDINGS");
+    assert_eq!(constant_u32(&module, "WORKGROUP_SIZE"), layout::WORKGROUP_SIZE);
+    for (name, index) in layout::METRIC_CONSTANTS {
+        assert_eq!(constant_u32(&module, name), index, "{name}");
+    }
+    assert_eq!(
+        layout::SLAB_BINDINGS.map(|b| b.0),
+        [
+            layout::PARAMS_BINDING,
+            layout::STATE_BINDING,
+            layout::METRICS_BINDING,
+            layout::STATUS_BINDING,
+            layout::TRAJ_BINDING
+        ]
     );
+    for (table, own) in [
+        (&BINDINGS[..], &layout::CONSTANT_BINDINGS[..]),
+        (&layout::PLANAR_BINDINGS[..], &layout::PLANAR_CONSTANT_BINDINGS[..]),
+    ] {
+        let mut want: Vec<_> = layout::SLAB_BINDINGS.iter().chain(own).copied().collect();
+        want.sort_by_key(|b| b.0);
+        assert_eq!(table, &want[..], "a program's bindings are the slab's and its constant arrays'");
+    }
+    assert!(layout::CONSTANT_BINDINGS.iter().all(|b| b.2 == BindingKind::StorageRead));
 }
 
 /// The reduction program (`reduce.wgsl`, compiled on its own) builds to SPIR-V, and its

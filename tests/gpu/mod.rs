@@ -1,6 +1,7 @@
-//! GPU backend tests. `layout` runs on the CPU only (naga); the others need an adapter
-//! and skip with a printed reason without one, unless `QUADBATCH_REQUIRE_GPU=1` (CI),
-//! where a missing adapter fails them.
+//! GPU backend tests. `layout` runs on the CPU only (naga, with the helpers of `wgsl`,
+//! which `planar` shares for its program); the others need an adapter and skip with a
+//! printed reason without one, unless `QUADBATCH_REQUIRE_GPU=1` (CI), where a missing
+//! adapter fails them.
 #![cfg(feature = "gpu")]
 
 mod disturbance;
@@ -14,6 +15,7 @@ mod scenario;
 mod split;
 mod status;
 mod trajectory;
+mod wgsl;
 
 use quadbatch::gpu::GpuContext;
 use std::sync::{Arc, OnceLock};

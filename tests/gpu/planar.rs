@@ -21,8 +21,12 @@
 //! drone by centimetres within a second; swapped rotors diverge).
 
 use super::scenario::{compare, Tolerance};
+use super::wgsl::{
+    assert_bindings, assert_builds_for_every_pipeline, assert_slab_constants_match, assert_step_uniforms_match,
+    assert_struct_matches, constant_u32, parse, rust_layout, validate,
+};
 use quadbatch::batch::{ControllerKind, FeedForward, PerDrone, RandomDisturbance, SimConfig, Status};
-use quadbatch::gpu::layout::{self, BindingKind, StepUniforms};
+use quadbatch::gpu::layout;
 use quadbatch::gpu::shader::PLANAR_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
 use quadbatch::gpu::{GpuContext, GpuOptions};
@@ -33,8 +37,6 @@ use quadbatch::planar::{
 use quadbatch::rng::uniform_range;
 use quadbatch::trajectory::Trajectory;
 use quadbatch::{BackendKind, Integrator};
-use std::collections::BTreeSet;
-use std::mem::{offset_of, size_of};
 use std::sync::Arc;
 
 // ---------------------------------------------------------------------------------------
@@ -282,11 +284,8 @@ fn assert_bits_equal(a: &PlanarSim, b: &PlanarSim, what: &str) {
 // CPU only: the program and the layouts (naga).
 
 fn parse_planar() -> (naga::Module, naga::valid::ModuleInfo) {
-    let module = naga::front::wgsl::parse_str(PLANAR_PROGRAM)
-        .unwrap_or_else(|e| panic!("the planar program does not parse:\n{}", e.emit_to_string(PLANAR_PROGRAM)));
-    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("the planar program does not validate: {e:?}"));
+    let module = parse("the planar program", PLANAR_PROGRAM);
+    let info = validate("the planar program", &module);
     (module, info)
 }
 
@@ -295,67 +294,8 @@ fn parse_planar() -> (naga::Module, naga::valid::ModuleInfo) {
 #[test]
 fn planar_program_builds_for_every_integrator_and_controller() {
     let (module, info) = parse_planar();
-    let overrides: BTreeSet<&str> = module.overrides.iter().filter_map(|(_, o)| o.name.as_deref()).collect();
-    assert_eq!(overrides, BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]));
-    for integrator in Integrator::ALL {
-        for controller in [ControllerKind::Cascaded, ControllerKind::Direct] {
-            let mut constants = naga::back::PipelineConstants::default();
-            constants.insert(layout::INTEGRATOR_OVERRIDE.to_string(), layout::integrator_code(integrator) as f64);
-            let code = layout::controller_code(controller).expect("code") as f64;
-            constants.insert(layout::CONTROLLER_OVERRIDE.to_string(), code);
-            let entry = Some((naga::ShaderStage::Compute, layout::PLANAR_ENTRY_POINT));
-            let (m, i) = naga::back::pipeline_constants::process_overrides(&module, &info, entry, &constants)
-                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: {e:?}"));
-            let pipeline = naga::back::spv::PipelineOptions {
-                shader_stage: naga::ShaderStage::Compute,
-                entry_point: layout::PLANAR_ENTRY_POINT.into(),
-            };
-            let spv = naga::back::spv::write_vec(&m, &i, &naga::back::spv::Options::default(), Some(&pipeline))
-                .unwrap_or_else(|e| panic!("{integrator:?}/{controller:?}: SPIR-V: {e:?}"));
-            assert!(spv.len() > 1000, "{integrator:?}/{controller:?}: suspiciously small SPIR-V");
-        }
-    }
-}
-
-fn constant_u32(module: &naga::Module, name: &str) -> u32 {
-    let (_, c) = module
-        .constants
-        .iter()
-        .find(|(_, c)| c.name.as_deref() == Some(name))
-        .unwrap_or_else(|| panic!("WGSL has no constant `{name}`"));
-    match module.global_expressions[c.init] {
-        naga::Expression::Literal(naga::Literal::U32(v)) => v,
-        ref other => panic!("`{name}` is not a u32 literal: {other:?}"),
-    }
-}
-
-/// `(member, offset, size)` of a Rust struct.
-macro_rules! rust_layout {
-    ($t:ty { $($f:ident : $ft:ty),* $(,)? }) => {
-        (size_of::<$t>(), vec![$((stringify!($f), offset_of!($t, $f), size_of::<$ft>())),*])
-    };
-}
-
-fn assert_struct_matches(module: &naga::Module, name: &str, (size, fields): (usize, Vec<(&str, usize, usize)>)) {
-    let ty = module
-        .types
-        .iter()
-        .find(|(_, t)| t.name.as_deref() == Some(name))
-        .unwrap_or_else(|| panic!("WGSL has no struct `{name}`"));
-    let naga::TypeInner::Struct { members, span } = &ty.1.inner else { panic!("`{name}` is not a struct") };
-    assert_eq!(*span as usize, size, "{name}: WGSL size {span}, Rust size {size}");
-    let wgsl: Vec<(String, usize, usize)> = members
-        .iter()
-        .map(|m| {
-            (
-                m.name.clone().unwrap_or_default(),
-                m.offset as usize,
-                module.types[m.ty].inner.size(module.to_ctx()) as usize,
-            )
-        })
-        .collect();
-    let rust: Vec<(String, usize, usize)> = fields.into_iter().map(|(n, o, s)| (n.to_string(), o, s)).collect();
-    assert_eq!(wgsl, rust, "{name}: members (name, offset, size) differ between WGSL and Rust");
+    let controllers = [ControllerKind::Cascaded, ControllerKind::Direct];
+    assert_builds_for_every_pipeline(&module, &info, layout::PLANAR_ENTRY_POINT, &controllers);
 }
 
 /// Host structs, shared constants and bindings of the planar program agree with Rust,
@@ -384,45 +324,8 @@ fn planar_layouts_constants_and_bindings_match_rust() {
         "PlanarReference",
         rust_layout!(PlanarReference<f32> { pos: [f32; 2], vel: [f32; 2], acc: [f32; 2], jerk: [f32; 2], snap: [f32; 2] }),
     );
-    // The planar program's own declaration of the shared uniform struct.
-    assert_struct_matches(
-        &module,
-        "StepUniforms",
-        rust_layout!(StepUniforms {
-            drones: u32,
-            model_len: u32,
-            gains_len: u32,
-            ref_len: u32,
-            steps: u32,
-            ctrl_phase: u32,
-            ctrl_decimation: u32,
-            time_step_lo: u32,
-            time_step_hi: u32,
-            lqr_len: u32,
-            traj_len: u32,
-            traj_seg_base: u32,
-            seed_lo: u32,
-            seed_hi: u32,
-            id_base: u32,
-            gust_on: u32,
-            impulses_on: u32,
-            dt: f32,
-            dt_ctrl: f32,
-            settle_band: f32,
-            ground_z: f32,
-            max_position_sq: f32,
-            max_rate: f32,
-            ff_acc: f32,
-            ff_high: f32,
-            gust_a: f32,
-            gust_b_x: f32,
-            gust_b_y: f32,
-            gust_b_z: f32,
-            impulse_p: f32,
-            impulse_force: f32,
-            impulse_torque: f32,
-        }),
-    );
+    // The shared uniform struct of `slab.wgsl`, as this program sees it.
+    assert_step_uniforms_match(&module);
     assert_eq!(constant_u32(&module, "PLANAR_MODEL_FLOATS") as usize, quadbatch::planar::PLANAR_MODEL_FLOATS);
     assert_eq!(constant_u32(&module, "PLANAR_STATE_COMPONENTS"), layout::PLANAR_STATE_COMPONENTS);
     assert_eq!(layout::PLANAR_STATE_COMPONENTS as usize, quadbatch::planar::PLANAR_STATE_FLOATS);
@@ -432,16 +335,7 @@ fn planar_layouts_constants_and_bindings_match_rust() {
     let mut order = Vec::new();
     layout::PLANAR_STATE_INDEX.map(|&c| order.push(c));
     assert_eq!(order, (0..layout::PLANAR_STATE_COMPONENTS).collect::<Vec<_>>(), "field order of PlanarState");
-    for (name, index) in layout::METRIC_CONSTANTS {
-        assert_eq!(constant_u32(&module, name), index, "{name}");
-    }
-    assert_eq!(constant_u32(&module, "METRIC_COMPONENTS"), layout::METRIC_COMPONENTS);
-    assert_eq!(constant_u32(&module, "WORKGROUP_SIZE"), layout::WORKGROUP_SIZE);
-    for (name, status) in layout::STATUS_CODES {
-        assert_eq!(constant_u32(&module, name), status as u32, "{name}");
-    }
-    let ep = module.entry_points.iter().find(|e| e.name == layout::PLANAR_ENTRY_POINT).expect("entry point");
-    assert_eq!(ep.workgroup_size, [layout::WORKGROUP_SIZE, 1, 1]);
+    assert_slab_constants_match(&module, layout::PLANAR_ENTRY_POINT);
     let min_thrust_acc = module
         .constants
         .iter()
@@ -452,30 +346,7 @@ fn planar_layouts_constants_and_bindings_match_rust() {
         "MIN_THRUST_ACC: {min_thrust_acc:?}"
     );
 
-    let readme = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/README.md"))
-        .expect("shaders/README.md");
-    for (binding, name, kind) in layout::PLANAR_BINDINGS {
-        let (_, g) = module
-            .global_variables
-            .iter()
-            .find(|(_, g)| g.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("planar WGSL has no binding `{name}`"));
-        assert_eq!(g.binding, Some(naga::ResourceBinding { group: 0, binding }), "{name}");
-        let want = match kind {
-            BindingKind::Uniform => naga::AddressSpace::Uniform,
-            BindingKind::StorageRead => naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD },
-            BindingKind::StorageReadWrite => {
-                naga::AddressSpace::Storage { access: naga::StorageAccess::LOAD | naga::StorageAccess::STORE }
-            }
-        };
-        assert_eq!(g.space, want, "{name}");
-        let row = format!("| planar | {binding} | `{name}` |");
-        assert!(readme.contains(&row), "shaders/README.md has no row starting `{row}`");
-    }
-    let bound = module.global_variables.iter().filter(|(_, g)| g.binding.is_some()).count();
-    assert_eq!(bound, layout::PLANAR_BINDINGS.len(), "the planar shader binds more than the host");
-    let storage = layout::PLANAR_BINDINGS.iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32;
-    assert!(storage <= quadbatch::gpu::wgpu::Limits::default().max_storage_buffers_per_shader_stage);
+    assert_bindings(&module, &layout::PLANAR_BINDINGS, "planar");
 }
 
 // ---------------------------------------------------------------------------------------
