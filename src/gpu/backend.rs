@@ -567,51 +567,8 @@ impl SlabEngine {
         })?;
 
         // Map every slab's staging buffer, then wait once.
-        let (tx, rx) = std::sync::mpsc::channel();
-        for (k, slab) in self.slabs.iter().enumerate() {
-            if let Some(staging) = &slab.staging {
-                let tx = tx.clone();
-                staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-                    let _ = tx.send((k, r));
-                });
-            }
-        }
-        drop(tx);
-        let expected = self.slabs.iter().filter(|s| s.staging.is_some()).count();
-        let polled = device.poll(wgpu::PollType::wait_indefinitely());
-        let mut mapped = vec![false; self.slabs.len()];
-        let mut failure = polled.err().map(|e| format!("waiting for the device failed: {e}"));
-        // When several threads share the device, another thread's poll may be the one that
-        // runs our map callbacks, a moment after our own poll returned: wait for them
-        // (bounded) rather than reading the channel once.
-        let mut received = 0;
-        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-        while failure.is_none() && received < expected {
-            match rx.recv_timeout(std::time::Duration::from_millis(50)) {
-                Ok((k, Ok(()))) => {
-                    mapped[k] = true;
-                    received += 1;
-                }
-                Ok((_, Err(e))) => failure = Some(format!("mapping the readback buffer failed: {e}")),
-                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                    if std::time::Instant::now() > deadline {
-                        break;
-                    }
-                    if let Err(e) = device.poll(wgpu::PollType::Poll) {
-                        failure = Some(format!("waiting for the device failed: {e}"));
-                    }
-                }
-            }
-        }
-        if failure.is_none() && mapped.iter().any(|m| !m) {
-            failure = Some("the readback buffer was never mapped".into());
-        }
-        if let Some(why) = failure {
-            self.unmap_all(&mapped);
-            let lost = context.lost_reason().map(|l| format!(" ({l})")).unwrap_or_default();
-            return Err(gpu_error(format!("reading the batch back: {why}{lost}")));
-        }
+        let staged: Vec<&wgpu::Buffer> = self.slabs.iter().filter_map(|s| s.staging.as_ref()).collect();
+        map_all(&context, &staged, "reading the batch back")?;
 
         // Copy into the host only once every slab is mapped: the host state changes all at
         // once or not at all.
@@ -622,7 +579,7 @@ impl SlabEngine {
                 Ok(view) => views.push(view),
                 Err(e) => {
                     drop(views);
-                    self.unmap_all(&mapped);
+                    staged.iter().for_each(|b| b.unmap());
                     return Err(gpu_error(format!("reading the batch back: {e}")));
                 }
             }
@@ -636,18 +593,10 @@ impl SlabEngine {
             read_u32s(&mut status[slab.start..slab.start + slab.drones], &bytes[s + m..]);
         }
         drop(views);
-        self.unmap_all(&mapped);
+        staged.iter().for_each(|b| b.unmap());
         self.host_stale = false;
         self.host_step = batch.step();
         Ok(())
-    }
-
-    fn unmap_all(&self, mapped: &[bool]) {
-        for (slab, &m) in self.slabs.iter().zip(mapped) {
-            if let (Some(staging), true) = (&slab.staging, m) {
-                staging.unmap();
-            }
-        }
     }
 }
 
@@ -765,6 +714,59 @@ fn read_u32s(dst: &mut [u32], src: &[u8]) {
         Ok(s) => dst.copy_from_slice(s),
         Err(_) => {
             dst.iter_mut().zip(src.chunks_exact(4)).for_each(|(d, b)| *d = u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        }
+    }
+}
+
+/// Maps every buffer of `buffers` for reading and waits once (bounded) for all of them;
+/// on failure unmaps those that were mapped and names `what` in the error.
+pub(super) fn map_all(context: &GpuContext, buffers: &[&wgpu::Buffer], what: &str) -> Result<()> {
+    let device = context.device();
+    let (tx, rx) = std::sync::mpsc::channel();
+    for (k, buffer) in buffers.iter().enumerate() {
+        let tx = tx.clone();
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send((k, r));
+        });
+    }
+    drop(tx);
+    let mut failure =
+        device.poll(wgpu::PollType::wait_indefinitely()).err().map(|e| format!("waiting for the device failed: {e}"));
+    let mut mapped = vec![false; buffers.len()];
+    let mut received = 0;
+    // When several threads share the device, another thread's poll may be the one that
+    // runs our map callbacks, a moment after our own poll returned: wait for them
+    // (bounded) rather than reading the channel once.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while failure.is_none() && received < buffers.len() {
+        match rx.recv_timeout(std::time::Duration::from_millis(50)) {
+            Ok((k, Ok(()))) => {
+                mapped[k] = true;
+                received += 1;
+            }
+            Ok((_, Err(e))) => failure = Some(format!("mapping the readback buffer failed: {e}")),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if std::time::Instant::now() > deadline {
+                    break;
+                }
+                if let Err(e) = device.poll(wgpu::PollType::Poll) {
+                    failure = Some(format!("waiting for the device failed: {e}"));
+                }
+            }
+        }
+    }
+    if failure.is_none() && mapped.iter().any(|m| !m) {
+        failure = Some("the readback buffer was never mapped".into());
+    }
+    match failure {
+        None => Ok(()),
+        Some(why) => {
+            for (buffer, _) in buffers.iter().zip(&mapped).filter(|(_, &m)| m) {
+                buffer.unmap();
+            }
+            let lost = context.lost_reason().map(|l| format!(" ({l})")).unwrap_or_default();
+            Err(gpu_error(format!("{what}: {why}{lost}")))
         }
     }
 }

@@ -244,25 +244,7 @@ impl GpuContext {
             label: Some("quadbatch step"),
             source: wgpu::ShaderSource::Wgsl(vehicle.source().into()),
         });
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = vehicle
-            .bindings()
-            .iter()
-            .map(|&(binding, _, kind)| {
-                let (ty, min_binding_size) = match kind {
-                    BindingKind::Uniform => {
-                        (wgpu::BufferBindingType::Uniform, wgpu::BufferSize::new(layout::STEP_UNIFORMS_BYTES as u64))
-                    }
-                    BindingKind::StorageRead => (wgpu::BufferBindingType::Storage { read_only: true }, None),
-                    BindingKind::StorageReadWrite => (wgpu::BufferBindingType::Storage { read_only: false }, None),
-                };
-                wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size },
-                    count: None,
-                }
-            })
-            .collect();
+        let entries = layout_entries(vehicle.bindings(), layout::STEP_UNIFORMS_BYTES);
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("quadbatch step"),
             entries: &entries,
@@ -299,24 +281,7 @@ impl GpuContext {
             label: Some("quadbatch reduce"),
             source: wgpu::ShaderSource::Wgsl(super::shader::REDUCE_PROGRAM.into()),
         });
-        let entries: Vec<wgpu::BindGroupLayoutEntry> = layout::REDUCE_BINDINGS
-            .iter()
-            .map(|&(binding, _, kind)| {
-                let (ty, min_binding_size) = match kind {
-                    BindingKind::Uniform => {
-                        (wgpu::BufferBindingType::Uniform, wgpu::BufferSize::new(layout::REDUCE_UNIFORMS_BYTES as u64))
-                    }
-                    BindingKind::StorageRead => (wgpu::BufferBindingType::Storage { read_only: true }, None),
-                    BindingKind::StorageReadWrite => (wgpu::BufferBindingType::Storage { read_only: false }, None),
-                };
-                wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size },
-                    count: None,
-                }
-            })
-            .collect();
+        let entries = layout_entries(&layout::REDUCE_BINDINGS, layout::REDUCE_UNIFORMS_BYTES);
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("quadbatch reduce"),
             entries: &entries,
@@ -437,4 +402,26 @@ fn pick_adapter(adapters: Vec<wgpu::Adapter>, filter: Option<&str>) -> Result<(w
         None if rejected.is_empty() => Err(gpu_error("no GPU adapter: wgpu found none (is a Vulkan, Metal, DX12 or GL driver installed? Mesa's lavapipe runs on the CPU)")),
         None => Err(gpu_error(format!("no usable GPU adapter: {}", rejected.join("; ")))),
     }
+}
+
+/// The bind group layout entries of a program's binding table ([`layout::Binding`]s,
+/// as in [`layout::BINDINGS`]), for the compute stage; the uniform binding is
+/// `uniform_bytes` long.
+fn layout_entries(table: &[layout::Binding], uniform_bytes: usize) -> Vec<wgpu::BindGroupLayoutEntry> {
+    table
+        .iter()
+        .map(|&(binding, _, kind)| {
+            let (ty, min_binding_size) = match kind {
+                BindingKind::Uniform => (wgpu::BufferBindingType::Uniform, wgpu::BufferSize::new(uniform_bytes as u64)),
+                BindingKind::StorageRead => (wgpu::BufferBindingType::Storage { read_only: true }, None),
+                BindingKind::StorageReadWrite => (wgpu::BufferBindingType::Storage { read_only: false }, None),
+            };
+            wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size },
+                count: None,
+            }
+        })
+        .collect()
 }

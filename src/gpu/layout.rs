@@ -301,7 +301,7 @@ pub const REDUCE_OUT_WORDS: u32 = 2 + 4 * 7;
 
 /// The bindings of the reduction program's group 0, in binding order: the slab's model,
 /// state, metrics and status buffers of the step (read only), and the per-set output.
-pub const REDUCE_BINDINGS: [(u32, &str, BindingKind); 6] = [
+pub const REDUCE_BINDINGS: [Binding; 6] = [
     (0, "params", BindingKind::Uniform),
     (1, "model_buf", BindingKind::StorageRead),
     (2, "state_buf", BindingKind::StorageRead),

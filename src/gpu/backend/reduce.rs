@@ -3,10 +3,10 @@
 //! and status buffers, and a readback of only the per-set results
 //! ([`REDUCE_OUT_WORDS`] words per gain set instead of the per-drone state).
 
-use super::SlabEngine;
+use super::{map_all, SlabEngine};
 use crate::error::Result;
 use crate::gpu::layout::{ReduceUniforms, REDUCE_MAX_REPS, REDUCE_OUT_WORDS, REDUCE_WORKGROUP_SIZE};
-use crate::gpu::{gpu_error, DeviceBatch, GpuContext};
+use crate::gpu::{gpu_error, DeviceBatch};
 use crate::sweep::{GainSetStats, Summary};
 
 impl SlabEngine {
@@ -121,7 +121,7 @@ impl SlabEngine {
             Ok(staging)
         })?;
         let buffers: Vec<&wgpu::Buffer> = staging.iter().map(|(b, _)| b).collect();
-        map_all(&context, &buffers)?;
+        map_all(&context, &buffers, "reading the reduced gain sets back")?;
         let mut stats = Vec::with_capacity(self.drones / reps);
         let mut failure = None;
         for (buffer, sets) in &staging {
@@ -159,54 +159,4 @@ fn stats_of(w: &[f32], reps: u32) -> GainSetStats {
         }
     });
     GainSetStats { drones: reps, crashed, diverged, metrics }
-}
-
-/// Maps every buffer of `buffers` for reading and waits once (bounded) for all of them.
-fn map_all(context: &GpuContext, buffers: &[&wgpu::Buffer]) -> Result<()> {
-    let device = context.device();
-    let (tx, rx) = std::sync::mpsc::channel();
-    for (k, buffer) in buffers.iter().enumerate() {
-        let tx = tx.clone();
-        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send((k, r));
-        });
-    }
-    drop(tx);
-    let mut failure = device.poll(wgpu::PollType::wait_indefinitely()).err().map(|e| format!("waiting failed: {e}"));
-    let mut mapped = vec![false; buffers.len()];
-    let mut received = 0;
-    // Another thread's poll may run our callbacks a moment after our own poll returned
-    // (see `read_back_inner`): wait for them, bounded.
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while failure.is_none() && received < buffers.len() {
-        match rx.recv_timeout(std::time::Duration::from_millis(50)) {
-            Ok((k, Ok(()))) => {
-                mapped[k] = true;
-                received += 1;
-            }
-            Ok((_, Err(e))) => failure = Some(format!("mapping failed: {e}")),
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                if std::time::Instant::now() > deadline {
-                    break;
-                }
-                if let Err(e) = device.poll(wgpu::PollType::Poll) {
-                    failure = Some(format!("waiting failed: {e}"));
-                }
-            }
-        }
-    }
-    if failure.is_none() && mapped.iter().any(|m| !m) {
-        failure = Some("the buffer was never mapped".into());
-    }
-    match failure {
-        None => Ok(()),
-        Some(why) => {
-            for (buffer, _) in buffers.iter().zip(&mapped).filter(|(_, &m)| m) {
-                buffer.unmap();
-            }
-            let lost = context.lost_reason().map(|l| format!(" ({l})")).unwrap_or_default();
-            Err(gpu_error(format!("reading the reduced gain sets back: {why}{lost}")))
-        }
-    }
 }
