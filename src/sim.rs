@@ -370,8 +370,9 @@ impl SimBuilder {
     }
 }
 
-/// The device tables of a set of trajectories: one header each, segments back to back.
-fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajSegment>) {
+/// The device tables of a set of trajectories: one header each, segments back to back
+/// (both vehicles' batches; the planar drone records `has_yaw` but does not use it).
+pub(crate) fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajSegment>) {
     let mut headers = Vec::with_capacity(trajectories.len());
     let mut segments = Vec::new();
     for t in trajectories {

@@ -263,7 +263,7 @@ impl PlanarSimBuilder {
             None => (Vec::new(), Vec::new()),
             Some(t) => {
                 t.check_len("trajectories", n)?;
-                trajectory_tables(t.values())
+                crate::sim::trajectory_tables(t.values())
             }
         };
         let refs = self.setpoints.try_map("setpoints", |s, f| s.validate(f).map(|_| *s))?.into_values();
@@ -347,23 +347,6 @@ impl PlanarSimBuilder {
             }
         }
     }
-}
-
-/// The device tables of a set of trajectories: one header each, segments back to back
-/// (the layout of the quadrotor batch; `has_yaw` is recorded but not used).
-fn trajectory_tables(trajectories: &[Trajectory]) -> (Vec<TrajHeader>, Vec<TrajSegment>) {
-    let mut headers = Vec::with_capacity(trajectories.len());
-    let mut segments = Vec::new();
-    for t in trajectories {
-        headers.push(TrajHeader {
-            first: segments.len() as u32,
-            count: t.segments().len() as u32,
-            has_yaw: t.has_yaw() as u32,
-            pad: 0,
-        });
-        segments.extend_from_slice(t.segments());
-    }
-    (headers, segments)
 }
 
 fn indexed(field: &str, k: usize, len: usize) -> String {
