@@ -1,7 +1,7 @@
 // requires: math.wgsl quat.wgsl model.wgsl dynamics.wgsl flatness.wgsl
 //
 // Twin of `src/control/cascaded.rs`: the cascaded position → attitude controller
-// (notes §2.2–2.3, eq. 11–13, with the corrections listed in the Rust module), with the
+// (Lee, Leok & McClamroch 2010; formulas in the Rust module and docs/model.md), with the
 // flatness feed-forward of `flatness.wgsl` (which in turn uses `desired_attitude`).
 
 /// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
@@ -75,7 +75,7 @@ struct ControlOutput {
     pos_int: vec3<f32>,
 }
 
-/// Position loop (notes eq. 11, 13): the desired acceleration
+/// Position loop: the desired acceleration
 /// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_d` (m/s²) and the updated, clamped
 /// error integral.
 fn position_control(body: RigidBody, reference: Reference, gains: Gains, pos_int: vec3<f32>, dt_ctrl: f32) -> PositionOutput {

@@ -1,7 +1,7 @@
 // requires: math.wgsl quat.wgsl model.wgsl
 //
-// Twin of `src/model/dynamics.rs`: rigid-body dynamics of the quadrotor (notes §1.3.3,
-// eq. 9–10) and the three integrators.
+// Twin of `src/model/dynamics.rs`: rigid-body dynamics of the quadrotor (Newton–Euler on a
+// unit quaternion, docs/model.md) and the three integrators.
 
 /// Standard gravity (m/s²); the world's gravity vector is `[0, 0, −GRAVITY]` (z up).
 const GRAVITY: f32 = 9.81;
@@ -48,7 +48,7 @@ struct Wrench {
     force: vec3<f32>,
 }
 
-/// The right-hand side of notes eq. 9 with linear body drag and disturbances:
+/// The Newton–Euler right-hand side with linear body drag and disturbances:
 /// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {

@@ -1,7 +1,7 @@
 // requires: math.wgsl quat.wgsl cascaded.wgsl
 //
 // Twin of `src/control/flatness.rs` (the part the step runs): differential flatness of
-// the quadrotor (notes §3.2, the 3-D analogue of eq. 17–18), from the specific force and
+// the quadrotor (Mellinger & Kumar 2011; docs/model.md), from the specific force and
 // its derivatives to attitude, body rates and angular acceleration, used as feed-forward
 // by `cascaded_control`. The host-only maps (`flat_to_state`, `state_to_flat_acc_jerk`)
 // have no twin.

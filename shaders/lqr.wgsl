@@ -1,8 +1,9 @@
 // requires: math.wgsl quat.wgsl model.wgsl dynamics.wgsl flatness.wgsl cascaded.wgsl
 //
 // Twin of the controller half of `src/control/lqr.rs`: the LQR controller about hover
-// (notes §2.4) with the flat reference's inputs as feed-forward. The gains are designed
-// on the host (Riccati solver); the shader applies `u = −K x` plus the feed-forward. `Reference`, `allocate` and `ControlOutput` are the ones of
+// (docs/model.md, "LQR about hover") with the flat reference's inputs as feed-forward.
+// The gains are designed on the host (Riccati solver); the shader applies `u = −K x` plus
+// the feed-forward. `Reference`, `allocate` and `ControlOutput` are the ones of
 // `cascaded.wgsl` (Rust: `src/control/cascaded.rs`, shared by both controllers).
 
 /// `u = −K x` gains of the quadrotor LQR controller for one drone, as the batch stores

@@ -1,7 +1,7 @@
 // requires: math.wgsl dynamics.wgsl planar_angle.wgsl planar_model.wgsl planar_dynamics.wgsl planar_flatness.wgsl
 //
 // Twin of `src/planar/control.rs`: the flatness-based cascaded controller of the planar
-// drone (notes §3.2.3, eq. 19, corrected; derivation in the Rust module docs):
+// drone (derivation in the Rust module docs and docs/model.md, "Planar drone"):
 //
 //   f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_r,   T = m f_d · y_b,
 //   e_θ = atan2(f_d × y_b, f_d · y_b),   τ = J (−K_P,τ e_θ − K_D,τ (ω − ω_r) + α_r),
@@ -69,7 +69,7 @@ struct PlanarAllocation {
     finite: bool,
 }
 
-/// Position loop (eq. 19, first line): the desired acceleration
+/// Position loop: the desired acceleration
 /// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_r` (m/s²) and the updated, clamped
 /// error integral (m·s).
 fn planar_position_control(
@@ -106,7 +106,7 @@ fn planar_attitude_control(e_theta: f32, omega: f32, ff: PlanarFeedforward, gain
     return model.inertia * (ff.alpha - gains.kp_att * e_theta - gains.kd_att * (omega - ff.omega));
 }
 
-/// Allocation: rotor thrusts `B⁻¹ [T, τ]` (notes eq. 5), clamped to the per-rotor limits.
+/// Allocation: rotor thrusts `B⁻¹ [T, τ]`, clamped to the per-rotor limits.
 fn planar_allocate(wrench: PlanarWrench, model: PlanarModel) -> PlanarAllocation {
     let raw = planar_model_thrusts_from_wrench(model, wrench.thrust, wrench.torque);
     let saturated = (raw.x < model.thrust_min)
@@ -121,7 +121,7 @@ fn planar_allocate(wrench: PlanarWrench, model: PlanarModel) -> PlanarAllocation
     );
 }
 
-/// The whole planar controller of eq. 19 (corrected): position loop, thrust projection
+/// The whole planar controller: position loop, thrust projection
 /// `T = m f_d · y_b`, attitude error, attitude loop with flatness feed-forward from the
 /// reference, allocation with clamping.
 fn planar_control(

@@ -1,7 +1,7 @@
 // requires: dynamics.wgsl planar_angle.wgsl planar_model.wgsl
 //
-// Twin of `src/planar/dynamics.rs`: planar rigid-body dynamics (notes §1.2, eq. 4–7)
-// and the three integrators (`INTEGRATOR_*` of `dynamics.wgsl`); `GRAVITY` is the
+// Twin of `src/planar/dynamics.rs`: planar rigid-body dynamics (docs/model.md, "Planar
+// drone") and the three integrators (`INTEGRATOR_*` of `dynamics.wgsl`); `GRAVITY` is the
 // quadrotor's.
 
 /// The rigid-body part of a planar drone's state, `[px, py, vx, vy, θ, ω]` (Rust:
@@ -46,13 +46,13 @@ struct BodyAxes {
     y: vec2<f32>,
 }
 
-/// Body axes of attitude `θ` (DESIGN.md, notes eq. 17).
+/// Body axes of attitude `θ`: `x_b = [cos θ, sin θ]`, `y_b = [−sin θ, cos θ]`.
 fn body_axes(theta: f32) -> BodyAxes {
     let sc = sin_cos(theta);
     return BodyAxes(vec2<f32>(sc.y, sc.x), vec2<f32>(-sc.x, sc.y));
 }
 
-/// The right-hand side of notes eq. 7 with linear body drag and a constant disturbance:
+/// The planar rigid-body equations with linear body drag and a constant disturbance:
 /// `ṗ = v`, `m v̇ = m g⃗ + T y_b + f_drag + f_ext` with `g⃗ = [0, −g]` and
 /// `f_drag = −c_x (x_b·v) x_b − c_y (y_b·v) y_b`, `θ̇ = ω`, `J ω̇ = τ + τ_ext`.
 fn planar_derivative(body: PlanarBody, wrench: PlanarWrench, model: PlanarModel) -> PlanarDerivative {

@@ -1,7 +1,7 @@
 // requires: dynamics.wgsl
 //
-// Twin of the in-step part of `src/planar/flatness.rs`: the flatness map of notes
-// eq. 18 from a reference's acceleration, jerk and snap to the attitude, body rate and
+// Twin of the in-step part of `src/planar/flatness.rs`: the planar flatness map
+// from a reference's acceleration, jerk and snap to the attitude, body rate and
 // angular acceleration that fly it (derivation in the Rust module docs; the host-only
 // `f64` maps stay on the host).
 
@@ -28,7 +28,7 @@ struct PlanarFeedforward {
     alpha: f32,
 }
 
-/// The flatness map of notes eq. 18 at one sample of acceleration (m/s²), jerk (m/s³)
+/// The planar flatness map at one sample of acceleration (m/s²), jerk (m/s³)
 /// and snap (m/s⁴), world frame; branch-free, no trigonometry. Where
 /// `‖a − g⃗‖ < MIN_THRUST_ACC` the attitude is upright and `ω = α = 0`; with `j = s = 0`,
 /// `ω = α = 0` exactly.

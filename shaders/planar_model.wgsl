@@ -1,7 +1,7 @@
 // requires: (none)
 //
 // Twin of `src/planar/model.rs`: the per-drone constants of the planar step and the
-// actuation matrix of notes eq. 5, `[T, τ] = B [T1, T2]` with `T = T1 + T2`,
+// actuation matrix, `[T, τ] = B [T1, T2]` with `T = T1 + T2`,
 // `τ = d (T2 − T1)` (rotor 1 at `−d`, rotor 2 at `+d` on body x).
 
 /// Number of `f32` in a `PlanarModel` (Rust: `planar::PLANAR_MODEL_FLOATS`).
@@ -38,7 +38,7 @@ struct PlanarModel {
     ext_torque: f32,
 }
 
-/// `B · [T1, T2]` (notes eq. 5) as `vec2(T, τ)`: `T = T1 + T2` (N), `τ = d (T2 − T1)`
+/// `B · [T1, T2]` as `vec2(T, τ)`: `T = T1 + T2` (N), `τ = d (T2 − T1)`
 /// (N·m) (`PlanarModel::wrench_from_thrusts`).
 fn planar_model_wrench_from_thrusts(model: PlanarModel, t: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(t.x + t.y, model.arm * (t.y - t.x));

@@ -1,6 +1,6 @@
 // requires: math.wgsl rotor.wgsl step.wgsl planar_model.wgsl planar_dynamics.wgsl planar_control.wgsl
 //
-// Twin of `src/planar/step.rs`: one physics step of one planar drone, in DESIGN.md's
+// Twin of `src/planar/step.rs`: one physics step of one planar drone, in the quadrotor's
 // order: reference (given) → controller (on control steps, held in between) →
 // allocation → rotor lag → wrench (with random gust and impulses) → integration →
 // metrics and status. It reuses the quadrotor step's `StepConstants`, `StepNoise`,

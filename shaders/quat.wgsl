@@ -73,7 +73,7 @@ fn quat_body_z(q: vec4<f32>) -> vec3<f32> {
 }
 
 /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
-/// (the quaternion form of `Ṙ = R S(ω)`, notes eq. 9) (`Quat::derivative`).
+/// (the quaternion form of `Ṙ = R S(ω)`) (`Quat::derivative`).
 fn quat_derivative(q: vec4<f32>, omega: vec3<f32>) -> vec4<f32> {
     return quat_scale(quat_mul(q, vec4<f32>(omega, 0.0)), 0.5);
 }

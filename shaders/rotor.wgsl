@@ -1,9 +1,9 @@
 // requires: math.wgsl
 //
-// Twin of `src/model/rotor.rs`: rotor model (notes §1.1, eq. 2–3) and first-order rotor
+// Twin of `src/model/rotor.rs`: rotor model (`T = k_f n²`, `τ = k_τ T`) and first-order rotor
 // lag. (`lag_factor` runs on the host only: it is precomputed into `DroneModel`.)
 
-/// Thrust (N) of a rotor spinning at `speed` (rad/s): `T = k_f n²` (notes eq. 2–3).
+/// Thrust (N) of a rotor spinning at `speed` (rad/s): `T = k_f n²`.
 fn thrust_from_speed(k_f: f32, speed: f32) -> f32 {
     return k_f * speed * speed;
 }

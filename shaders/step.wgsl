@@ -1,8 +1,9 @@
 // requires: math.wgsl quat.wgsl rotor.wgsl model.wgsl dynamics.wgsl flatness.wgsl cascaded.wgsl lqr.wgsl trajectory.wgsl
 //
-// Twin of `src/step.rs`: one physics step of one drone, in the order DESIGN.md fixes for
-// both backends: reference → controller (every `ctrl_decimation` steps) → allocation →
-// rotor lag → wrench (with random gust and impulses) → integration → metrics and status.
+// Twin of `src/step.rs`: one physics step of one drone, in the same order on both
+// backends (docs/model.md, "Step pipeline"): reference → controller (every
+// `ctrl_decimation` steps) → allocation → rotor lag → wrench (with random gust and
+// impulses) → integration → metrics and status.
 // The loop around it (sampling the trajectory, drawing the noise) is `advance_batch` in
 // `main.wgsl`, the twin of the CPU backend's chunk loop.
 

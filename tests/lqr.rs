@@ -88,7 +88,7 @@ fn quadrotor_linearization_matches_finite_differences() {
 #[test]
 fn planar_linearization_matches_finite_differences() {
     let (m, j) = (0.5, 0.01);
-    // Notes eq. 7 with u = [T − m g, τ].
+    // The planar dynamics with u = [T − m g, τ].
     let f = |x: &[f64], u: &[f64]| {
         let t = m * GRAVITY + u[0];
         vec![x[2], x[3], -t * x[4].sin() / m, t * x[4].cos() / m - GRAVITY, x[5], u[1] / j]

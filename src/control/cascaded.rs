@@ -1,9 +1,10 @@
-//! Cascaded position → attitude controller (notes §2.2–2.3, eq. 11–13), corrected.
+//! Cascaded position → attitude controller (Lee, Leok & McClamroch 2010; Mellinger & Kumar
+//! 2011; `docs/model.md`, "Cascaded controller").
 //!
-//! Corrections to the notes' code: `v_d`, `a_d` are inputs; `T = m f_d · (R e3)` is a dot
-//! product; the desired attitude is `R_d = R_tilt(e3 → z_d) · R_z(ψ_d)` so that
-//! `R_d e3 = z_d` holds (the notes' `R_AE · R_EB` rotates `z_d` about z by `ψ_d`; and
-//! `arcsin` loses tilts beyond 90°, the half-angle quaternion below does not); the
+//! `v_d`, `a_d` are inputs; `T = m f_d · (R e3)` is a dot product; the desired attitude is
+//! `R_d = R_tilt(e3 → z_d) · R_z(ψ_d)` so that `R_d e3 = z_d` holds (the reverse order
+//! `R_z(ψ_d) · R_tilt` rotates `z_d` about z by `ψ_d`; and a tilt angle from `arcsin`
+//! loses tilts beyond 90°, the half-angle quaternion below does not); the
 //! attitude error is `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)` (Lee et al. 2010), which for
 //! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
 //! `J ω̇ = (J ω) × ω + τ`.
@@ -176,7 +177,7 @@ pub struct ControlOutput<R: Real> {
     pub pos_int: Vec3<R>,
 }
 
-/// Position loop (notes eq. 11, 13): the desired acceleration
+/// Position loop: the desired acceleration
 /// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_d` (m/s²) and the updated, clamped
 /// error integral.
 #[inline(always)]

@@ -1,4 +1,4 @@
-//! Differential flatness of the quadrotor (notes §3.2, the 3-D analogue of eq. 17–18):
+//! Differential flatness of the quadrotor (Mellinger & Kumar 2011; `docs/model.md`):
 //! from the flat outputs — position and yaw with their derivatives — to attitude, body
 //! rates, angular acceleration, thrust and torque. Used on the host ([`flat_to_state`])
 //! and as feed-forward inside the cascaded controller ([`attitude_reference`]); WGSL twin

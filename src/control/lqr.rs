@@ -1,5 +1,6 @@
-//! LQR design (notes §2.4): linearization at hover, a continuous-time algebraic Riccati
-//! solver, and the closed-loop check that `A − BK` is Hurwitz (eq. 14).
+//! LQR design (`docs/model.md`, "LQR about hover"): linearization at hover, a
+//! continuous-time algebraic Riccati solver, and the closed-loop check that `A − BK` is
+//! Hurwitz.
 //!
 //! The Riccati equation `AᵀP + PA − PBR⁻¹BᵀP + Q = 0` is solved through the matrix sign
 //! function of the Hamiltonian `H = [[A, −BR⁻¹Bᵀ], [−Q, −Aᵀ]]` (Roberts 1971; Newton
@@ -43,7 +44,7 @@ pub fn quadrotor_linearization(params: &QuadParams) -> (Matrix, Matrix) {
     (a, b)
 }
 
-/// `(A, B)` of the planar drone (notes eq. 7) at hover, states
+/// `(A, B)` of the planar drone at hover, states
 /// `[px, py, vx, vy, θ, ω]`, inputs `[T − m g, τ]`: `v̇x = −g θ`, `v̇y = δT/m`, `θ̇ = ω`,
 /// `ω̇ = τ/J`.
 pub fn planar_linearization(mass: f64, inertia: f64) -> (Matrix, Matrix) {

@@ -109,7 +109,7 @@ impl<R: Real> Quat<R> {
         ]
     }
     /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
-    /// (the quaternion form of `Ṙ = R S(ω)`, notes eq. 9).
+    /// (the quaternion form of `Ṙ = R S(ω)`).
     #[inline(always)]
     pub fn derivative(self, omega: Vec3<R>) -> Self {
         self.mul(Quat::new(omega.x, omega.y, omega.z, R::zero())).scale(R::splat(0.5))

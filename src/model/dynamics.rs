@@ -1,4 +1,5 @@
-//! Rigid-body dynamics of the quadrotor (notes §1.3.3, eq. 9–10) and the integrators.
+//! Rigid-body dynamics of the quadrotor (Newton–Euler on a unit quaternion; Mahony, Kumar
+//! & Corke 2012) and the integrators. Equations: `docs/model.md`, "Rigid body".
 
 use super::DroneModel;
 use crate::math::{Quat, Real, Vec3};
@@ -77,7 +78,7 @@ impl Integrator {
     }
 }
 
-/// The right-hand side of notes eq. 9 with linear body drag and disturbances:
+/// The Newton–Euler right-hand side with linear body drag and disturbances:
 /// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 #[inline(always)]

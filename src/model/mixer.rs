@@ -1,11 +1,11 @@
-//! Actuation (mixer) matrix `B` (notes eq. 8) built from rotor positions and spin
+//! Actuation (mixer) matrix `B` built from rotor positions and spin
 //! directions, and its inverse for allocation.
 //!
 //! A rotor at body position `(x, y)` pushing `T_i` along body +z produces the torque
 //! `r × F = (y T_i, −x T_i, 0)`; its drag reaction on the body is `−s_i k_τ T_i` about z,
 //! with `s_i = +1` for a rotor spinning counter-clockwise seen from above. So the column
 //! of rotor `i` is `[1, y_i, −x_i, −s_i k_τ]ᵀ`. With rotors at `(d,0), (0,d), (−d,0),
-//! (0,−d)` spinning CW, CCW, CW, CCW this is exactly the notes' matrix (eq. 8).
+//! (0,−d)` spinning CW, CCW, CW, CCW this is the usual "+" matrix (`docs/model.md`).
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -34,7 +34,7 @@ impl Spin {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RotorLayout {
-    /// "+" layout of the notes (eq. 8): rotor 1 front (+x), 2 left (+y), 3 back, 4 right;
+    /// "+" layout: rotor 1 front (+x), 2 left (+y), 3 back, 4 right;
     /// rotors 1 and 3 spin clockwise.
     Plus,
     /// "X" layout of the Crazyflie 2.x: rotor 1 front-right, then clockwise seen from above

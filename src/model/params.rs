@@ -25,7 +25,7 @@ pub struct QuadParams {
     pub rotors: [Rotor; 4],
     /// Thrust coefficient `k_f` in `T = k_f n²` (N·s²/rad², rotor speed `n` in rad/s).
     pub thrust_coeff: f32,
-    /// Thrust-to-torque ratio `k_τ` in `τ = k_τ T` (m), notes eq. 3.
+    /// Thrust-to-torque ratio `k_τ` in `τ = k_τ T` (m).
     pub torque_ratio: f32,
     /// Smallest thrust one rotor can produce (N).
     pub thrust_min: f32,

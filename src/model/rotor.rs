@@ -1,11 +1,12 @@
-//! Rotor model (notes §1.1, eq. 2–3) and first-order rotor lag.
+//! Rotor model (Mahony, Kumar & Corke 2012) and first-order rotor lag.
 //!
 //! Thrust is `T = k_f n²` with `n` the rotor speed (rad/s) and `k_f` (N·s²/rad²) lumping
-//! `k_T ρ D⁴` of eq. 2; the drag torque is `τ = k_τ T` (eq. 3, `k_τ` in metres).
+//! `k_T ρ D⁴` of the momentum-theory form `T = k_T ρ n² D⁴`; the drag torque is `τ = k_τ T`
+//! (`k_τ` the thrust-to-torque ratio, in metres).
 
 use crate::math::Real;
 
-/// Thrust (N) of a rotor spinning at `speed` (rad/s): `T = k_f n²` (notes eq. 2–3).
+/// Thrust (N) of a rotor spinning at `speed` (rad/s): `T = k_f n²`.
 #[inline(always)]
 pub fn thrust_from_speed<R: Real>(k_f: R, speed: R) -> R {
     k_f * speed * speed

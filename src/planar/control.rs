@@ -1,9 +1,9 @@
-//! Flatness-based cascaded controller of the planar drone (notes §3.2.3, eq. 19),
-//! corrected.
+//! Flatness-based cascaded controller of the planar drone (`docs/model.md`, "Planar
+//! drone").
 //!
 //! ```text
 //! f_d   = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_r          (m/s², e = state − reference)
-//! T     = m f_d · y_b                                       (N; the notes drop m)
+//! T     = m f_d · y_b                                       (N; f_d is an acceleration)
 //! e_θ   = θ − θ_d = atan2(f_d × y_b, f_d · y_b) ∈ [−π, π]    (θ_d = atan2(−f_d,x, f_d,y))
 //! τ     = J (−K_P,τ e_θ − K_D,τ (ω − ω_r) + α_r)             (N·m)
 //! [T1, T2] = clamp(B⁻¹ [T, τ], T_min, T_max)
@@ -11,8 +11,8 @@
 //!
 //! `ω_r`, `α_r` are the flatness map of the reference's `(a_r, j_r, s_r)`
 //! ([`planar_flat_feedforward`]): `ω_r = −(j_r·x_r)/c_r`,
-//! `α_r = −(s_r·x_r + 2 (j_r·y_r) ω_r)/c_r`. Eq. 19 writes `τ_d = +(…)/T`: that sign is
-//! wrong (derivation in [`super::flatness`]). Under perfect tracking `θ_d = θ_r` and the
+//! `α_r = −(s_r·x_r + 2 (j_r·y_r) ω_r)/c_r`; a `+(…)` sign there would be wrong
+//! (derivation in [`super::flatness`]). Under perfect tracking `θ_d = θ_r` and the
 //! feed-forward is exact; a reference with `j = s = 0` turns it off. The attitude error
 //! is computed from `f_d` and the body axis directly, so no `θ_d` and no explicit angle
 //! wrapping are needed, and it is the true angle difference (not its sine), so large
@@ -169,7 +169,7 @@ pub struct PlanarControlOutput<R: Real> {
     pub pos_int: [R; 2],
 }
 
-/// Position loop (eq. 19, first line): the desired acceleration
+/// Position loop: the desired acceleration
 /// `f_d = −g⃗ − K_p e_p − K_d e_v − K_i ∫e_p + a_r` (m/s²) and the updated, clamped error
 /// integral (m·s).
 #[inline(always)]
@@ -218,7 +218,7 @@ pub fn planar_attitude_control<R: Real>(
     model.inertia * (ff.alpha - gains.kp_att * e_theta - gains.kd_att * (omega - ff.omega))
 }
 
-/// Allocation: rotor thrusts `B⁻¹ [T, τ]` (notes eq. 5), clamped to the per-rotor limits.
+/// Allocation: rotor thrusts `B⁻¹ [T, τ]`, clamped to the per-rotor limits.
 /// Returns the clamped thrusts (N), whether any was clamped, and whether both were
 /// finite before clamping.
 #[inline(always)]
@@ -236,7 +236,7 @@ pub fn planar_allocate<R: Real>(wrench: &PlanarWrench<R>, model: &PlanarModel<R>
     )
 }
 
-/// The whole planar controller of eq. 19 (corrected): position loop, thrust projection
+/// The whole planar controller: position loop, thrust projection
 /// `T = m f_d · y_b`, attitude error, attitude loop with flatness feed-forward from the
 /// reference, allocation with clamping.
 #[inline(always)]

@@ -1,4 +1,4 @@
-//! Planar rigid-body dynamics (notes §1.2, eq. 4–7) and the three integrators.
+//! Planar rigid-body dynamics (`docs/model.md`, "Planar drone") and the three integrators.
 
 use super::angle::{sin_cos, wrap_angle};
 use super::PlanarModel;
@@ -32,7 +32,7 @@ pub struct PlanarDerivative<R> {
     pub omega: R,
 }
 
-/// Collective thrust and torque, held constant over one step (notes eq. 6: `u = [T; τ]`).
+/// Collective thrust and torque, held constant over one step (the input `u = [T; τ]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlanarWrench<R> {
     /// Collective thrust `T = T1 + T2` along body +y (N).
@@ -41,7 +41,7 @@ pub struct PlanarWrench<R> {
     pub torque: R,
 }
 
-/// Body axes of attitude `θ` (DESIGN.md, notes eq. 17): `(x_b, y_b)` with
+/// Body axes of attitude `θ`: `(x_b, y_b)` with
 /// `x_b = [cos θ, sin θ]`, `y_b = [−sin θ, cos θ]`.
 #[inline(always)]
 pub fn body_axes<R: Real>(theta: R) -> ([R; 2], [R; 2]) {
@@ -49,7 +49,7 @@ pub fn body_axes<R: Real>(theta: R) -> ([R; 2], [R; 2]) {
     ([c, s], [-s, c])
 }
 
-/// The right-hand side of notes eq. 7 with linear body drag and a constant disturbance:
+/// The planar rigid-body equations with linear body drag and a constant disturbance:
 /// `ṗ = v`, `m v̇ = m g⃗ + T y_b + f_drag + f_ext` with `g⃗ = [0, −g]` and
 /// `f_drag = −c_x (x_b·v) x_b − c_y (y_b·v) y_b`, `θ̇ = ω`, `J ω̇ = τ + τ_ext`.
 #[inline(always)]

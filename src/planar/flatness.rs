@@ -1,22 +1,23 @@
-//! Differential flatness of the planar drone (notes §3.2.2, eq. 17–18): the map from the
-//! flat output `p(t)` and its derivatives `(p, v, a, j, s)` to the state and inputs
+//! Differential flatness of the planar drone (`docs/model.md`, "Planar drone"): the map
+//! from the flat output `p(t)` and its derivatives `(p, v, a, j, s)` to the state and inputs
 //! `(p, v, θ, ω, T, τ)`, and back.
 //!
 //! # Derivation
 //!
-//! With `c = T/m` (mass-normalized thrust, m/s²) eq. 7 reads `a − g⃗ = c y_b`, and the
-//! body axes turn as `ẋ_b = ω y_b`, `ẏ_b = −ω x_b` (differentiate eq. 17). Then
+//! With `c = T/m` (mass-normalized thrust, m/s²) the dynamics read `a − g⃗ = c y_b`, and
+//! the body axes turn as `ẋ_b = ω y_b`, `ẏ_b = −ω x_b` (differentiate `x_b`, `y_b`).
+//! Then
 //!
 //! 1. `f = a − g⃗`: `c = ‖f‖`, `y_b = f / c`, `θ = atan2(−f_x, f_y)`, `T = m c`.
 //! 2. `j = ḟ = ċ y_b − c ω x_b`, so `ċ = j·y_b` and **`ω = −(j·x_b) / c`**.
 //! 3. `s = j̇ = (c̈ − c ω²) y_b − (2 ċ ω + c α) x_b`, so `c̈ = s·y_b + c ω²` and
 //!    **`α = −(s·x_b + 2 (j·y_b) ω) / c`**, `τ = J α`.
 //!
-//! The notes' step 3, `τ = −(sᵀx + 2 jᵀy ω)/T`, has the right sign (its `T` is the
-//! mass-normalized `c`, and the inertia `J` is missing); eq. 19's feed-forward
-//! `τ_d = +(s_rᵀx + 2 j_rᵀy ω)/T` has the wrong one. The round-trip test in
-//! `tests/planar.rs` (flat → inputs → integrate → flat) fails with eq. 19's sign. The
-//! notes' `θ = −arctan(f_x/f_y)` is only right for `f_y > 0`; `atan2` is used here.
+//! The torque is `J α` (dividing by the mass-normalized `c` gives an angular
+//! acceleration, not a torque), and the minus sign matters: a feed-forward
+//! `+(s·x_b + 2 (j·y_b) ω)/c` reverses the angular acceleration. The round-trip test in
+//! `tests/planar.rs` (flat → inputs → integrate → flat) fails with that sign. The
+//! form `θ = −arctan(f_x/f_y)` is only right for `f_y > 0`; `atan2` is used here.
 //!
 //! The map is singular where `a = g⃗` (free fall: no thrust direction); below
 //! [`MIN_THRUST_ACC`] the feed-forward is zero and the host map returns an error.
@@ -50,7 +51,7 @@ pub struct PlanarFeedforward<R> {
     pub alpha: R,
 }
 
-/// The flatness map of notes eq. 18 at one sample of acceleration (m/s²), jerk (m/s³) and
+/// The planar flatness map at one sample of acceleration (m/s²), jerk (m/s³) and
 /// snap (m/s⁴), world frame; generic, branch-free, no trigonometry.
 ///
 /// Where `‖a − g⃗‖ <` [`MIN_THRUST_ACC`] the attitude is upright and `ω = α = 0`. With
@@ -108,7 +109,7 @@ fn check_vec(field: &str, name: &str, v: [f64; 2]) -> Result<()> {
     Ok(())
 }
 
-/// Flat output `(p, v, a, j, s)` → `(p, v, θ, ω, T, τ)` (notes eq. 18), host version:
+/// Flat output `(p, v, a, j, s)` → `(p, v, θ, ω, T, τ)`, host version:
 /// mass `m` (kg), inertia `J` (kg·m²).
 ///
 /// Errors: a non-finite input, `m` or `J` not positive, or `‖a − g⃗‖ <`

@@ -1,8 +1,8 @@
-//! The planar (2-D) drone of notes §1.2 and §3.2: parameters and preset, actuation
-//! (eq. 5), dynamics (eq. 7) and integrators, the differential-flatness map (eq. 17–18),
-//! the flatness-based cascaded controller (eq. 19, corrected) and one physics step.
+//! The planar (2-D) drone: parameters and preset, actuation, dynamics and integrators,
+//! the differential-flatness map, the flatness-based cascaded controller and one physics
+//! step (equations: `docs/model.md`, "Planar drone").
 //!
-//! Conventions (DESIGN.md): state `[px, py, vx, vy, θ, ω]`, inputs `[T, τ]`, body axes
+//! Conventions: state `[px, py, vx, vy, θ, ω]`, inputs `[T, τ]`, body axes
 //! `x_b = [cos θ, sin θ]`, `y_b = [−sin θ, cos θ]`, gravity `[0, −g]`, thrust along body
 //! +y; rotor 1 at `−arm`, rotor 2 at `+arm` on body x, so `τ = arm (T2 − T1)`
 //! ([`model`](PlanarModel) docs derive it).

@@ -1,7 +1,7 @@
 //! [`PlanarModel`]: what the planar step reads about one drone, precomputed once per
-//! batch; and the actuation matrix of notes eq. 5.
+//! batch; and the actuation matrix.
 //!
-//! # Actuation (notes eq. 5), derived
+//! # Actuation, derived
 //!
 //! Rotor `i` sits at `r_i = s_i d x_b` (`s_1 = −1`, `s_2 = +1`, `d` the arm) and pushes
 //! with `F_i = T_i y_b`. The torque about the plane normal is the z component of
@@ -13,7 +13,7 @@
 //!                                       2d
 //! ```
 //!
-//! i.e. `τ = d (T2 − T1)`: the notes' sign. A positive `τ` turns the drone
+//! i.e. `τ = d (T2 − T1)`. A positive `τ` turns the drone
 //! counter-clockwise (`θ` grows, body y tilts towards −x), tested by simulation.
 
 use super::{PlanarDisturbance, PlanarParams, PlanarWrench};
@@ -21,7 +21,7 @@ use crate::error::{check_positive, Result};
 use crate::math::{LaneIndex, Lanes, Real};
 use crate::model::lag_factor;
 
-/// The actuation matrix `B` of notes eq. 5 (`[T, τ] = B [T1, T2]`), rows `[T; τ]`.
+/// The actuation matrix `B` (`[T, τ] = B [T1, T2]`), rows `[T; τ]`.
 pub fn actuation_matrix(arm: f64) -> [[f64; 2]; 2] {
     [[1.0, 1.0], [-arm, arm]]
 }
@@ -146,7 +146,7 @@ impl PlanarModel<Lanes> {
 }
 
 impl<R: Real> PlanarModel<R> {
-    /// `B · [T1, T2]` (notes eq. 5): `T = T1 + T2` (N), `τ = d (T2 − T1)` (N·m).
+    /// `B · [T1, T2]`: `T = T1 + T2` (N), `τ = d (T2 − T1)` (N·m).
     #[inline(always)]
     pub fn wrench_from_thrusts(&self, t: [R; 2]) -> PlanarWrench<R> {
         PlanarWrench { thrust: t[0] + t[1], torque: self.arm * (t[1] - t[0]) }

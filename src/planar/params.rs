@@ -6,10 +6,10 @@ use crate::error::{check_finite, check_non_negative, check_positive, Error, Resu
 use crate::model::GRAVITY;
 use serde::{Deserialize, Serialize};
 
-/// Physical parameters of one planar drone (notes §1.2; never part of the state).
+/// Physical parameters of one planar drone (never part of the state).
 ///
 /// Two rotors sit on the body x axis, rotor 1 at `−arm`, rotor 2 at `+arm`; both thrust
-/// along body +y (DESIGN.md: body x = `[cos θ, sin θ]`, body y = `[−sin θ, cos θ]`).
+/// along body +y (body x = `[cos θ, sin θ]`, body y = `[−sin θ, cos θ]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanarParams {
@@ -99,7 +99,7 @@ impl PlanarPreset {
     /// Nano Quadrocopter", ETH Zürich, 2015 (drag −9.1785e-7 kg/rad in body x and
     /// −10.311e-7 kg/rad along the thrust axis, times the hover rotor-speed sum ≈ 6060
     /// rad/s, as in the quadrotor preset); arm 46 mm (Bitcraze datasheet, motor to
-    /// centre); mass 30 g (the 27 g Crazyflie 2.x with a small payload, DESIGN.md's
+    /// centre); mass 30 g (the 27 g Crazyflie 2.x with a small payload, the
     /// 0.027–0.030 kg class); thrust-to-weight 2.25 from gym-pybullet-drones' `cf2x.urdf`,
     /// so each planar rotor (one pair of the real drone's four) gives at most
     /// `2.25 m g / 2 ≈ 0.331 N`. The rotor time constants (20 ms up, 40 ms down) are the

@@ -338,7 +338,7 @@ mod tests {
             let closed: f64 = (4..=8).map(|j| binom(8, j) * tau.powi(j as i32) * (1.0 - tau).powi(8 - j as i32)).sum();
             assert!((p.eval(t, 0) - (a + (b - a) * closed)).abs() < 1e-12, "t = {t}");
         }
-        // Physical-time coefficients satisfy the notes' system (eq. 22, corrected).
+        // Physical-time coefficients satisfy the physical-time constraint system.
         let c = p.physical_coeffs();
         let at = |t: f64| (0..9).map(|k| c[k] * t.powi(k as i32)).sum::<f64>();
         assert!((at(dur) - b).abs() < 1e-9 && (at(0.0) - a).abs() < 1e-12);

@@ -1,5 +1,6 @@
-//! Polynomial trajectories (notes §3.3): the 9-coefficient rest-to-rest polynomial and
-//! minimum-snap piecewise polynomials through waypoints, solved on the host.
+//! Polynomial trajectories (`docs/model.md`, "Trajectories"): the 9-coefficient
+//! rest-to-rest polynomial and minimum-snap piecewise polynomials through waypoints
+//! (Mellinger & Kumar 2011; Richter, Bry & Roy 2016), solved on the host.
 //!
 //! [`Trajectory`] is what a batch flies: the segments in a coefficient layout that both
 //! backends sample inside the step (position through snap, held at the end).

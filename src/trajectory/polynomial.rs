@@ -1,4 +1,4 @@
-//! One polynomial segment and the 9-coefficient rest-to-rest polynomial (notes eq. 20–22).
+//! One polynomial segment and the 9-coefficient rest-to-rest polynomial.
 
 use crate::error::{Error, Result};
 use crate::linalg::Matrix;
@@ -24,7 +24,7 @@ impl Polynomial {
         sum / self.duration.powi(d as i32)
     }
 
-    /// The coefficients `a_k` of `p(t) = Σ a_k t^k` in physical time (the notes' form).
+    /// The coefficients `a_k` of `p(t) = Σ a_k t^k` in physical time.
     pub fn physical_coeffs(&self) -> Vec<f64> {
         self.coeffs.iter().enumerate().map(|(k, c)| c / self.duration.powi(k as i32)).collect()
     }
@@ -35,14 +35,14 @@ pub(crate) fn falling(k: usize, d: usize) -> f64 {
     (0..d).map(|i| (k - i) as f64).product()
 }
 
-/// The rest-to-rest polynomial of degree 8 from `a` to `b` in time `duration` (notes eq.
-/// 20–22): `p(0) = a`, `p(T) = b`, velocity, acceleration and jerk zero at both ends, and
+/// The rest-to-rest polynomial of degree 8 from `a` to `b` in time `duration`:
+/// `p(0) = a`, `p(T) = b`, velocity, acceleration and jerk zero at both ends, and
 /// snap zero at `T` — nine conditions, nine coefficients.
 ///
-/// The notes' constraint matrix (eq. 22) has typos (its last row lost a `T`, and eq. 20
-/// repeats `p'(T)` where `p''(T)` is meant); the system here is built from the
-/// derivative formula itself. The solution is `a + (b − a) I_τ(4, 5)` with `I` the
-/// regularized incomplete beta function: `p'` ∝ `τ³ (1 − τ)⁴`.
+/// Each row is `p⁽ᵈ⁾(t) = Σ_{k≥d} k!/(k−d)! a_k t^{k−d}` at `t = 0` or `T`, built from the
+/// derivative formula itself (the snap row at `T` is `1680 T⁴ a_8 + … + 24 a_4`; the
+/// second condition at `T` is on `p''`, not a repeat of `p'`). The solution is
+/// `a + (b − a) I_τ(4, 5)` with `I` the regularized incomplete beta function: `p'` ∝ `τ³ (1 − τ)⁴`.
 pub fn octic_rest_to_rest(a: f64, b: f64, duration: f64) -> Result<Polynomial> {
     if !(a.is_finite() && b.is_finite()) {
         return Err(Error::invalid("waypoints", format!("[{a}, {b}]"), "finite positions"));

@@ -138,7 +138,7 @@ impl Trajectory {
         Self::from_polynomials(&segs)
     }
 
-    /// The rest-to-rest octic from `a` to `b` in `duration` (notes eq. 20–22), per axis.
+    /// The rest-to-rest octic from `a` to `b` in `duration`, per axis.
     pub fn octic(a: [f64; 3], b: [f64; 3], duration: f64) -> Result<Self> {
         let p = [0, 1, 2].map(|k| octic_rest_to_rest(a[k], b[k], duration));
         let [x, y, z] = p;

@@ -91,7 +91,7 @@ pub const TRAJECTORY: Tolerances = Tolerances {
     },
 };
 
-/// The figure-8 of the brief: 1 m × 0.5 m half-widths at 1 m height, 5 s laps, 1 lap
+/// The reference figure-8: 1 m × 0.5 m half-widths at 1 m height, 5 s laps, 1 lap
 /// (10 s with the ramps), 32 min-snap segments.
 pub fn figure8() -> Trajectory {
     Trajectory::figure8([0.0, 0.0, 1.0], 1.0, 0.5, 5.0, 1).expect("figure-8")
