@@ -1,7 +1,12 @@
 //! # quadbatch
 //!
 //! Batched simulation of many independent quadrotors in lockstep, each with its own
-//! parameters, gains, setpoint and initial state, on the CPU (rayon, SIMD lanes).
+//! parameters, gains, setpoint and initial state, on the CPU (rayon, SIMD lanes) or on a
+//! GPU (WGSL compute shaders through wgpu).
+//!
+//! The model — frames and units, rotor and rigid-body equations, controllers, flatness
+//! maps, trajectories, the step order and the determinism rules, with their published
+//! sources — is written out in `docs/model.md`, which ships with the crate.
 //!
 //! ```
 //! use quadbatch::{Sim, Setpoint, InitialState, PerDrone};
