@@ -4,6 +4,7 @@
 mod config;
 mod per_drone;
 mod state;
+pub(crate) mod stats;
 
 pub use config::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 pub use per_drone::PerDrone;

@@ -15,8 +15,8 @@
 //! The notes' step 3, `τ = −(sᵀx + 2 jᵀy ω)/T`, has the right sign (its `T` is the
 //! mass-normalized `c`, and the inertia `J` is missing); eq. 19's feed-forward
 //! `τ_d = +(s_rᵀx + 2 j_rᵀy ω)/T` has the wrong one. The round-trip test in
-//! `tests/planar.rs` (flat → inputs → integrate → flat) fails with eq. 19's sign. The
-//! notes' `θ = −arctan(f_x/f_y)` is only right for `f_y > 0`; `atan2` is used here.
+//! `tests/planar/flatness.rs` (flat → inputs → integrate → flat) fails with eq. 19's
+//! sign. The notes' `θ = −arctan(f_x/f_y)` is only right for `f_y > 0`; `atan2` is used here.
 //!
 //! The map is singular where `a = g⃗` (free fall: no thrust direction); below
 //! [`MIN_THRUST_ACC`] the feed-forward is zero and the host map returns an error.

@@ -123,8 +123,8 @@ impl PlanarPreset {
     }
 
     /// Default gains: a 1 m step settles into a 5 cm band in about 1.5 s without
-    /// saturating; the 5 s figure-8 of `tests/planar.rs` is tracked to about 2–3 cm RMS
-    /// with the preset's rotor lag (under 1 mm with instant rotors).
+    /// saturating; the 5 s figure-8 of `tests/planar/control.rs` is tracked to about
+    /// 2–3 cm RMS with the preset's rotor lag (under 1 mm with instant rotors).
     ///
     /// Position loop `ω_n ≈ 2.4 rad/s`, `ζ ≈ 0.8`; attitude loop `ω_n ≈ 16 rad/s`,
     /// `ζ ≈ 0.9`, below the 25–50 rad/s of the rotor lag.

@@ -27,6 +27,7 @@
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 
+mod defaults;
 mod fly;
 mod font;
 mod gains;

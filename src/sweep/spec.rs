@@ -110,25 +110,6 @@ pub struct SimSettings {
     pub max_rate: f32,
 }
 
-impl Default for SimSettings {
-    fn default() -> Self {
-        let c = SimConfig::default();
-        SimSettings {
-            dt: c.dt,
-            integrator: c.integrator,
-            controller: ControllerKind::Cascaded,
-            ctrl_decimation: c.ctrl_decimation as i64,
-            feedforward: c.feedforward,
-            duration: 5.0,
-            settle_band: c.settle_band,
-            ground: true,
-            ground_z: 0.0,
-            max_position: c.max_position,
-            max_rate: c.max_rate,
-        }
-    }
-}
-
 /// How gain sets are generated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -243,12 +224,6 @@ pub struct TaskSpec {
     pub yaw: f32,
 }
 
-impl Default for TaskSpec {
-    fn default() -> Self {
-        TaskSpec { kind: TaskKind::Step, start: Some([0.0, 0.0, 1.0]), target: Some([1.0, 0.0, 1.5]), yaw: 0.0 }
-    }
-}
-
 /// `[randomize]`: per-drone spread, uniform in `±` the given half-width. Relative
 /// spreads scale the preset value by `U(1 − s, 1 + s)`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -279,24 +254,6 @@ pub struct RandomizeSpec {
     pub yaw: f32,
     /// Constant wind force half-width per world axis (N), added to `disturbance.wind`.
     pub wind: [f32; 3],
-}
-
-impl Default for RandomizeSpec {
-    fn default() -> Self {
-        RandomizeSpec {
-            common: true,
-            mass: 0.0,
-            inertia: 0.0,
-            thrust_coeff: 0.0,
-            rotor_tau: 0.0,
-            arm_length: 0.0,
-            position: [0.0; 3],
-            velocity: [0.0; 3],
-            tilt: 0.0,
-            yaw: 0.0,
-            wind: [0.0; 3],
-        }
-    }
 }
 
 impl RandomizeSpec {
@@ -381,22 +338,6 @@ pub struct CostSpec {
     pub failure_rate: f64,
 }
 
-impl Default for CostSpec {
-    fn default() -> Self {
-        CostSpec {
-            statistic: Statistic::Mean,
-            rms_error: 1.0,
-            ise: 0.0,
-            max_error: 0.0,
-            final_error: 0.0,
-            settle_time: 0.0,
-            effort: 0.0,
-            saturation: 0.0,
-            failure_rate: 10.0,
-        }
-    }
-}
-
 /// `[output]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -408,12 +349,6 @@ pub struct OutputSpec {
     /// Pairs of swept gains to draw heat maps of, `[["kp_pos", "kd_pos"]]`; default
     /// every pair (at most 6).
     pub heatmaps: Option<Vec<[String; 2]>>,
-}
-
-impl Default for OutputSpec {
-    fn default() -> Self {
-        OutputSpec { top: 10, heatmap_bins: 24, heatmaps: None }
-    }
 }
 
 /// A validated swept gain.

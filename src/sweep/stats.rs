@@ -1,6 +1,7 @@
 //! Per-gain-set reduction of the per-drone metrics, and the cost that ranks gain sets.
 
 use super::spec::{CostSpec, Statistic};
+use crate::batch::stats::percentile;
 use crate::batch::{Metrics, Status};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -101,7 +102,7 @@ impl Summary {
         }
         values.sort_by(f64::total_cmp);
         let n = values.len();
-        let at = |q: f64| values[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
+        let at = |q: f64| percentile(values, q);
         // Summed in sorted order: the same bits whatever produced the values.
         let mean = values.iter().sum::<f64>() / n as f64;
         Summary { mean, p50: at(0.5), p90: at(0.9), max: values[n - 1] }

@@ -1,0 +1,53 @@
+//! Running a scenario to its end.
+
+use super::report::RunSummary;
+use super::schema::{Scenario, VehicleKind};
+use crate::error::Result;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Runs a scenario to its end, stepping in calls of at most `chunk` steps (the callback
+/// sees the progress after each), and summarizes it. A planar scenario
+/// (`vehicle.kind = "planar"`) runs a [`PlanarSim`](crate::planar::PlanarSim) and is
+/// summarized the same way. The trajectory is solved once; an LQR design or trajectory
+/// that fails is an error naming its key.
+pub fn run_scenario(
+    scenario: &Scenario,
+    name: PathBuf,
+    chunk: u32,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<RunSummary> {
+    let trajectory = scenario.trajectory()?;
+    let total = scenario.steps_with(trajectory.as_ref());
+    match scenario.vehicle_kind() {
+        VehicleKind::Quadrotor => {
+            let mut sim = scenario.builder_with(trajectory)?.build()?;
+            let wall = step_to_end(total, chunk, &mut progress, |k| sim.step(k))?;
+            Ok(RunSummary::new(name, &sim, wall))
+        }
+        VehicleKind::Planar => {
+            let mut sim = scenario.planar_builder_with(trajectory)?.build()?;
+            let wall = step_to_end(total, chunk, &mut progress, |k| sim.step(k))?;
+            Ok(RunSummary::new_planar(name, &sim, wall))
+        }
+    }
+}
+
+/// Takes `total` steps with `step`, at most `chunk` per call, reporting the progress
+/// after each; returns the wall-clock time of the stepping (s).
+fn step_to_end(
+    total: u64,
+    chunk: u32,
+    progress: &mut impl FnMut(u64, u64),
+    mut step: impl FnMut(u32) -> Result<()>,
+) -> Result<f64> {
+    let start = Instant::now();
+    let mut done = 0u64;
+    while done < total {
+        let k = (total - done).min(chunk.max(1) as u64) as u32;
+        step(k)?;
+        done += k as u64;
+        progress(done, total);
+    }
+    Ok(start.elapsed().as_secs_f64())
+}
