@@ -1,15 +1,6 @@
 //! The command-line tool, run as a user would.
 
-use std::process::Command;
-
-fn quadbatch(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_quadbatch")).args(args).output().expect("run quadbatch");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use crate::common::quadbatch;
 
 #[test]
 fn run_json_reports_a_converged_default() {

@@ -12,6 +12,6 @@ mod gpu;
 mod lqr;
 mod physics;
 mod planar;
-mod planar_batch;
+mod scenario;
 mod sweep;
 mod trajectory;

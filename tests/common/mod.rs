@@ -1,6 +1,10 @@
 //! Helpers shared by the test modules.
 #![allow(dead_code)]
 
+pub mod planar;
+pub mod planar_batch;
+pub mod sweep;
+
 use quadbatch::rng::uniform_range;
 use quadbatch::{Gains, InitialState, PerDrone, Preset, QuadParams, Setpoint, SimBuilder};
 
@@ -62,4 +66,14 @@ pub fn wrap(a: f64) -> f64 {
     } else {
         r
     }
+}
+
+/// Runs the `quadbatch` binary with `args`: exit code, stdout, stderr.
+pub fn quadbatch(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadbatch")).args(args).output().expect("run quadbatch");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }

@@ -1,7 +1,6 @@
-//! GPU backend tests. `layout` runs on the CPU only (naga, with the helpers of `wgsl`,
-//! which `planar` shares for its program); the others need an adapter and skip with a
-//! printed reason without one, unless `QUADBATCH_REQUIRE_GPU=1` (CI), where a missing
-//! adapter fails them.
+//! GPU backend tests. `layout` and `planar_layout` run on the CPU only (naga, with the
+//! helpers of `wgsl`); the others need an adapter and skip with a printed reason without
+//! one, unless `QUADBATCH_REQUIRE_GPU=1` (CI), where a missing adapter fails them.
 #![cfg(feature = "gpu")]
 
 mod disturbance;
@@ -10,10 +9,12 @@ mod layout;
 mod lqr;
 mod parity;
 mod planar;
+mod planar_layout;
 mod rng;
 mod scenario;
 mod split;
 mod status;
+mod sweep;
 mod trajectory;
 mod wgsl;
 

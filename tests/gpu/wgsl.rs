@@ -1,6 +1,7 @@
 //! CPU-only helpers of the naga checks in `gpu::layout` (the quadrotor program and every
-//! file) and `gpu::planar` (the planar program): parsing and validating WGSL, reading its
-//! constants, and comparing its structs, bindings and pipelines with the Rust side.
+//! file) and `gpu::planar_layout` (the planar program): parsing and validating WGSL,
+//! reading its constants, and comparing its structs, bindings and pipelines with the Rust
+//! side.
 
 use quadbatch::batch::ControllerKind;
 use quadbatch::gpu::layout::{self, Binding, BindingKind, StepUniforms};
