@@ -49,7 +49,7 @@ fn invalid_lqr_weights_are_errors_naming_the_weight() {
         (lqr_scenario(q.clone(), vec![1.0; 5]), "lqr.r_diag"),
     ] {
         assert_eq!(field(s.lqr_gain().expect_err(key)), key);
-        assert_eq!(field(s.builder().err().expect(key)), key);
+        assert_eq!(field(s.builder().expect_err(key)), key);
         assert_eq!(field(run(&s).expect_err(key)), key);
         let e = s.validate("bad.toml".as_ref()).expect_err(key).to_string();
         assert!(e.contains("bad.toml") && e.contains(&format!("`{key}`")), "{e}");
@@ -71,7 +71,7 @@ fn invalid_trajectories_are_errors_naming_the_key() {
     for (spec, key) in [(circle(-1.0), "trajectory.radius"), (waypoints, "trajectory.times[1]")] {
         let s = trajectory_scenario(spec);
         assert_eq!(field(s.trajectory().expect_err(key)), key);
-        assert_eq!(field(s.builder().err().expect(key)), key);
+        assert_eq!(field(s.builder().expect_err(key)), key);
         assert_eq!(field(s.duration().expect_err(key)), key);
         assert_eq!(field(s.steps().expect_err(key)), key);
         assert_eq!(field(s.initial_states().expect_err(key)), key);
@@ -82,7 +82,7 @@ fn invalid_trajectories_are_errors_naming_the_key() {
         planar.initial.position_spread[2] = 0.0;
         planar.initial.velocity_spread[2] = 0.0;
         assert_eq!(field(planar.planar_initial_states().expect_err(key)), key);
-        assert_eq!(field(planar.planar_builder().err().expect(key)), key);
+        assert_eq!(field(planar.planar_builder().expect_err(key)), key);
         assert_eq!(field(run(&planar).expect_err(key)), key);
     }
     // A given duration and start need no trajectory: they stand even when it is broken
