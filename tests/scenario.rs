@@ -2,7 +2,7 @@
 //! solve is an error naming the key, from the builder, the derived quantities and the
 //! run alike (never a run with the defaults in their place).
 
-use quadbatch::scenario::{run_scenario, LqrSpec, Scenario, TrajectorySpec, VehicleKind};
+use quadbatch::scenario::{run_scenario, InitialSpec, LqrSpec, Scenario, TrajectorySpec, VehicleKind};
 use quadbatch::{ControllerKind, Error};
 use std::path::PathBuf;
 
@@ -14,9 +14,9 @@ fn lqr_scenario(q_diag: Vec<f64>, r_diag: Vec<f64>) -> Scenario {
     s
 }
 
-/// A small scenario flying `trajectory`.
+/// A small scenario flying `trajectory`, every drone starting on it (no spread).
 fn trajectory_scenario(trajectory: TrajectorySpec) -> Scenario {
-    Scenario { drones: 4, trajectory: Some(trajectory), ..Scenario::default() }
+    Scenario { drones: 4, trajectory: Some(trajectory), initial: InitialSpec::default(), ..Scenario::default() }
 }
 
 /// The key an [`Error::InvalidValue`] or [`Error::Length`] names.
@@ -79,8 +79,6 @@ fn invalid_trajectories_are_errors_naming_the_key() {
         // The planar drone reads the same table.
         let mut planar = s.clone();
         planar.vehicle.kind = Some(VehicleKind::Planar);
-        planar.initial.position_spread[2] = 0.0;
-        planar.initial.velocity_spread[2] = 0.0;
         assert_eq!(field(planar.planar_initial_states().expect_err(key)), key);
         assert_eq!(field(planar.planar_builder().expect_err(key)), key);
         assert_eq!(field(run(&planar).expect_err(key)), key);
