@@ -16,7 +16,7 @@
 //! The torque is `J α` (dividing by the mass-normalized `c` gives an angular
 //! acceleration, not a torque), and the minus sign matters: a feed-forward
 //! `+(s·x_b + 2 (j·y_b) ω)/c` reverses the angular acceleration. The round-trip test in
-//! `tests/planar.rs` (flat → inputs → integrate → flat) fails with that sign. The
+//! `tests/planar/flatness.rs` (flat → inputs → integrate → flat) fails with that sign. The
 //! form `θ = −arctan(f_x/f_y)` is only right for `f_y > 0`; `atan2` is used here.
 //!
 //! The map is singular where `a = g⃗` (free fall: no thrust direction); below
