@@ -26,6 +26,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -266,7 +267,11 @@ def run_worker(
 ) -> Outcome:
     cmd = [python, str(Path(__file__).resolve()), "worker", worker, *options]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+        # MuJoCo writes MUJOCO_LOG.TXT into the working directory: keep it out of the repo.
+        with tempfile.TemporaryDirectory(prefix="quadbatch-peers-") as cwd:
+            proc = subprocess.run(
+                cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd
+            )
     except subprocess.TimeoutExpired:
         return Outcome(None, f"skipped: over {timeout:.0f} s")
     if proc.returncode != 0:
