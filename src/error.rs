@@ -78,6 +78,25 @@ pub enum Error {
         /// What happened.
         message: String,
     },
+    /// A batch does not fit in the memory there is (checked before allocating, or an
+    /// allocation that failed).
+    #[error(
+        "{request}: needs {} of {resource}, but {} is available ({hint})",
+        crate::memory::human(*need_bytes),
+        crate::memory::human(*available_bytes)
+    )]
+    OutOfMemory {
+        /// What asked for it, e.g. `scenario drones = 100000000000`.
+        request: String,
+        /// Which memory: `host memory` or a GPU limit.
+        resource: String,
+        /// Bytes needed.
+        need_bytes: u64,
+        /// Bytes available (0 if unknown).
+        available_bytes: u64,
+        /// Bytes per drone and how many would fit.
+        hint: String,
+    },
 }
 
 /// `Result` with this crate's [`Error`].

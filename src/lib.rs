@@ -32,6 +32,7 @@ mod error;
 pub mod gpu;
 pub mod linalg;
 pub mod math;
+pub mod memory;
 pub mod model;
 pub mod planar;
 pub mod rng;

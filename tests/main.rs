@@ -13,5 +13,6 @@ mod lqr;
 mod physics;
 mod planar;
 mod planar_batch;
+mod robust;
 mod sweep;
 mod trajectory;

@@ -4,6 +4,7 @@ use clap::Args;
 use quadbatch::trajectory::Trajectory;
 use quadbatch::{
     BackendKind, ControllerKind, InitialState, Integrator, PerDrone, RandomDisturbance, Setpoint, Sim, SimConfig,
+    Status,
 };
 use serde::Serialize;
 use std::time::Instant;
@@ -52,6 +53,9 @@ struct Record {
     backend: String,
     device: String,
     drones: usize,
+    /// Drones flagged diverged or crashed by the end (their steps still count: a failed
+    /// drone is frozen but stepped).
+    failed: usize,
     steps: u64,
     steps_per_call: u32,
     integrator: &'static str,
@@ -73,17 +77,25 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         for &controller in &controllers {
             for &integrator in &args.integrator {
                 for &n in &args.drones {
+                    // A size that does not fit in the memory there is is skipped, with why.
+                    let footprint = quadbatch::memory::Footprint::quadrotor(false, controller == ControllerKind::Lqr);
+                    let request = format!("bench {} N = {n}", backend.name());
+                    if let Err(e) = quadbatch::memory::check_host(&request, n as u64, &footprint) {
+                        eprintln!("  skipping: {e}");
+                        continue;
+                    }
                     let r = measure(backend, integrator, controller, n, &args)?;
                     if args.json {
                         println!("{}", serde_json::to_string(&r)?);
                     } else {
                         eprintln!(
-                            "  {} {} {} N={} ... {} drone-steps/s",
+                            "  {} {} {} N={} ... {} drone-steps/s{}",
                             r.backend,
                             r.controller,
                             r.integrator,
                             r.drones,
-                            super::table::sci(r.drone_steps_per_s)
+                            super::table::sci(r.drone_steps_per_s),
+                            if r.failed > 0 { format!(" ({} drones failed)", r.failed) } else { String::new() }
                         );
                     }
                     rows.push(r);
@@ -100,6 +112,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                     r.integrator.to_string(),
                     r.controller.to_string(),
                     r.drones.to_string(),
+                    r.failed.to_string(),
                     r.steps.to_string(),
                     format!("{:.3}", r.wall_s),
                     super::table::sci(r.drone_steps_per_s),
@@ -110,7 +123,17 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
         println!(
             "{}",
             super::table::render(
-                &["backend", "integrator", "controller", "drones", "steps", "wall s", "drone-steps/s", "ns/drone-step"],
+                &[
+                    "backend",
+                    "integrator",
+                    "controller",
+                    "drones",
+                    "failed",
+                    "steps",
+                    "wall s",
+                    "drone-steps/s",
+                    "ns/drone-step"
+                ],
                 &table
             )
         );
@@ -175,6 +198,7 @@ fn measure(
         backend: sim.backend().name().to_string(),
         device: sim.backend_note().to_string(),
         drones: n,
+        failed: (0..n).filter(|&i| matches!(sim.status(i), Status::Diverged | Status::Crashed)).count(),
         steps,
         steps_per_call: k,
         integrator: integrator.name(),

@@ -59,3 +59,55 @@ fn parse_integrator(s: &str) -> Result<quadbatch::Integrator, String> {
     quadbatch::Integrator::from_name(s)
         .ok_or_else(|| format!("unknown integrator `{s}`; expected euler, semi-implicit-euler or rk4"))
 }
+
+/// An error and its causes as one line, each cause said once: a cause whose text the
+/// message so far already holds is left out, and one that starts with the end of the
+/// message so far (e.g. the path a context names) continues it instead of repeating it.
+/// `writing /x` ← `/x: No such file or directory` ← `No such file or directory` reads
+/// `writing /x: No such file or directory`.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        text = join_cause(text, &cause.to_string());
+    }
+    text
+}
+
+/// Appends `cause` to `text` (see [`error_text`]).
+fn join_cause(text: String, cause: &str) -> String {
+    let cause = cause.trim();
+    if text.is_empty() {
+        return cause.to_string();
+    }
+    if cause.is_empty() || text.contains(cause) {
+        return text;
+    }
+    // The longest tail of `text`, starting at a word, that `cause` starts with.
+    let starts = std::iter::once(0).chain(text.match_indices(' ').map(|(i, _)| i + 1));
+    for start in starts {
+        let tail = &text[start..];
+        if !tail.is_empty() && cause.starts_with(tail) {
+            return format!("{}{cause}", &text[..start]);
+        }
+    }
+    format!("{text}: {cause}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::join_cause;
+
+    #[test]
+    fn causes_are_said_once() {
+        let t = ["writing /x", "/x: No such file or directory", "No such file or directory"]
+            .into_iter()
+            .fold(String::new(), join_cause);
+        assert_eq!(t, "writing /x: No such file or directory");
+        let t = ["writing out", "out/gain_sets.csv: Permission denied", "Permission denied"]
+            .into_iter()
+            .fold(String::new(), join_cause);
+        assert_eq!(t, "writing out/gain_sets.csv: Permission denied");
+        let t = ["running the sweep", "backend `gpu`: lost"].into_iter().fold(String::new(), join_cause);
+        assert_eq!(t, "running the sweep: backend `gpu`: lost");
+    }
+}

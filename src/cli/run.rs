@@ -46,6 +46,19 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         scenario.sim.duration = Some(d);
     }
     scenario.validate(&name)?;
+    // Before anything is allocated: a batch that does not fit is an error that says
+    // how much it needs and how much there is, not an allocation abort.
+    let footprint = match scenario.vehicle_kind() {
+        quadbatch::scenario::VehicleKind::Planar => quadbatch::memory::Footprint::planar(true),
+        quadbatch::scenario::VehicleKind::Quadrotor => {
+            quadbatch::memory::Footprint::quadrotor(true, scenario.lqr.is_some())
+        }
+    };
+    quadbatch::memory::check_host(
+        &format!("{}: drones = {}", name.display(), scenario.drones),
+        scenario.drones as u64,
+        &footprint,
+    )?;
     let show_progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let summary = run_scenario(&scenario, name, 250, |done, total| {
         if show_progress {
@@ -58,11 +71,39 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         eprint!("\r");
     }
     if args.json {
-        println!("{}", serde_json::to_string(&summary)?);
+        println!("{}", serde_json::to_string(&summary_json(&summary)?)?);
     } else {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// Drones that ran to the end (not diverged or crashed): the error statistics are over
+/// these.
+fn ran_to_end(s: &RunSummary) -> usize {
+    s.drones.saturating_sub(s.diverged + s.crashed)
+}
+
+/// The summary as JSON, with `failed` and `ran_to_end` counts; when no drone ran to the
+/// end the error statistics have no data and are `null` (not 0, which reads as perfect).
+fn summary_json(s: &RunSummary) -> anyhow::Result<serde_json::Value> {
+    let mut v = serde_json::to_value(s)?;
+    let ran = ran_to_end(s);
+    if let Some(obj) = v.as_object_mut() {
+        obj.insert("failed".into(), (s.drones - ran).into());
+        obj.insert("ran_to_end".into(), ran.into());
+        if ran == 0 {
+            for key in [
+                "rms_position_error_m",
+                "rms_position_error_percentiles_m",
+                "final_position_error_percentiles_m",
+                "settle_time_percentiles_s",
+            ] {
+                obj.insert(key.into(), serde_json::Value::Null);
+            }
+        }
+    }
+    Ok(v)
 }
 
 fn print_summary(s: &RunSummary) {
@@ -70,14 +111,20 @@ fn print_summary(s: &RunSummary) {
     println!("backend    {}", s.backend);
     println!("drones     {} for {:.2} s ({} steps, {})", s.drones, s.sim_time_s, s.steps, s.integrator);
     println!("converged  {} / {}   diverged {}   crashed {}", s.converged, s.drones, s.diverged, s.crashed);
+    let ran = ran_to_end(s);
+    if ran < s.drones {
+        println!(
+            "failed     {} of {} (diverged {}, crashed {}); statistics over the {ran} that ran to the end",
+            s.drones - ran,
+            s.drones,
+            s.diverged,
+            s.crashed
+        );
+    }
+    // No drone ran to the end: no data, not zeros.
+    let cell = |x: f64| if ran == 0 { "—".to_string() } else { format!("{x:.4}") };
     let row = |name: &str, p: &quadbatch::scenario::Percentiles, unit: &str| {
-        vec![
-            format!("{name} ({unit})"),
-            format!("{:.4}", p.p50),
-            format!("{:.4}", p.p90),
-            format!("{:.4}", p.p99),
-            format!("{:.4}", p.max),
-        ]
+        vec![format!("{name} ({unit})"), cell(p.p50), cell(p.p90), cell(p.p99), cell(p.max)]
     };
     println!();
     println!(

@@ -129,6 +129,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SummaryFile> {
         wall_s: wall,
         stepping_s: runs.iter().map(|r| r.stepping_s).sum(),
         drone_steps_per_s: drone_steps as f64 / wall.max(1e-9),
+        notes: runs.iter().flat_map(|r| r.notes.iter().cloned()).collect(),
+        stopped_by: runs.iter().find_map(|r| r.stopped_by.clone()),
     };
     let mut order: Vec<usize> = (0..dirs.len()).collect();
     order.sort_by_key(|&k| summaries[k].run.shard.index);

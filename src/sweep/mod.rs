@@ -27,6 +27,7 @@
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 
+pub mod checkpoint;
 mod fly;
 mod font;
 mod gains;
@@ -42,7 +43,9 @@ mod validate;
 
 pub use font::Canvas;
 pub use gains::{GainFamily, GainGroup, GainName, GainSet, LqrWeights};
-pub use run::{run, GainSetResult, Progress, RunInfo, RunOptions, Shard, SweepOutcome, DEFAULT_MAX_BATCH};
+pub use run::{
+    run, run_resumable, GainSetResult, Progress, RunInfo, RunOptions, Shard, SweepOutcome, DEFAULT_MAX_BATCH,
+};
 pub use sample::{gain_sets, GainSets};
 pub use spec::{
     CostSpec, Dimension, DisturbanceSpec, GainRange, Method, OutputSpec, RandomizeSpec, Scale, SimSettings, Statistic,

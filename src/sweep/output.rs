@@ -121,6 +121,11 @@ pub fn csv_text(names: &[GainName], rows: &[GainSetResult]) -> String {
 /// statistics under `spec`).
 pub fn read_csv(path: &Path, spec: &SweepSpec) -> Result<Vec<GainSetResult>> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    parse_csv(&text, path, spec)
+}
+
+/// Parses the text of a CSV written by [`csv_text`] (`path` is only used in errors).
+pub fn parse_csv(text: &str, path: &Path, spec: &SweepSpec) -> Result<Vec<GainSetResult>> {
     let bad = |line: usize, message: String| Error::Config {
         path: path.to_path_buf(),
         message: format!("line {line}: {message}"),
@@ -210,8 +215,34 @@ fn best_entries(names: &[GainName], rows: &[GainSetResult], k: usize) -> Vec<Bes
         .collect()
 }
 
+/// Writes `bytes` to `path` through a temporary file in the same folder, synced and then
+/// renamed over `path`: a reader (or a process killed at any moment) sees the old file or
+/// the new one, never a truncated one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| Error::Io { path: p, source }
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+        f.write_all(bytes).map_err(io(&tmp))?;
+        f.sync_all().map_err(io(&tmp))?;
+        std::fs::rename(&tmp, path).map_err(io(path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// Writes `gain_sets.csv`, the heat maps and `summary.json` into `dir` (created if
-/// needed) and returns the summary.
+/// needed) and returns the summary. Each file is written atomically
+/// ([`write_atomic`]); `summary.json`, which names the others, is removed first and
+/// written last, so a folder with a `summary.json` always holds a complete, consistent
+/// set.
 pub fn write(
     dir: &Path,
     spec: &SweepSpec,
@@ -223,12 +254,16 @@ pub fn write(
     std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
     let dims = spec.dimensions()?;
     let names: Vec<GainName> = dims.iter().map(|d| d.name).collect();
+    let summary_path = dir.join(SUMMARY_FILE);
+    match std::fs::remove_file(&summary_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(summary_path)(e)),
+        _ => {}
+    }
     let csv = dir.join(CSV_FILE);
-    std::fs::write(&csv, csv_text(&names, &outcome.rows)).map_err(io(csv.clone()))?;
+    write_atomic(&csv, csv_text(&names, &outcome.rows).as_bytes())?;
     let mut files = vec![CSV_FILE.to_string()];
     for map in super::heatmap::heatmaps(spec, &dims, &outcome.rows)? {
-        let path = dir.join(&map.file);
-        std::fs::write(&path, &map.png).map_err(io(path.clone()))?;
+        write_atomic(&dir.join(&map.file), &map.png)?;
         files.push(map.file);
     }
     files.push(SUMMARY_FILE.to_string());
@@ -243,9 +278,10 @@ pub fn write(
         files,
         spec: spec.clone(),
     };
-    let path = dir.join(SUMMARY_FILE);
-    let text = serde_json::to_string_pretty(&summary)
-        .map_err(|e| Error::Config { path: path.clone(), message: format!("cannot serialize the summary: {e}") })?;
-    std::fs::write(&path, text + "\n").map_err(io(path.clone()))?;
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Config {
+        path: summary_path.clone(),
+        message: format!("cannot serialize the summary: {e}"),
+    })?;
+    write_atomic(&summary_path, (text + "\n").as_bytes())?;
     Ok(summary)
 }

@@ -14,6 +14,7 @@ use super::spec::SweepSpec;
 use super::spread::Spread;
 use super::stats::GainSetStats;
 use crate::error::{Error, Result};
+use crate::memory::{self, Footprint};
 use crate::planar::PlanarPreset;
 use crate::scenario::VehicleKind;
 use crate::sim::BackendKind;
@@ -172,6 +173,14 @@ pub struct RunInfo {
     pub stepping_s: f64,
     /// `drone_steps / wall_s`.
     pub drone_steps_per_s: f64,
+    /// What the run changed on its own and why: a batch shrunk to fit the memory there
+    /// is, the rest of a sweep finished on the CPU after a GPU fault, a resumed run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// The error that stopped the run early (a GPU fault with `--backend gpu`); the
+    /// batches before it are in the results, which are marked partial.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<String>,
 }
 
 /// A finished (or stopped) run: one result per gain set flown, by index.
@@ -189,7 +198,36 @@ pub fn run(
     spec: &SweepSpec,
     opts: &RunOptions,
     stop: &AtomicBool,
+    progress: impl FnMut(&Progress),
+) -> Result<SweepOutcome> {
+    run_resumable(spec, opts, stop, None, progress, |_| Ok(()))
+}
+
+/// Fraction of the available host memory a sweep's batch may take.
+const MEMORY_SHARE: f64 = 0.8;
+
+/// A GPU fault: the device was lost or rejected work (its errors are
+/// [`Error::Backend`] with backend `gpu`).
+fn is_device_fault(e: &Error) -> bool {
+    matches!(e, Error::Backend { backend, .. } if backend == "gpu")
+}
+
+/// [`run`], continuing from `resume` (the outcome of an interrupted run of the same spec
+/// and shard: its rows are kept and the run goes on after them) and calling
+/// `after_batch` with the results so far after every batch (e.g. to write a checkpoint).
+///
+/// Batches are shrunk to what fits in the host memory available (said in
+/// [`RunInfo::notes`]). A GPU fault in a batch (device lost, validation error) keeps the
+/// batches before it: with `auto` the rest of the sweep runs on the CPU (a note says
+/// so); with `gpu` the run stops there, marked partial, the error in
+/// [`RunInfo::stopped_by`].
+pub fn run_resumable(
+    spec: &SweepSpec,
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    resume: Option<SweepOutcome>,
     mut progress: impl FnMut(&Progress),
+    mut after_batch: impl FnMut(&SweepOutcome) -> Result<()>,
 ) -> Result<SweepOutcome> {
     let start = Instant::now();
     spec.validate(std::path::Path::new("<spec>"))?;
@@ -205,13 +243,49 @@ pub fn run(
             format!("at least sweep.repetitions ({reps}): a gain set's drones fly in one batch"),
         ));
     }
-    let sets_per_batch = (opts.max_batch as u64 / reps).max(1);
     let backend = opts.backend.unwrap_or(spec.backend);
     let vehicle = spec.vehicle_kind();
+    let footprint = match vehicle {
+        VehicleKind::Planar => Footprint::planar(true),
+        VehicleKind::Quadrotor => Footprint::quadrotor(true, spec.family() == super::GainFamily::Lqr),
+    };
+    let mut notes = Vec::new();
+    let mut max_batch = opts.max_batch;
+    if let Some(avail) = memory::available_bytes() {
+        let budget = (avail as f64 * MEMORY_SHARE) as u64;
+        let fits = footprint.drones_fitting(budget);
+        if fits < reps {
+            return Err(Error::OutOfMemory {
+                request: format!("one gain set of the sweep (sweep.repetitions = {reps} drones)"),
+                resource: "host memory".into(),
+                need_bytes: footprint.bytes(reps),
+                available_bytes: budget,
+                hint: format!(
+                    "{} bytes per drone; {:.0} % of the {} available may be used: at most {fits} drones",
+                    footprint.per_drone(),
+                    100.0 * MEMORY_SHARE,
+                    memory::human(avail)
+                ),
+            });
+        }
+        // No batch needs more than this shard's drones.
+        let needed = ((hi - lo) * reps).max(reps);
+        if (max_batch as u64).min(needed) > fits {
+            let shrunk = (fits / reps * reps) as usize;
+            notes.push(format!(
+                "batch shrunk from {max_batch} to {shrunk} drones to fit {:.0} % of the {} of host memory available ({} bytes per drone)",
+                100.0 * MEMORY_SHARE,
+                memory::human(avail),
+                footprint.per_drone()
+            ));
+            max_batch = shrunk;
+        }
+    }
+    let sets_per_batch = (max_batch as u64 / reps).max(1);
     #[cfg(feature = "gpu")]
-    let engine = Engine::new(backend, opts.gpu_context.clone())?;
+    let mut engine = Engine::new(backend, opts.gpu_context.clone())?;
     #[cfg(not(feature = "gpu"))]
-    let engine = Engine::new(backend)?;
+    let mut engine = Engine::new(backend)?;
 
     let planar = match vehicle {
         VehicleKind::Planar => spec.planar_params()?,
@@ -229,7 +303,7 @@ pub fn run(
         steps_per_call: opts.steps_per_call,
     };
 
-    let mut info = RunInfo {
+    let fresh = RunInfo {
         backend: String::new(),
         backend_note: engine.fallback_note.clone(),
         reduction: String::new(),
@@ -244,21 +318,39 @@ pub fn run(
         drones: 0,
         drone_steps: 0,
         batches: 0,
-        max_batch: opts.max_batch,
+        max_batch,
         wall_s: 0.0,
         stepping_s: 0.0,
         drone_steps_per_s: 0.0,
+        notes: Vec::new(),
+        stopped_by: None,
     };
-    let mut rows = Vec::with_capacity((hi - lo) as usize);
+    let (mut out, wall_before) = match resume {
+        None => (SweepOutcome { rows: Vec::new(), info: fresh }, 0.0),
+        Some(prev) => {
+            check_resumable(&prev, &fresh)?;
+            let wall = prev.info.wall_s;
+            let mut out = prev;
+            out.info.partial = false;
+            out.info.stopped_by = None;
+            out.info.max_batch = max_batch;
+            out.info.notes.push(format!("resumed after {} of {} gain sets", out.info.gain_sets_done, hi - lo));
+            (out, wall)
+        }
+    };
+    out.info.notes.extend(notes);
+    let more = ((hi - lo) as usize).saturating_sub(out.rows.len());
+    memory::try_reserve("the sweep's per-gain-set results", &mut out.rows, more)?;
     let drones_total = (hi - lo) * reps;
-    let mut g0 = lo;
+    let mut g0 = lo + out.info.gain_sets_done;
     while g0 < hi {
         if stop.load(Ordering::Relaxed) {
-            info.partial = true;
+            out.info.partial = true;
             break;
         }
         let g1 = (g0 + sets_per_batch).min(hi);
         let n = (g1 - g0) * reps;
+        let info = &mut out.info;
         let (drones_before, steps_before) = (info.drones, info.drone_steps);
         let flown = plan.fly(&engine, g0, g1, |done| {
             progress(&Progress {
@@ -268,10 +360,45 @@ pub fn run(
                 drone_steps_total: drones_total * steps,
                 elapsed_s: start.elapsed().as_secs_f64(),
             })
-        })?;
+        });
+        let flown = match flown {
+            Ok(f) => f,
+            Err(e) if is_device_fault(&e) && engine.backend() != BackendKind::Cpu => {
+                if backend == BackendKind::Auto {
+                    info.notes.push(format!(
+                        "GPU fault in the batch of gain sets [{g0}, {g1}): {e}; that batch and the rest ran on the CPU"
+                    ));
+                    #[cfg(feature = "gpu")]
+                    {
+                        engine = Engine::new(BackendKind::Cpu, None)?;
+                    }
+                    #[cfg(not(feature = "gpu"))]
+                    {
+                        engine = Engine::new(BackendKind::Cpu)?;
+                    }
+                    continue;
+                }
+                info.partial = true;
+                info.stopped_by = Some(format!("GPU fault in the batch of gain sets [{g0}, {g1}): {e}"));
+                break;
+            }
+            Err(e) => return Err(e),
+        };
+        // The batch's own `auto` fell back to the CPU: the device failed while it was
+        // being built (e.g. lost). The rest runs on the CPU without retrying it.
+        #[cfg(feature = "gpu")]
+        if engine.backend() == BackendKind::Auto && flown.backend.0 == BackendKind::Cpu.name() {
+            info.notes.push(format!(
+                "GPU fault in the batch of gain sets [{g0}, {g1}): {}; that batch and the rest ran on the CPU",
+                flown.backend.1
+            ));
+            engine = Engine::new(BackendKind::Cpu, None)?;
+        }
         if info.backend.is_empty() {
             info.backend = flown.backend.0.clone();
             info.backend_note = join_notes(&flown.backend.1, &engine.fallback_note);
+        } else if !info.backend.split('+').any(|b| b == flown.backend.0) {
+            info.backend = format!("{}+{}", info.backend, flown.backend.0);
         }
         info.stepping_s += flown.stepping_s;
         let reduction = flown.reduction.name();
@@ -283,13 +410,15 @@ pub fn run(
         for (s, st) in flown.stats.into_iter().enumerate() {
             let g = g0 + s as u64;
             let cost = st.cost(&spec.cost);
-            rows.push(GainSetResult { index: g, gains: sets.row(g as usize).to_vec(), stats: st, cost });
+            out.rows.push(GainSetResult { index: g, gains: sets.row(g as usize).to_vec(), stats: st, cost });
         }
         info.batches += 1;
         info.drones += n;
         info.drone_steps += n * steps;
         info.gain_sets_done += g1 - g0;
         g0 = g1;
+        info.wall_s = wall_before + start.elapsed().as_secs_f64();
+        info.drone_steps_per_s = info.drone_steps as f64 / info.wall_s.max(1e-9);
         progress(&Progress {
             drones_done: info.drones,
             drones_total,
@@ -297,13 +426,35 @@ pub fn run(
             drone_steps_total: drones_total * steps,
             elapsed_s: start.elapsed().as_secs_f64(),
         });
+        after_batch(&out)?;
     }
+    let info = &mut out.info;
     if info.backend.is_empty() {
         info.backend = engine.backend().name().to_string();
     }
-    info.wall_s = start.elapsed().as_secs_f64();
+    info.wall_s = wall_before + start.elapsed().as_secs_f64();
     info.drone_steps_per_s = info.drone_steps as f64 / info.wall_s.max(1e-9);
-    Ok(SweepOutcome { rows, info })
+    Ok(out)
+}
+
+/// Checks that `prev` is an interrupted run of the sweep `fresh` describes.
+fn check_resumable(prev: &SweepOutcome, fresh: &RunInfo) -> Result<()> {
+    let p = &prev.info;
+    let bad =
+        |what: String| Error::invalid("resume", what, "the checkpoint of an interrupted run of this sweep and shard");
+    if p.shard != fresh.shard || p.gain_set_range != fresh.gain_set_range || p.gain_sets_total != fresh.gain_sets_total
+    {
+        return Err(bad(format!("shard {} of {} gain sets", p.shard, p.gain_sets_total)));
+    }
+    if p.repetitions != fresh.repetitions || p.steps != fresh.steps {
+        return Err(bad(format!("{} repetitions × {} steps", p.repetitions, p.steps)));
+    }
+    let [lo, _] = fresh.gain_set_range;
+    let contiguous = prev.rows.iter().enumerate().all(|(k, r)| r.index == lo + k as u64);
+    if !contiguous || prev.rows.len() as u64 != p.gain_sets_done {
+        return Err(bad(format!("{} rows for {} gain sets done", prev.rows.len(), p.gain_sets_done)));
+    }
+    Ok(())
 }
 
 fn join_notes(a: &str, b: &str) -> String {

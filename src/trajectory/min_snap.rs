@@ -173,6 +173,10 @@ fn solve_axis(points: &[f64], durations: &[f64], start: [f64; 3], end: [f64; 3])
     Ok((0..n).map(|k| x[(k, 0)]).collect())
 }
 
+/// Most waypoints of one minimum-snap spline: its dense system has about 12 unknowns and
+/// constraints per segment and axis, so this bounds it to ~100 MB and a few seconds.
+pub const MAX_WAYPOINTS: usize = 16 * (super::sampled::MAX_LAPS as usize + 1) + 1;
+
 /// Minimum-snap trajectory through `waypoints` (m, world frame), segment `i` lasting
 /// `durations[i]` (s), with the given boundary conditions.
 ///
@@ -187,6 +191,13 @@ pub fn min_snap(
 ) -> Result<MinSnapTrajectory> {
     if waypoints.len() < 2 {
         return Err(Error::invalid("waypoints", waypoints.len(), "at least 2 waypoints"));
+    }
+    if waypoints.len() > MAX_WAYPOINTS {
+        return Err(Error::invalid(
+            "waypoints",
+            waypoints.len(),
+            format!("at most {MAX_WAYPOINTS} waypoints (the spline is solved as one dense system)"),
+        ));
     }
     if durations.len() != waypoints.len() - 1 {
         return Err(Error::Length { field: "durations".into(), got: durations.len(), expected: waypoints.len() - 1 });

@@ -8,9 +8,9 @@ mod min_snap;
 mod polynomial;
 mod sampled;
 
-pub use min_snap::{min_snap, Boundary, MinSnapTrajectory};
+pub use min_snap::{min_snap, Boundary, MinSnapTrajectory, MAX_WAYPOINTS};
 pub use polynomial::{octic_rest_to_rest, Polynomial};
 pub use sampled::{
     find_segment, held_factor, poly_derivatives, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample,
-    TrajSegment, Trajectory, TRAJ_COEFFS,
+    TrajSegment, Trajectory, MAX_LAPS, TRAJ_COEFFS,
 };

@@ -14,6 +14,10 @@ use crate::error::{Error, Result};
 use crate::math::Real;
 use std::f64::consts::TAU;
 
+/// Most laps of a built-in closed curve ([`Trajectory::figure8`], [`Trajectory::circle`],
+/// [`Trajectory::lemniscate`]).
+pub const MAX_LAPS: u32 = 16;
+
 /// Coefficients per axis per segment (degree 8).
 pub const TRAJ_COEFFS: usize = 9;
 
@@ -184,6 +188,16 @@ impl Trajectory {
         }
         if laps == 0 {
             return Err(Error::invalid(format!("{name}.laps"), 0, "at least 1 lap"));
+        }
+        if laps > MAX_LAPS {
+            return Err(Error::invalid(
+                format!("{name}.laps"),
+                laps,
+                format!(
+                    "at most {MAX_LAPS} laps (the spline through every lap is solved as one dense system, \
+                     whose size grows with the square of the laps)"
+                ),
+            ));
         }
         let omega = TAU / period;
         let total = (laps + 1) as f64 * period;
