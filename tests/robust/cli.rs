@@ -26,7 +26,11 @@ fn an_error_prints_each_cause_once() {
     // A folder that cannot be created (`/proc` takes no new entries).
     let (code, _, err) = quadbatch(&["sweep", "--out", "/proc/forbidden"]);
     assert_eq!(code, 2, "{err}");
-    assert_eq!(err.trim(), "error: writing /proc/forbidden: No such file or directory", "{err}");
+    // One line: the context, the path once, the cause once (the OS adds its error number).
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: writing /proc/forbidden: No such file or directory"), "{err}");
+    assert_eq!(err.matches("/proc/forbidden").count(), 1, "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
     // A scenario file that does not exist: the path once, the cause once.
     let (code, _, err) = quadbatch(&["run", "/nonexistent/scenario.toml"]);
     assert_eq!(code, 2);

@@ -202,7 +202,14 @@ fn clamp_scenario(s: &mut Scenario) {
 /// A valid sweep spec clamped to a tiny run, or `None` if it has too many gain sets to
 /// fly here.
 fn clamp_spec(s: &mut SweepSpec) -> Option<()> {
-    if s.gain_set_count().ok()? > 6 {
+    s.sweep.samples = s.sweep.samples.map(|n| n.min(3));
+    for g in s.sweep.gains.values_mut() {
+        if let Some(v) = &mut g.values {
+            v.truncate(2);
+        }
+        g.steps = g.steps.map(|n| n.min(2));
+    }
+    if s.gain_set_count().ok()? > 8 {
         return None;
     }
     s.backend = quadbatch::BackendKind::Cpu;
@@ -237,14 +244,18 @@ fn mutated_example_files_give_typed_errors_or_valid_runs() {
     let seed = seed(0x5eed_0001);
     let docs = documents();
     let keys = key_names(&docs);
-    let per_doc = 10_000usize.div_ceil(docs.len());
+    // A file with a trajectory costs a minimum-snap solve per parse: it gets fewer cases.
+    const TRAJECTORY_CASES: usize = 40;
+    let with_traj = docs.iter().filter(|d| d.2.contains("[trajectory]")).count();
+    let per_doc = (10_000 - TRAJECTORY_CASES * with_traj).div_ceil(docs.len() - with_traj);
     let mut rng = Rng::new(seed);
     let mut tally = Tally::default();
     let stop = AtomicBool::new(false);
     let t0 = std::time::Instant::now();
     for (name, is_sweep, text) in &docs {
         let original: Value = toml::from_str(text).expect("example parses");
-        for case in 0..per_doc {
+        let cases = if text.contains("[trajectory]") { TRAJECTORY_CASES } else { per_doc };
+        for case in 0..cases {
             let mut doc = original.clone();
             for _ in 0..1 + rng.below(3) {
                 mutate(&mut rng, &mut doc, &keys);
@@ -252,8 +263,8 @@ fn mutated_example_files_give_typed_errors_or_valid_runs() {
             let Ok(mutated) = toml::to_string(&doc) else { continue };
             tally.cases += 1;
             let path = Path::new(name.as_str());
-            // One case in 8 that validates is flown (clamped small).
-            let fly = rng.chance(0.125);
+            // One case in 4 that validates is flown (clamped small).
+            let fly = rng.chance(0.25);
             let describe = || format!("{name}:\n{mutated}");
             let t_case = std::time::Instant::now();
             let outcome: Result<Result<bool, Error>, String> = no_panic("mutated files", seed, case, describe, || {
@@ -300,7 +311,7 @@ fn mutated_example_files_give_typed_errors_or_valid_runs() {
                 }
             });
             let took = t_case.elapsed().as_secs_f64();
-            if took > 0.25 {
+            if took > 1.0 {
                 println!("slow case ({took:.2} s) of {name}:\n{mutated}");
             }
             match outcome {
