@@ -82,6 +82,7 @@ fn edge_parameters_are_refused_or_flagged_never_nan() {
     let mut rng = Rng::new(seed);
     let t0 = std::time::Instant::now();
     let (mut refused, mut ran, mut flagged) = (0, 0, 0);
+    let mut quad_ran = 0;
     for case in 0..300 {
         let planar = case % 3 == 2;
         // A few drones get edge parameters; the rest are nominal.
@@ -123,6 +124,7 @@ fn edge_parameters_are_refused_or_flagged_never_nan() {
                     Ok(mut sim) => {
                         sim.step(200).expect("step");
                         ran += 1;
+                        quad_ran += 1;
                         for i in 0..N {
                             let finite = sim.state().components().iter().all(|(_, c)| c[i].is_finite());
                             assert!(sim.status(i) != Status::Running || finite, "drone {i} runs non-finite");
@@ -135,7 +137,7 @@ fn edge_parameters_are_refused_or_flagged_never_nan() {
         }
     }
     println!(
-        "edge params: {refused} refused, {ran} ran ({flagged} drones flagged) in {:.2} s (seed {seed})",
+        "edge params: {refused} refused, {ran} ran ({quad_ran} quadrotor; {flagged} drones flagged) in {:.2} s (seed {seed})",
         t0.elapsed().as_secs_f64()
     );
     assert!(refused > 30 && ran > 30, "both outcomes exercised: {refused} refused, {ran} ran");
