@@ -37,6 +37,7 @@ mod error;
 pub mod gpu;
 pub mod linalg;
 pub mod math;
+pub mod memory;
 pub mod model;
 pub mod planar;
 pub mod rng;

@@ -12,6 +12,7 @@ mod gpu;
 mod lqr;
 mod physics;
 mod planar;
+mod robust;
 mod scenario;
 mod sweep;
 mod trajectory;
