@@ -194,7 +194,7 @@ fn mutate(rng: &mut Rng, doc: &mut Value, keys: &[String]) {
 fn clamp_scenario(s: &mut Scenario) {
     s.drones = s.drones.min(3);
     s.backend = quadbatch::BackendKind::Cpu;
-    if s.steps() > 20 {
+    if s.steps().map_or(true, |k| k > 20) {
         s.sim.duration = Some(s.sim.dt * 20.0);
     }
 }
