@@ -225,7 +225,12 @@ fn check_summary(s: &quadbatch::scenario::RunSummary) -> Result<(), String> {
     let p = [&s.rms_position_error_percentiles_m, &s.final_position_error_percentiles_m, &s.settle_time_percentiles_s];
     let values: Vec<f64> =
         p.iter().flat_map(|p| [p.p50, p.p90, p.p99, p.max]).chain([s.rms_position_error_m]).collect();
-    if values.iter().any(|x| !x.is_finite()) {
+    // Over no drone a statistic has no data: NaN (`null` in JSON, `—` in tables), never a
+    // number that reads as a result. Over at least one drone every statistic is finite.
+    if ran == 0 && values.iter().any(|x| !x.is_nan()) {
+        return Err(format!("a statistic with a value over 0 drones that ran to the end: {s:?}"));
+    }
+    if ran > 0 && values.iter().any(|x| !x.is_finite()) {
         return Err(format!("a non-finite statistic over {ran} drones that ran to the end: {s:?}"));
     }
     Ok(())
