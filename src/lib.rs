@@ -15,12 +15,14 @@
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 //!
-//! Layout: [`math`] (scalar-generic vectors), [`model`] (rotors, mixer, dynamics,
-//! presets), [`control`] (cascaded controller), [`batch`] (per-drone parameters, SoA
-//! state, metrics, status), [`step`] (one step, both backends' order), [`cpu`] (the
-//! rayon backend), [`sim`] (the API), [`planar`] (the planar drone and its CPU batch,
-//! [`PlanarSim`]), [`scenario`] (TOML scenarios), [`sweep`] (Monte-Carlo
-//! gain sweeps).
+//! Layers, each importing only those before it: [`math`] (scalar-generic vectors) →
+//! [`model`] (rotors, mixer, dynamics, presets) → [`control`] (cascaded and LQR
+//! controllers, flatness) → [`batch`] (per-drone parameters, SoA state, metrics, status,
+//! the vehicle-independent [`batch::Batch`] and reduction) and [`step`] (one step, both
+//! backends' order) → [`cpu`] (the rayon backend) and `gpu` (the WGSL backend) → [`sim`]
+//! (the generic [`sim::Sim`] and [`sim::SimBuilder`] over a [`Vehicle`]) → the vehicles
+//! ([`quadrotor`]: [`Sim`]; [`planar`]: [`PlanarSim`]) → [`scenario`] (TOML scenarios),
+//! [`sweep`] (Monte-Carlo gain sweeps) and the `quadbatch` binary.
 
 #![warn(missing_docs)]
 
@@ -34,6 +36,7 @@ pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod planar;
+pub mod quadrotor;
 pub mod rng;
 pub mod scenario;
 pub mod sim;
@@ -42,9 +45,17 @@ pub mod sweep;
 pub mod trajectory;
 
 pub use batch::{ControllerKind, InitialState, Metrics, PerDrone, QuadState, RandomDisturbance, SimConfig, Status};
+pub use control::lqr::LqrGain;
 pub use control::{Gains, Setpoint};
 pub use error::{Error, Result};
+#[cfg(feature = "gpu")]
+pub use gpu::GpuContext;
 pub use model::presets::Preset;
 pub use model::{Disturbance, Integrator, QuadParams};
-pub use planar::{PlanarSim, PlanarSimBuilder};
-pub use sim::{BackendKind, Sim, SimBuilder};
+pub use planar::{
+    Planar, PlanarDisturbance, PlanarGains, PlanarInitialState, PlanarParams, PlanarPreset, PlanarReference, PlanarSim,
+    PlanarSimBuilder,
+};
+pub use quadrotor::{Quadrotor, Sim, SimBuilder};
+pub use sim::{BackendKind, Vehicle};
+pub use trajectory::Trajectory;

@@ -169,6 +169,25 @@ pub fn normal_fast_lanes(drone_keys: &[u32; LANES], step: u32, stream: u32) -> L
     Lanes(out)
 }
 
+/// The random streams of the step. A `normal` stream `k` is
+/// [`normal_fast_keyed`](crate::rng::normal_fast_keyed)`(key, step, k)` (hash streams
+/// `2k`, `2k + 1`); a `hash` stream is [`hash_step`](crate::rng::hash_step)`(key, step, k)`.
+/// The key is [`drone_key`](crate::rng::drone_key)`(seed, id_offset + drone)`.
+pub mod streams {
+    /// Normal streams of the gust innovations, x, y, z.
+    pub const GUST: u32 = 0;
+    /// Normal streams of the force-impulse components, x, y, z.
+    pub const IMPULSE_FORCE: u32 = 3;
+    /// Normal streams of the torque-impulse components, x, y, z.
+    pub const IMPULSE_TORQUE: u32 = 6;
+    /// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse
+    /// hits (`u < rate · dt`).
+    pub const IMPULSE_TRIGGER: u32 = 64;
+    /// Normal streams of the gust's stationary initial draw, x, y, z, drawn on the host
+    /// at step 0 (a stream of its own, so that no step of a run repeats it).
+    pub const GUST_INIT: u32 = 9;
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {

@@ -11,8 +11,8 @@ use crate::planar::{
     PlanarGains, PlanarInitialState, PlanarParams, PlanarPreset, PlanarReference, PlanarSim, PlanarSimBuilder,
 };
 use crate::rng::uniform_range;
-use crate::sim::{BackendKind, Sim, SimBuilder};
 use crate::trajectory::{min_snap, Boundary, Trajectory};
+use crate::{BackendKind, Sim, SimBuilder};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -787,7 +787,7 @@ impl RunSummary {
             (0..2).map(|k| (state.pos[k][i] as f64 - target[k] as f64).powi(2)).sum::<f64>().sqrt()
         };
         let run = RunFacts {
-            backend: sim.backend_note(),
+            backend: sim.backend_note().to_string(),
             drones: sim.drones(),
             steps: sim.steps_taken(),
             sim_time_s: sim.time(),

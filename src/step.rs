@@ -76,24 +76,7 @@ impl<R: Real> StepConstants<R> {
     }
 }
 
-/// The random streams of the step. A `normal` stream `k` is
-/// [`normal_fast_keyed`](crate::rng::normal_fast_keyed)`(key, step, k)` (hash streams
-/// `2k`, `2k + 1`); a `hash` stream is [`hash_step`](crate::rng::hash_step)`(key, step, k)`.
-/// The key is [`drone_key`](crate::rng::drone_key)`(seed, id_offset + drone)`.
-pub mod streams {
-    /// Normal streams of the gust innovations, x, y, z.
-    pub const GUST: u32 = 0;
-    /// Normal streams of the force-impulse components, x, y, z.
-    pub const IMPULSE_FORCE: u32 = 3;
-    /// Normal streams of the torque-impulse components, x, y, z.
-    pub const IMPULSE_TORQUE: u32 = 6;
-    /// Hash stream whose top 24 bits, as a uniform in [0, 1), decide whether an impulse
-    /// hits (`u < rate · dt`).
-    pub const IMPULSE_TRIGGER: u32 = 64;
-    /// Normal streams of the gust's stationary initial draw, x, y, z, drawn on the host
-    /// at step 0 (a stream of its own, so that no step of a run repeats it).
-    pub const GUST_INIT: u32 = 9;
-}
+pub use crate::rng::streams;
 
 /// The standard-normal (and uniform) draws one step of one drone uses, drawn by the
 /// backend from [`crate::rng`] with the streams named in [`streams`].
@@ -195,7 +178,6 @@ pub fn step_drone<R: Real>(
     run_controller: bool,
     time_after: R,
 ) {
-    let running = status.lt(R::splat(0.5));
     let body = state.body();
     let mut next = *state;
     let mut m = *metrics;
@@ -248,13 +230,7 @@ pub fn step_drone<R: Real>(
 
     // 7. Metrics and status.
     let err = (new_body.pos - Vec3::from_array(target_after)).norm();
-    m.active_time[0] += k.dt;
-    m.err_sq_int[0] += err * err * k.dt;
-    m.err_max[0] = m.err_max[0].max(err);
     let t_sq = thrusts[0] * thrusts[0] + thrusts[1] * thrusts[1] + thrusts[2] * thrusts[2] + thrusts[3] * thrusts[3];
-    m.effort[0] += t_sq * k.dt;
-    m.settle_time[0] = R::select(err.gt(k.settle_band), time_after, m.settle_time[0]);
-
     let w = new_body.omega;
     let q = new_body.quat;
     let finite = command_finite
@@ -265,17 +241,62 @@ pub fn step_drone<R: Real>(
         & w.x.abs().lt(k.max_rate)
         & w.y.abs().lt(k.max_rate)
         & w.z.abs().lt(k.max_rate);
-    let diverged = !(finite & in_bounds);
-    let crashed = new_body.pos.z.lt(k.ground_z) & !diverged;
+    let end = StepEnd { err, err_sq: err * err, effort: t_sq, finite, in_bounds, height: new_body.pos.z };
+    let keep_new_state = finish_step(metrics, m, status, &end, k, time_after);
+    state.select_from(keep_new_state, &next);
+}
+
+/// What the end of a step reads from a vehicle's new state: the position error against
+/// the reference at the end of the step, its square, `Σ T_i²` of the actual thrusts,
+/// whether the state and command are finite and within the divergence bounds, and the
+/// height compared with the ground.
+#[derive(Clone, Copy, Debug)]
+pub struct StepEnd<R: Real> {
+    /// Position error ‖p − p_ref‖ (m).
+    pub err: R,
+    /// Its square (m²), as the vehicle computed it.
+    pub err_sq: R,
+    /// `Σ T_i²` of the actual rotor thrusts (N²).
+    pub effort: R,
+    /// State and command finite.
+    pub finite: R::Mask,
+    /// ‖p‖² and the body rates within [`StepConstants`]' bounds.
+    pub in_bounds: R::Mask,
+    /// Height along the world's vertical axis (m), compared with `ground_z`.
+    pub height: R,
+}
+
+/// The end of every vehicle's step: accumulates the metrics of a running drone into `m`
+/// (time, `∫‖e‖²dt`, max error, effort, settle time), sets the status (diverged: not
+/// finite or out of bounds; crashed: below the ground), keeps `m` in `metrics` and the
+/// new status where the drone was running and did not diverge, and returns that mask: the
+/// drones whose new state the caller keeps (a drone that fails keeps its last good state;
+/// a frozen one keeps all).
+#[inline(always)]
+pub fn finish_step<R: Real>(
+    metrics: &mut Metrics<R>,
+    mut m: Metrics<R>,
+    status: &mut R,
+    end: &StepEnd<R>,
+    k: &StepConstants<R>,
+    time_after: R,
+) -> R::Mask {
+    let running = status.lt(R::splat(0.5));
+    m.active_time[0] += k.dt;
+    m.err_sq_int[0] += end.err_sq * k.dt;
+    m.err_max[0] = m.err_max[0].max(end.err);
+    m.effort[0] += end.effort * k.dt;
+    m.settle_time[0] = R::select(end.err.gt(k.settle_band), time_after, m.settle_time[0]);
+
+    let diverged = !(end.finite & end.in_bounds);
+    let crashed = end.height.lt(k.ground_z) & !diverged;
     let new_status = R::select(
         diverged,
         R::splat(Status::Diverged as u32 as f64),
         R::select(crashed, R::splat(Status::Crashed as u32 as f64), *status),
     );
-
-    // A drone that fails this step keeps its last good state; a frozen one keeps all.
     let keep_new_state = running & !diverged;
-    state.select_from(keep_new_state, &next);
     metrics.select_from(keep_new_state, &m);
     *status = R::select(running, new_status, *status);
+    keep_new_state
 }

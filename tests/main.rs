@@ -6,6 +6,7 @@ mod common;
 mod control;
 mod determinism;
 mod disturbance;
+mod engine;
 mod errors;
 mod flatness;
 mod gpu;

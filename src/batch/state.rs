@@ -101,7 +101,10 @@ soa_struct! {
 }
 
 /// Bytes of state, metrics and status per drone (excluding per-drone parameters).
-pub const STATE_BYTES_PER_DRONE: usize = 4 * (27 + 6 + 1);
+pub const STATE_BYTES_PER_DRONE: usize = 4 * (27 + METRIC_FLOATS + 1);
+
+/// `f32` components of [`Metrics`] per drone.
+pub const METRIC_FLOATS: usize = 6;
 
 impl QuadState {
     /// `n` drones, all components zero (not a valid attitude: fill it in).
@@ -255,9 +258,33 @@ impl Default for InitialState {
 }
 
 impl InitialState {
-    /// At rest, level, at `position`.
-    pub fn at(position: [f32; 3]) -> Self {
-        InitialState { position, ..Default::default() }
+    /// At rest, level, at `position` (m): an array or anything that converts into one,
+    /// such as a `glam::Vec3`.
+    ///
+    /// ```
+    /// use quadbatch::InitialState;
+    /// let s = InitialState::at(glam::Vec3::new(0.0, 0.0, 1.0)).with_attitude(glam::Quat::from_rotation_z(0.5));
+    /// assert_eq!(s.position, [0.0, 0.0, 1.0]);
+    /// assert_eq!(InitialState::at([0.0, 0.0, 1.0]), InitialState::at(glam::Vec3::Z));
+    /// ```
+    pub fn at(position: impl Into<[f32; 3]>) -> Self {
+        InitialState { position: position.into(), ..Default::default() }
+    }
+
+    /// The same state with velocity `velocity` (m/s, world frame).
+    pub fn with_velocity(self, velocity: impl Into<[f32; 3]>) -> Self {
+        InitialState { velocity: velocity.into(), ..self }
+    }
+
+    /// The same state with attitude `attitude` (body → world, quaternion `[x, y, z, w]`,
+    /// e.g. a `glam::Quat`).
+    pub fn with_attitude(self, attitude: impl Into<[f32; 4]>) -> Self {
+        InitialState { attitude: attitude.into(), ..self }
+    }
+
+    /// The same state with body rates `omega` (rad/s, body frame).
+    pub fn with_omega(self, omega: impl Into<[f32; 3]>) -> Self {
+        InitialState { omega: omega.into(), ..self }
     }
 
     /// Checks that every component is finite and the attitude is not the zero quaternion.

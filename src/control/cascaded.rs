@@ -14,6 +14,7 @@ use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, RigidBody, GRAVITY};
 use serde::{Deserialize, Serialize};
 
+crate::math::constant_struct! {
 /// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
 /// for position and `[roll, pitch, yaw]` (body axes) for attitude.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -32,6 +33,7 @@ pub struct Gains<R = f32> {
     pub kp_att: [R; 3],
     /// Body-rate gain (1/s).
     pub kd_att: [R; 3],
+}
 }
 
 impl Gains<f32> {
@@ -53,24 +55,6 @@ impl Gains<f32> {
         }
         Ok(())
     }
-
-    /// Gathers the gains of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(gains: &[Gains<f32>], idx: &crate::math::LaneIndex) -> Gains<crate::math::Lanes> {
-        macro_rules! g {
-            ($f:ident) => {
-                std::array::from_fn(|k| idx.gather(gains, |x| x.$f[k]))
-            };
-        }
-        Gains {
-            kp_pos: g!(kp_pos),
-            kd_pos: g!(kd_pos),
-            ki_pos: g!(ki_pos),
-            i_limit: g!(i_limit),
-            kp_att: g!(kp_att),
-            kd_att: g!(kd_att),
-        }
-    }
 }
 
 /// A setpoint: where a drone should be, with optional velocity and acceleration
@@ -89,9 +73,10 @@ pub struct Setpoint {
 }
 
 impl Setpoint {
-    /// A setpoint at `position` with heading `yaw`, at rest.
-    pub fn at(position: [f32; 3], yaw: f32) -> Self {
-        Setpoint { position, yaw, ..Default::default() }
+    /// A setpoint at `position` (m; an array or e.g. a `glam::Vec3`) with heading `yaw`
+    /// (rad), at rest.
+    pub fn at(position: impl Into<[f32; 3]>, yaw: f32) -> Self {
+        Setpoint { position: position.into(), yaw, ..Default::default() }
     }
 
     /// Checks that every component is finite.
@@ -121,6 +106,7 @@ impl Setpoint {
     }
 }
 
+crate::math::constant_struct! {
 /// What the controller tracks at one instant (host/GPU layout for `R = f32`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
@@ -144,24 +130,9 @@ pub struct Reference<R = f32> {
     /// Feed-forward yaw acceleration (rad/s²).
     pub yaw_acc: R,
 }
-
-impl Reference<f32> {
-    /// Gathers the references of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(refs: &[Reference<f32>], idx: &crate::math::LaneIndex) -> Reference<crate::math::Lanes> {
-        Reference {
-            pos: std::array::from_fn(|k| idx.gather(refs, |r| r.pos[k])),
-            vel: std::array::from_fn(|k| idx.gather(refs, |r| r.vel[k])),
-            acc: std::array::from_fn(|k| idx.gather(refs, |r| r.acc[k])),
-            yaw_cos_half: idx.gather(refs, |r| r.yaw_cos_half),
-            yaw_sin_half: idx.gather(refs, |r| r.yaw_sin_half),
-            jerk: std::array::from_fn(|k| idx.gather(refs, |r| r.jerk[k])),
-            snap: std::array::from_fn(|k| idx.gather(refs, |r| r.snap[k])),
-            yaw_rate: idx.gather(refs, |r| r.yaw_rate),
-            yaw_acc: idx.gather(refs, |r| r.yaw_acc),
-        }
-    }
 }
+
+impl Reference<f32> {}
 
 /// Result of one controller update.
 #[derive(Clone, Copy, Debug)]
@@ -301,6 +272,33 @@ pub fn cascaded_control<R: Real>(
     let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
+}
+
+impl crate::model::presets::Preset {
+    /// Default cascaded-controller gains of the preset (defined here, in the control
+    /// layer, since the model layer knows no controller).
+    pub fn gains(self) -> Gains {
+        match self {
+            Self::Crazyflie => Gains {
+                kp_pos: [6.0, 6.0, 8.0],
+                kd_pos: [4.0, 4.0, 5.0],
+                ki_pos: [0.0; 3],
+                i_limit: [1.0; 3],
+                kp_att: [250.0, 250.0, 60.0],
+                kd_att: [28.0, 28.0, 14.0],
+            },
+            Self::Hummingbird => Gains {
+                kp_pos: [5.0, 5.0, 7.0],
+                kd_pos: [4.0, 4.0, 4.5],
+                ki_pos: [0.0; 3],
+                i_limit: [1.0; 3],
+                // Yaw authority is small (k_τ = 0.016 m): about 9 rad/s² at hover before a
+                // rotor pair saturates, so the yaw loop is slow.
+                kp_att: [200.0, 200.0, 6.0],
+                kd_att: [25.0, 25.0, 5.0],
+            },
+        }
+    }
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use crate::control::flatness::attitude_reference;
 use crate::control::{allocate, ControlOutput, Reference};
 use crate::error::{Error, Result};
 use crate::linalg::Matrix;
-use crate::math::{Lanes, Quat, Real, Vec3};
+use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, QuadParams, RigidBody, GRAVITY};
 
 /// States of the quadrotor linearization: position (m), velocity (m/s), attitude
@@ -249,6 +249,7 @@ fn lyapunov(a: &Matrix, c: &Matrix) -> Result<Matrix> {
     Ok(out)
 }
 
+crate::math::constant_struct! {
 /// `u = −K x` gains of the quadrotor LQR controller for one drone, as the batch stores
 /// them: `k[input][state]`, inputs `[T − m g, τx, τy, τz]`, states `[p, v, θ, ω]`.
 /// Generic like [`DroneModel`] so the CPU backend can hold one per lane.
@@ -257,6 +258,7 @@ fn lyapunov(a: &Matrix, c: &Matrix) -> Result<Matrix> {
 pub struct LqrGain<R = f32> {
     /// Row-major 4 × 12 gain matrix.
     pub k: [[R; QUAD_STATES]; QUAD_INPUTS],
+}
 }
 
 impl LqrGain<f32> {
@@ -316,12 +318,6 @@ impl LqrGain<f32> {
             }
         }
         Ok(())
-    }
-
-    /// Gathers the gains of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(gains: &[LqrGain<f32>], idx: &crate::math::LaneIndex) -> LqrGain<Lanes> {
-        LqrGain { k: std::array::from_fn(|i| std::array::from_fn(|j| idx.gather(gains, |g| g.k[i][j]))) }
     }
 }
 

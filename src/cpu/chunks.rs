@@ -4,18 +4,17 @@
 //! step on them while they sit in registers and L1) and store them back. The chunk loop
 //! is compiled three times (AVX-512, AVX2, baseline) and picked by [`SimdLevel`].
 //!
-//! The quadrotor (`cpu::QuadKernel`) and the planar drone (`planar::cpu`) are the two
-//! kernels; neither knows about chunks, threads or instruction sets.
+//! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
+//! nothing about chunks, threads or instruction sets.
 
 use super::{SimdLevel, CHUNK};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
-use crate::planar::PlanarState;
 use rayon::prelude::*;
 
 /// A host SoA array set (`Vec<f32>` per component) that the chunk runner can split into
 /// per-task slices and load/store 16 drones at a time.
-pub(crate) trait LaneSoa: Send {
+pub trait LaneSoa: Send {
     /// The same components over one chunk's `&mut [f32]` slices.
     type Slice<'a>: Send
     where
@@ -31,11 +30,13 @@ pub(crate) trait LaneSoa: Send {
     fn store(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group);
 }
 
+/// Implements [`LaneSoa`] for SoA structs generic over their component storage (with
+/// `map`, `map_mut` and `zip_with`, as `batch::state` generates them).
 macro_rules! impl_lane_soa {
     ($($ty:ident),*) => {$(
-        impl LaneSoa for $ty<Vec<f32>> {
+        impl $crate::cpu::LaneSoa for $ty<Vec<f32>> {
             type Slice<'a> = $ty<&'a mut [f32]>;
-            type Group = $ty<Lanes>;
+            type Group = $ty<$crate::math::Lanes>;
 
             fn split(&mut self, size: usize, count: usize) -> Vec<$ty<&mut [f32]>> {
                 let mut parts = self.map_mut(|v| v.chunks_mut(size));
@@ -43,19 +44,20 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            fn load(slice: &$ty<&mut [f32]>, off: usize) -> $ty<Lanes> {
-                slice.map(|s| Lanes::load(&s[off..]))
+            fn load(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes> {
+                slice.map(|s| $crate::math::Lanes::load(&s[off..]))
             }
 
             #[inline(always)]
-            fn store(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<Lanes>) {
+            fn store(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes>) {
                 slice.zip_with(group, |dst, v| v.store(&mut dst[off..]));
             }
         }
     )*};
 }
 
-impl_lane_soa!(QuadState, PlanarState, Metrics);
+impl_lane_soa!(QuadState, Metrics);
+pub(crate) use impl_lane_soa;
 
 /// One vehicle's step loop for 16 drones: what the chunk runner calls per group.
 ///

@@ -26,7 +26,7 @@ pub(crate) enum LaneTrajectory<'a> {
 /// A sample of a group's trajectories: scalar when shared, per lane otherwise.
 // A temporary on the stack of the step loop: no reason to box the larger variant.
 #[allow(clippy::large_enum_variant)]
-pub(crate) enum LaneSample {
+pub enum LaneSample {
     /// The shared trajectory's sample and whether it has a yaw profile.
     Shared(TrajSample<f32>, bool),
     /// One sample per lane and which lanes have a yaw profile.

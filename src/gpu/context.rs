@@ -1,7 +1,7 @@
 //! [`GpuContext`]: an adapter's device and queue, and the compute pipelines built on it.
 
 use super::layout::{self, BindingKind, WORKGROUP_SIZE};
-use super::vehicle::Vehicle;
+use super::vehicle::GpuProgram;
 use super::{gpu_error, GpuOptions};
 use crate::batch::ControllerKind;
 use crate::error::Result;
@@ -11,10 +11,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// A wgpu device and queue, created by the library ([`GpuContext::new`]) or handed in by
 /// the embedding program ([`GpuContext::from_device`]), and the pipelines built on it.
 ///
-/// Share one context (in an [`Arc`]) between batches, tests and benches: each WGSL
-/// program (the quadrotor's, the planar drone's) is compiled once per context, on first
-/// use, and each pipeline (one per vehicle, integrator and controller kind) once per
-/// context.
+/// Share one context (in an [`Arc`]) between batches, tests and benches: each vehicle's
+/// WGSL program is compiled once per context, on first use, and each pipeline (one per
+/// program, integrator and controller kind) once per context.
 pub struct GpuContext {
     shared: Arc<Shared>,
     options: GpuOptions,
@@ -29,8 +28,8 @@ struct Shared {
     /// Set by the device-lost callback and the uncaptured-error handler (contexts the
     /// library created only).
     lost: Arc<Mutex<Option<String>>>,
-    /// One program per [`Vehicle`], in [`Vehicle::index`] order.
-    programs: [OnceLock<Program>; Vehicle::ALL.len()],
+    /// The vehicles' programs compiled so far, by [`GpuProgram::name`].
+    programs: Mutex<Vec<(&'static str, Arc<Program>)>>,
     pipelines: Mutex<Vec<(PipelineKey, wgpu::ComputePipeline)>>,
     /// The sweep's reduction program, built on first use.
     reduce: OnceLock<ReduceProgram>,
@@ -56,6 +55,7 @@ impl std::fmt::Debug for GpuContext {
 /// The shader module and the layouts every pipeline shares.
 struct Program {
     module: wgpu::ShaderModule,
+    entry_point: &'static str,
     bind_group_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
 }
@@ -63,7 +63,7 @@ struct Program {
 /// Which compiled variant of the step: the program and the values of its WGSL overrides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct PipelineKey {
-    pub vehicle: Vehicle,
+    pub program: &'static str,
     pub integrator: Integrator,
     pub controller: ControllerKind,
 }
@@ -151,7 +151,7 @@ impl GpuContext {
             info,
             limits,
             lost,
-            programs: std::array::from_fn(|_| OnceLock::new()),
+            programs: Mutex::new(Vec::new()),
             pipelines: Mutex::new(Vec::new()),
             reduce: OnceLock::new(),
         };
@@ -232,19 +232,27 @@ impl GpuContext {
         self.shared.lost.lock().ok().and_then(|l| l.clone())
     }
 
-    /// The shader module and layouts of `vehicle`'s program, built on first use.
-    fn program(&self, vehicle: Vehicle) -> Result<&Program> {
-        let slot = &self.shared.programs[vehicle.index()];
-        if let Some(p) = slot.get() {
-            return Ok(p);
+    /// The shader module and layouts of `program`, built on first use.
+    fn program(&self, program: &GpuProgram) -> Result<Arc<Program>> {
+        let mut cache = self.shared.programs.lock().map_err(|_| gpu_error("program cache poisoned by a panic"))?;
+        if let Some((_, p)) = cache.iter().find(|(name, _)| *name == program.name) {
+            return Ok(p.clone());
+        }
+        let bindings = program.bindings();
+        let storage = bindings.iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32;
+        if storage > MAX_STORAGE_BUFFERS {
+            return Err(gpu_error(format!(
+                "the {} program binds {storage} storage buffers, more than the {MAX_STORAGE_BUFFERS} a context asks for",
+                program.name
+            )));
         }
         let device = &self.shared.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("quadbatch step"),
-            source: wgpu::ShaderSource::Wgsl(vehicle.source().into()),
+            source: wgpu::ShaderSource::Wgsl(program.source.into()),
         });
-        let entries = layout_entries(vehicle.bindings(), layout::STEP_UNIFORMS_BYTES);
+        let entries = layout_entries(&bindings, layout::STEP_UNIFORMS_BYTES);
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("quadbatch step"),
             entries: &entries,
@@ -257,16 +265,18 @@ impl GpuContext {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(gpu_error(format!(
                 "the {} WGSL program does not compile on `{}`: {e}",
-                vehicle.name(),
-                self.shared.info.name
+                program.name, self.shared.info.name
             )));
         }
-        Ok(slot.get_or_init(|| Program { module, bind_group_layout, pipeline_layout }))
+        let compiled =
+            Arc::new(Program { module, bind_group_layout, pipeline_layout, entry_point: program.entry_point });
+        cache.push((program.name, compiled.clone()));
+        Ok(compiled)
     }
 
-    /// The bind group layout of `vehicle`'s step (see `shaders/README.md`).
-    pub(crate) fn bind_group_layout(&self, vehicle: Vehicle) -> Result<wgpu::BindGroupLayout> {
-        Ok(self.program(vehicle)?.bind_group_layout.clone())
+    /// The bind group layout of `program`'s step (see `shaders/README.md`).
+    pub(crate) fn bind_group_layout(&self, program: GpuProgram) -> Result<wgpu::BindGroupLayout> {
+        Ok(self.program(&program)?.bind_group_layout.clone())
     }
 
     /// The sweep's reduction pipeline and its bind group layout
@@ -308,14 +318,19 @@ impl GpuContext {
         Ok(self.shared.reduce.get_or_init(|| ReduceProgram { pipeline, layout: bind_group_layout }).clone())
     }
 
-    /// The compute pipeline for `key`, compiled on first use.
-    pub(crate) fn pipeline(&self, key: PipelineKey) -> Result<wgpu::ComputePipeline> {
+    /// The compute pipeline of `program` for `key` (whose controller code is
+    /// `controller`), compiled on first use.
+    pub(crate) fn pipeline(
+        &self,
+        program: &GpuProgram,
+        key: PipelineKey,
+        controller: u32,
+    ) -> Result<wgpu::ComputePipeline> {
         let mut cache = self.shared.pipelines.lock().map_err(|_| gpu_error("pipeline cache poisoned by a panic"))?;
         if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
             return Ok(p.clone());
         }
-        let controller = key.vehicle.controller_code(key.controller)?;
-        let program = self.program(key.vehicle)?;
+        let program = self.program(program)?;
         let constants = [
             (layout::INTEGRATOR_OVERRIDE, layout::integrator_code(key.integrator) as f64),
             (layout::CONTROLLER_OVERRIDE, controller as f64),
@@ -325,7 +340,7 @@ impl GpuContext {
             label: Some("quadbatch step"),
             layout: Some(&program.pipeline_layout),
             module: &program.module,
-            entry_point: Some(key.vehicle.entry_point()),
+            entry_point: Some(program.entry_point),
             compilation_options: wgpu::PipelineCompilationOptions {
                 constants: &constants,
                 zero_initialize_workgroup_memory: false,
@@ -340,13 +355,13 @@ impl GpuContext {
     }
 }
 
+/// Storage buffers a vehicle's step may bind: the WebGPU default limit per shader stage,
+/// so that a device requested with `wgpu::Limits::default()` runs every program.
+pub const MAX_STORAGE_BUFFERS: u32 = 8;
+
 /// Why `limits` cannot run the step, if they cannot.
 fn check_limits(limits: &wgpu::Limits) -> std::result::Result<(), String> {
-    let storage = Vehicle::ALL
-        .iter()
-        .map(|v| v.bindings().iter().filter(|b| b.2 != BindingKind::Uniform).count() as u32)
-        .max()
-        .unwrap_or(0);
+    let storage = MAX_STORAGE_BUFFERS;
     if limits.max_storage_buffers_per_shader_stage < storage {
         return Err(format!(
             "{} storage buffers per shader stage, the step binds {storage}",
@@ -405,7 +420,7 @@ fn pick_adapter(adapters: Vec<wgpu::Adapter>, filter: Option<&str>) -> Result<(w
 }
 
 /// The bind group layout entries of a program's binding table ([`layout::Binding`]s,
-/// as in [`layout::BINDINGS`]), for the compute stage; the uniform binding is
+/// as in [`GpuProgram::bindings`]), for the compute stage; the uniform binding is
 /// `uniform_bytes` long.
 fn layout_entries(table: &[layout::Binding], uniform_bytes: usize) -> Vec<wgpu::BindGroupLayoutEntry> {
     table

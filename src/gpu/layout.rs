@@ -5,10 +5,11 @@
 //! `tests/gpu/` parses the shaders with naga and checks both sides agree (values, struct
 //! member offsets and sizes).
 
-use crate::batch::{ControllerKind, Metrics, QuadState, Status};
+use crate::batch::{ControllerKind, Metrics, QuadState, SimConfig, Status};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::model::{DroneModel, Integrator};
+use crate::step::StepConstants;
 use crate::trajectory::{TrajHeader, TrajSegment, TRAJ_COEFFS};
 
 /// Invocations per workgroup of the compute entry point (WGSL: `WORKGROUP_SIZE`).
@@ -126,9 +127,18 @@ pub const CONSTANT_BINDINGS: [Binding; 4] = [
 /// stage, so a device requested with `wgpu::Limits::default()` runs the step.
 pub const BINDINGS: [Binding; 9] = merge_bindings(&SLAB_BINDINGS, &CONSTANT_BINDINGS);
 
+/// `a` and `b` in one table sorted by binding (a vehicle's program: [`SLAB_BINDINGS`]
+/// and its constant arrays'); a binding that stands twice is kept once.
+pub fn merge_bindings_vec(a: &[Binding], b: &[Binding]) -> Vec<Binding> {
+    let mut out: Vec<Binding> = a.iter().chain(b).copied().collect();
+    out.sort_by_key(|x| x.0);
+    out.dedup_by_key(|x| x.0);
+    out
+}
+
 /// `a` and `b` in one table sorted by binding; `N` must be their total length, and no
 /// binding may stand twice (checked at compile time where the tables are constants).
-const fn merge_bindings<const N: usize>(a: &[Binding], b: &[Binding]) -> [Binding; N] {
+pub const fn merge_bindings<const N: usize>(a: &[Binding], b: &[Binding]) -> [Binding; N] {
     assert!(a.len() + b.len() == N, "the merged binding table has the wrong length");
     let mut out: [Binding; N] = [(0, "", BindingKind::Uniform); N];
     let mut k = 0;
@@ -198,6 +208,27 @@ pub const METRIC_CONSTANTS: [(&str, u32); 6] = [
     ("METRIC_SETTLE_TIME", METRIC_INDEX.settle_time[0]),
 ];
 
+/// Declares a host ↔ WGSL struct of `u32`/`f32` fields and, from its one field list,
+/// `FIELDS`: every field's name, byte offset and byte size, in order (what the WGSL
+/// struct's members must be; the GPU tests compare them with naga).
+macro_rules! layout_struct {
+    ($(#[$m:meta])* pub struct $name:ident { $( $(#[$fm:meta])* pub $f:ident : $t:ty ),* $(,)? }) => {
+        $(#[$m])*
+        pub struct $name {
+            $( $(#[$fm])* pub $f: $t, )*
+        }
+
+        impl $name {
+            /// Every field as `(name, byte offset, byte size)`, in declaration order (the
+            /// layout of the WGSL twin).
+            pub const FIELDS: &'static [(&'static str, usize, usize)] = &[
+                $( (stringify!($f), std::mem::offset_of!($name, $f), std::mem::size_of::<$t>()), )*
+            ];
+        }
+    };
+}
+
+layout_struct! {
 /// What one dispatch reads besides the buffers: the uniform at group 0, binding 0
 /// (WGSL: `StepUniforms`). One per sub-batch ("slab"); counts are the slab's. The
 /// `f32` settings are the bits of [`StepConstants<f32>`](crate::step::StepConstants), so
@@ -275,6 +306,68 @@ pub struct StepUniforms {
     pub impulse_force: f32,
     /// Torque per unit-normal impulse component, held over one step (N·m).
     pub impulse_torque: f32,
+}
+}
+
+/// The per-slab counts of a dispatch's [`StepUniforms`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SlabCounts {
+    /// Drones in the slab.
+    pub drones: u32,
+    /// Lengths of the slab's constant buffers: models, gains, references, LQR gains.
+    pub lens: [u32; 4],
+    /// Trajectory headers in the slab's trajectory buffer.
+    pub traj_len: u32,
+    /// Word offset of the slab's first trajectory segment.
+    pub traj_seg_base: u32,
+    /// Random-stream id of the slab's drone 0.
+    pub id_base: u32,
+}
+
+impl StepUniforms {
+    /// The uniforms of one dispatch of `steps` steps starting at global step `first` on
+    /// a slab: its counts, and the bits of the step constants `k` of `config` (the CPU
+    /// backend's, so that both read the same numbers). The one place the fields are
+    /// written on the host.
+    pub fn new(slab: &SlabCounts, k: &StepConstants<f32>, config: &SimConfig, first: u64, steps: u32) -> Self {
+        let decimation = config.ctrl_decimation.max(1);
+        let time_step = first + 1;
+        let seed = config.disturbance.seed;
+        StepUniforms {
+            drones: slab.drones,
+            model_len: slab.lens[0],
+            gains_len: slab.lens[1],
+            ref_len: slab.lens[2],
+            steps,
+            ctrl_phase: (first % decimation as u64) as u32,
+            ctrl_decimation: decimation,
+            time_step_lo: time_step as u32,
+            time_step_hi: (time_step >> 32) as u32,
+            lqr_len: slab.lens[3],
+            traj_len: slab.traj_len,
+            traj_seg_base: slab.traj_seg_base,
+            seed_lo: seed as u32,
+            seed_hi: (seed >> 32) as u32,
+            id_base: slab.id_base,
+            gust_on: k.gust as u32,
+            impulses_on: k.impulses as u32,
+            dt: k.dt,
+            dt_ctrl: k.dt_ctrl,
+            settle_band: k.settle_band,
+            ground_z: k.ground_z.max(f32::MIN),
+            max_position_sq: k.max_position_sq,
+            max_rate: k.max_rate,
+            ff_acc: k.ff_acc,
+            ff_high: k.ff_high,
+            gust_a: k.gust_a,
+            gust_b_x: k.gust_b[0],
+            gust_b_y: k.gust_b[1],
+            gust_b_z: k.gust_b[2],
+            impulse_p: k.impulse_p,
+            impulse_force: k.impulse_force,
+            impulse_torque: k.impulse_torque,
+        }
+    }
 }
 
 /// Bytes of [`StepUniforms`].
@@ -354,10 +447,7 @@ pub const REDUCE_UNIFORMS_BYTES: usize = 64;
 const _: () = assert!(REDUCE_MAX_REPS <= REDUCE_WORKGROUP_SIZE && REDUCE_WORKGROUP_SIZE.is_power_of_two());
 const _: () = assert!(std::mem::size_of::<ReduceUniforms>() == REDUCE_UNIFORMS_BYTES);
 // The reduction reads the mass as word 0 of each model element.
-const _: () = assert!(
-    std::mem::offset_of!(DroneModel<f32>, mass) == 0
-        && std::mem::offset_of!(crate::planar::PlanarModel<f32>, mass) == 0
-);
+const _: () = assert!(std::mem::offset_of!(DroneModel<f32>, mass) == 0);
 
 /// `u32` words of one [`TrajHeader`] in the trajectory buffer (WGSL: `TRAJ_HEADER_WORDS`).
 pub const TRAJ_HEADER_WORDS: usize = 4;
@@ -425,74 +515,3 @@ unsafe impl bytemuck::Pod for Reference<f32> {}
 unsafe impl bytemuck::Zeroable for LqrGain<f32> {}
 // SAFETY: see above.
 unsafe impl bytemuck::Pod for LqrGain<f32> {}
-
-// ---------------------------------------------------------------------------------------
-// The planar drone's program (`shaders/planar_*.wgsl`, entry point in `planar_main.wgsl`).
-// It shares `StepUniforms`, the status, integrator and controller codes, the metric and
-// trajectory-table layouts above; what differs is below.
-
-/// Name of the planar program's compute entry point.
-pub const PLANAR_ENTRY_POINT: &str = "advance_planar_batch";
-
-/// The planar program's per-drone constant arrays (declared in `planar_main.wgsl`), in
-/// the order of `DeviceBatch::constants`: the quadrotor's without `lqr_buf` (models,
-/// gains, references; the same bindings and names, the planar element types).
-pub const PLANAR_CONSTANT_BINDINGS: [Binding; 3] = [CONSTANT_BINDINGS[0], CONSTANT_BINDINGS[1], CONSTANT_BINDINGS[2]];
-
-/// The bindings of the planar program's group 0, in binding order (see
-/// `shaders/README.md`): [`SLAB_BINDINGS`] and [`PLANAR_CONSTANT_BINDINGS`], the
-/// quadrotor's without `lqr_buf`, so binding 7 stays empty. Seven storage buffers.
-pub const PLANAR_BINDINGS: [Binding; 8] = merge_bindings(&SLAB_BINDINGS, &PLANAR_CONSTANT_BINDINGS);
-
-/// `f32` components of the planar state buffer per drone (WGSL: `PLANAR_STATE_COMPONENTS`).
-pub const PLANAR_STATE_COMPONENTS: u32 = crate::planar::PLANAR_STATE_FLOATS as u32;
-
-/// Where each [`PlanarState`](crate::planar::PlanarState) component lives in the planar
-/// state buffer (drone `i` of a slab of `n` at `state[c * n + i]`), in the struct's field
-/// order (WGSL: `PLANAR_STATE_POS`, …).
-pub const PLANAR_STATE_INDEX: crate::planar::PlanarState<u32> = crate::planar::PlanarState {
-    pos: [0, 1],
-    vel: [2, 3],
-    theta: [4],
-    omega: [5],
-    thrust: [6, 7],
-    thrust_cmd: [8, 9],
-    pos_int: [10, 11],
-    gust: [12, 13],
-};
-const _: () = assert!(PLANAR_STATE_INDEX.gust[1] + 1 == PLANAR_STATE_COMPONENTS);
-
-/// The WGSL constant naming the first component of each planar state field, with that
-/// field's first index in [`PLANAR_STATE_INDEX`].
-pub const PLANAR_STATE_FIELD_CONSTANTS: [(&str, u32); 8] = [
-    ("PLANAR_STATE_POS", PLANAR_STATE_INDEX.pos[0]),
-    ("PLANAR_STATE_VEL", PLANAR_STATE_INDEX.vel[0]),
-    ("PLANAR_STATE_THETA", PLANAR_STATE_INDEX.theta[0]),
-    ("PLANAR_STATE_OMEGA", PLANAR_STATE_INDEX.omega[0]),
-    ("PLANAR_STATE_THRUST", PLANAR_STATE_INDEX.thrust[0]),
-    ("PLANAR_STATE_THRUST_CMD", PLANAR_STATE_INDEX.thrust_cmd[0]),
-    ("PLANAR_STATE_POS_INT", PLANAR_STATE_INDEX.pos_int[0]),
-    ("PLANAR_STATE_GUST", PLANAR_STATE_INDEX.gust[0]),
-];
-
-const _: () = assert!(
-    std::mem::align_of::<crate::planar::PlanarModel<f32>>() == 4
-        && std::mem::align_of::<crate::planar::PlanarGains<f32>>() == 4
-        && std::mem::align_of::<crate::planar::PlanarReference<f32>>() == 4
-);
-
-// SAFETY: `PlanarModel<f32>`, `PlanarGains<f32>` and `PlanarReference<f32>` are
-// `#[repr(C)]` structs of `f32`s and `[f32; 2]` arrays only (sizes asserted in their
-// modules: no padding; alignment 4 asserted above), so every bit pattern is valid and
-// there are no uninitialized bytes.
-unsafe impl bytemuck::Zeroable for crate::planar::PlanarModel<f32> {}
-// SAFETY: see above.
-unsafe impl bytemuck::Pod for crate::planar::PlanarModel<f32> {}
-// SAFETY: see above.
-unsafe impl bytemuck::Zeroable for crate::planar::PlanarGains<f32> {}
-// SAFETY: see above.
-unsafe impl bytemuck::Pod for crate::planar::PlanarGains<f32> {}
-// SAFETY: see above.
-unsafe impl bytemuck::Zeroable for crate::planar::PlanarReference<f32> {}
-// SAFETY: see above.
-unsafe impl bytemuck::Pod for crate::planar::PlanarReference<f32> {}

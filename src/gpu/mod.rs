@@ -2,18 +2,18 @@
 //!
 //! - [`GpuContext`]: adapter, device and queue (created here, or handed in by the
 //!   embedding program with [`GpuContext::from_device`]), and the compiled pipelines —
-//!   one per vehicle program (quadrotor, planar drone), integrator and controller kind,
-//!   chosen with WGSL pipeline-overridable constants, never per drone.
-//! - [`GpuBackend`]: the device-resident copy of a [`Batch`](crate::sim::Batch). One
-//!   invocation per drone loads its state into registers, runs many steps in a loop and
-//!   writes back once; the host uploads constants when they change and reads state,
-//!   metrics and status back with one wait per sync. The slab, upload, dispatch and
-//!   readback code is written once, generic over the vehicle's batch (`vehicle.rs`:
-//!   state components, constant arrays, WGSL program), and also runs the planar drone's
-//!   batch ([`PlanarSim`](crate::planar::PlanarSim)) on its own program
-//!   ([`shader::PLANAR_PROGRAM`]).
-//! - [`layout`]: the `#[repr(C)]` host ↔ WGSL types and the constants both sides share.
-//! - [`shader`]: the WGSL sources.
+//!   one per vehicle program, integrator and controller kind, chosen with WGSL
+//!   pipeline-overridable constants, never per drone.
+//! - [`GpuBackend`]: the device-resident copy of a [`Batch`](crate::batch::Batch) of
+//!   any vehicle that implements [`GpuVehicle`] (its state components, constant arrays
+//!   and WGSL program, [`GpuProgram`]). One invocation per drone loads its state into
+//!   registers, runs many steps in a loop and writes back once; the host uploads what it
+//!   changed (each constant array and state component by its own version) and reads
+//!   state, metrics and status back with one wait per sync.
+//! - [`layout`]: the `#[repr(C)]` host ↔ WGSL types and the constants both sides share
+//!   (the slab bindings, `StepUniforms`, the quadrotor's state and constant layouts).
+//! - [`shader`]: the WGSL sources of the quadrotor and reduction programs, and the
+//!   `program!` macro a vehicle declares its own with.
 //!
 //! Buffer layout (see `shaders/README.md` for the binding table): state and metrics are
 //! structure-of-arrays, component `c` of drone `i` at `[c * n + i]` within a sub-batch of
@@ -28,10 +28,10 @@ pub mod shader;
 mod vehicle;
 
 pub use backend::GpuBackend;
-pub(crate) use backend::SlabEngine;
-pub use context::GpuContext;
+pub use context::{GpuContext, MAX_STORAGE_BUFFERS};
 pub use layout::{METRIC_COMPONENTS, STATE_COMPONENTS, WORKGROUP_SIZE};
-pub(crate) use vehicle::{impl_soa_components, ConstantArray, DeviceBatch, SoaComponents, Vehicle};
+pub(crate) use vehicle::impl_soa_components;
+pub use vehicle::{ConstantArray, GpuProgram, GpuVehicle, SoaComponents};
 /// The wgpu this crate is built against, for embedding programs that hand in their own
 /// device ([`GpuContext::from_device`]) and must use the same version.
 pub use wgpu;

@@ -9,10 +9,13 @@
 //! Branches are written as [`Real::select`] on masks so that one code path serves all
 //! lanes of a SIMD vector.
 
+mod fields;
 mod lanes;
 mod quat;
 mod vec3;
 
+pub(crate) use fields::constant_struct;
+pub use fields::LaneField;
 pub use lanes::{LaneIndex, Lanes, Mask16, LANES};
 pub use quat::Quat;
 pub use vec3::Vec3;

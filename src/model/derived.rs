@@ -3,8 +3,9 @@
 
 use super::{lag_factor, Disturbance, QuadParams};
 use crate::error::Result;
-use crate::math::{LaneIndex, Lanes, Real};
+use crate::math::{Lanes, Real};
 
+crate::math::constant_struct! {
 /// Per-drone constants of the step, derived from the physical parameters.
 ///
 /// Generic so that the CPU backend can hold one value per lane (`DroneModel<Lanes>`);
@@ -44,6 +45,7 @@ pub struct DroneModel<R = f32> {
     /// Constant external torque, body frame (N·m).
     pub ext_torque: [R; 3],
 }
+}
 
 /// Number of `f32` in a [`DroneModel`].
 pub const DRONE_MODEL_FLOATS: usize = 55;
@@ -76,32 +78,7 @@ impl DroneModel<f32> {
     }
 }
 
-impl DroneModel<Lanes> {
-    /// Gathers the models of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(models: &[DroneModel<f32>], idx: &LaneIndex) -> Self {
-        macro_rules! g {
-            ($($f:tt)+) => { idx.gather(models, |m| m.$($f)+) };
-        }
-        DroneModel {
-            mass: g!(mass),
-            inv_mass: g!(inv_mass),
-            inertia: std::array::from_fn(|k| g!(inertia[k])),
-            inv_inertia: std::array::from_fn(|k| g!(inv_inertia[k])),
-            drag: std::array::from_fn(|k| g!(drag[k])),
-            mix: std::array::from_fn(|k| g!(mix[k])),
-            mix_inv: std::array::from_fn(|k| g!(mix_inv[k])),
-            k_f: g!(k_f),
-            inv_k_f: g!(inv_k_f),
-            thrust_min: g!(thrust_min),
-            thrust_max: g!(thrust_max),
-            lag_up: g!(lag_up),
-            lag_down: g!(lag_down),
-            ext_force: std::array::from_fn(|k| g!(ext_force[k])),
-            ext_torque: std::array::from_fn(|k| g!(ext_torque[k])),
-        }
-    }
-}
+impl DroneModel<Lanes> {}
 
 impl<R: Real> DroneModel<R> {
     /// `B · thrusts`: collective thrust (N) and body torque (N·m) of four rotor thrusts.

@@ -2,7 +2,6 @@
 //! step out of the box.
 
 use super::{QuadParams, RotorLayout};
-use crate::control::Gains;
 use serde::{Deserialize, Serialize};
 
 /// A named vehicle: its parameters and default controller gains.
@@ -24,30 +23,6 @@ impl Preset {
         match self {
             Preset::Crazyflie => crazyflie(),
             Preset::Hummingbird => hummingbird(),
-        }
-    }
-
-    /// Default cascaded-controller gains.
-    pub fn gains(self) -> Gains {
-        match self {
-            Preset::Crazyflie => Gains {
-                kp_pos: [6.0, 6.0, 8.0],
-                kd_pos: [4.0, 4.0, 5.0],
-                ki_pos: [0.0; 3],
-                i_limit: [1.0; 3],
-                kp_att: [250.0, 250.0, 60.0],
-                kd_att: [28.0, 28.0, 14.0],
-            },
-            Preset::Hummingbird => Gains {
-                kp_pos: [5.0, 5.0, 7.0],
-                kd_pos: [4.0, 4.0, 4.5],
-                ki_pos: [0.0; 3],
-                i_limit: [1.0; 3],
-                // Yaw authority is small (k_τ = 0.016 m): about 9 rad/s² at hover before a
-                // rotor pair saturates, so the yaw loop is slow.
-                kp_att: [200.0, 200.0, 6.0],
-                kd_att: [25.0, 25.0, 5.0],
-            },
         }
     }
 

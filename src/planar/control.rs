@@ -21,10 +21,11 @@
 use super::angle::{atan2, sin_cos};
 use super::{planar_flat_feedforward, PlanarBody, PlanarFeedforward, PlanarModel, PlanarWrench};
 use crate::error::{check_finite, check_non_negative, Result};
-use crate::math::{LaneIndex, Lanes, Real};
+use crate::math::Real;
 use crate::model::GRAVITY;
 use serde::{Deserialize, Serialize};
 
+crate::math::constant_struct! {
 /// Gains of the planar cascaded controller. Position arrays are `[x, y]`, world frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +44,7 @@ pub struct PlanarGains<R = f32> {
     pub kp_att: R,
     /// Body-rate gain `K_D,τ` (1/s).
     pub kd_att: R,
+}
 }
 
 /// Number of `f32` in a [`PlanarGains`].
@@ -76,26 +78,9 @@ impl PlanarGains<f32> {
             kd_att: c(self.kd_att),
         }
     }
-
-    /// Gathers the gains of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(gains: &[PlanarGains<f32>], idx: &LaneIndex) -> PlanarGains<Lanes> {
-        macro_rules! g2 {
-            ($f:ident) => {
-                [idx.gather(gains, |x| x.$f[0]), idx.gather(gains, |x| x.$f[1])]
-            };
-        }
-        PlanarGains {
-            kp_pos: g2!(kp_pos),
-            kd_pos: g2!(kd_pos),
-            ki_pos: g2!(ki_pos),
-            i_limit: g2!(i_limit),
-            kp_att: idx.gather(gains, |x| x.kp_att),
-            kd_att: idx.gather(gains, |x| x.kd_att),
-        }
-    }
 }
 
+crate::math::constant_struct! {
 /// What the planar controller tracks at one instant: a sample of the flat output and its
 /// derivatives, world frame (host/GPU layout for `R = f32`: `#[repr(C)]`, 10 `f32`s).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -113,15 +98,16 @@ pub struct PlanarReference<R = f32> {
     /// Snap (m/s⁴), fed forward through `α_r`.
     pub snap: [R; 2],
 }
+}
 
 /// Number of `f32` in a [`PlanarReference`].
 pub const PLANAR_REFERENCE_FLOATS: usize = 10;
 const _: () = assert!(std::mem::size_of::<PlanarReference<f32>>() == PLANAR_REFERENCE_FLOATS * 4);
 
 impl PlanarReference<f32> {
-    /// A setpoint at `pos` (m), at rest.
-    pub fn at(pos: [f32; 2]) -> Self {
-        PlanarReference { pos, ..Default::default() }
+    /// A setpoint at `pos` (m; an array or e.g. a `glam::Vec2`), at rest.
+    pub fn at(pos: impl Into<[f32; 2]>) -> Self {
+        PlanarReference { pos: pos.into(), ..Default::default() }
     }
 
     /// Checks that every component is finite.
@@ -133,17 +119,6 @@ impl PlanarReference<f32> {
             check_finite(format!("{field}.{name}[1]"), v[1])?;
         }
         Ok(())
-    }
-
-    /// Gathers the references of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(refs: &[PlanarReference<f32>], idx: &LaneIndex) -> PlanarReference<Lanes> {
-        macro_rules! g2 {
-            ($f:ident) => {
-                [idx.gather(refs, |x| x.$f[0]), idx.gather(refs, |x| x.$f[1])]
-            };
-        }
-        PlanarReference { pos: g2!(pos), vel: g2!(vel), acc: g2!(acc), jerk: g2!(jerk), snap: g2!(snap) }
     }
 }
 

@@ -1,123 +1,108 @@
-//! The CPU advance of a planar batch: the planar [`GroupKernel`] (gather a 16-drone
-//! group's constants once, run every requested step on it in [`Lanes`]) driven by the
-//! quadrotor backend's chunk runner ([`crate::cpu::chunks`]: rayon over chunks of 256
-//! drones, AVX-512 / AVX2 / baseline picked by [`SimdLevel`]) and sampling its
-//! trajectories with the same [`LaneTrajectory`] (x and y axes).
+//! The planar drone on the CPU backend: its constants in lanes, what the shared step
+//! loop (`cpu::kernel`: rayon over chunks of 256 drones, AVX-512 / AVX2 / baseline,
+//! trajectory sampling and noise draws) reads for a 16-drone group, and the step it runs
+//! ([`planar_step`] on [`Lanes`]). Trajectories are flown by their x and y axes.
 //!
 //! Results are bit-identical whatever the thread count and instruction set (no operation
 //! is fused, and each drone's arithmetic does not depend on the split), and each lane
 //! gets the bits of [`planar_step`] on `f32` for that drone.
 
-use super::sim::{planar_trajectory_reference, PlanarBatch};
+use super::sim::{planar_trajectory_reference, Planar, PlanarConstants};
 use super::{planar_step, PlanarController, PlanarGains, PlanarModel, PlanarReference, PlanarState};
 use crate::batch::{ControllerKind, Metrics, SimConfig};
-use crate::cpu::chunks::{advance_chunks, GroupKernel};
-use crate::cpu::trajectory::LaneTrajectory;
-use crate::cpu::{draw_noise, NoiseAxes, SimdLevel};
-use crate::math::{LaneIndex, Lanes, Real};
-use crate::rng::drone_key_lanes;
+use crate::cpu::{impl_lane_soa, CpuVehicle, LaneArray, LaneSample, NoiseAxes, ANY_CONTROLLER};
+use crate::math::Lanes;
 use crate::step::{StepConstants, StepNoise};
-use crate::trajectory::{TrajHeader, TrajSegment};
 
-/// Advances every drone of `batch` by `steps` physics steps.
-pub(crate) fn advance(simd: SimdLevel, batch: &mut PlanarBatch, steps: u32) {
-    let kernel = PlanarKernel {
-        models: &batch.models,
-        gains: &batch.gains,
-        refs: &batch.refs,
-        traj_headers: &batch.traj_headers,
-        traj_segments: &batch.traj_segments,
-        id_offset: batch.id_offset,
-        k: StepConstants::new(&batch.config),
-        first_step: batch.step,
-        steps,
-        config: batch.config,
-        dt: batch.config.dt as f64,
-    };
-    advance_chunks(simd, &kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
-    batch.step += steps as u64;
+impl_lane_soa!(PlanarState);
+
+/// A planar batch's constants in lanes.
+pub struct PlanarLanes {
+    models: LaneArray<PlanarModel<Lanes>>,
+    /// Not under the direct controller.
+    gains: Option<LaneArray<PlanarGains<Lanes>>>,
+    refs: LaneArray<PlanarReference<Lanes>>,
 }
 
-/// The planar drone's step loop for 16 drones, and what it reads.
-struct PlanarKernel<'a> {
-    models: &'a [PlanarModel],
-    gains: &'a [PlanarGains],
-    refs: &'a [PlanarReference],
-    traj_headers: &'a [TrajHeader],
-    traj_segments: &'a [TrajSegment],
-    id_offset: u32,
-    k: StepConstants<Lanes>,
-    first_step: u64,
-    steps: u32,
-    config: SimConfig,
-    dt: f64,
+/// What the step reads of a 16-drone planar group's constants.
+pub struct PlanarGroup<'a> {
+    model: &'a PlanarModel<Lanes>,
+    controller: PlanarController<'a, Lanes>,
+    setpoint: &'a PlanarReference<Lanes>,
 }
 
-impl GroupKernel for PlanarKernel<'_> {
-    type State = PlanarState;
+impl CpuVehicle for Planar {
+    type LaneConstants = PlanarLanes;
+    type Group<'a> = PlanarGroup<'a>;
+    type Reference = PlanarReference<Lanes>;
+    type Target = [Lanes; 2];
+    const NOISE_AXES: NoiseAxes = NoiseAxes::PLANAR;
 
-    /// Gathers the group's per-drone constants once, then runs every step.
+    fn lane_constants(c: &PlanarConstants, config: &SimConfig, drones: usize) -> PlanarLanes {
+        PlanarLanes {
+            models: LaneArray::build(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx)),
+            // The builder rejects LQR; only the direct controller reads no gains.
+            gains: (config.controller != ControllerKind::Direct)
+                .then(|| LaneArray::build(c.gains.len(), drones, |idx| PlanarGains::gather(&c.gains, idx))),
+            refs: LaneArray::build(c.refs.len(), drones, |idx| PlanarReference::gather(&c.refs, idx)),
+        }
+    }
+
     #[inline(always)]
-    fn run_group(
-        &self,
-        start: usize,
+    fn group<'a, const C: u8>(l: &'a PlanarLanes, config: &SimConfig, start: usize) -> PlanarGroup<'a> {
+        let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
+        let controller = match (&l.gains, kind == ControllerKind::Direct as u8) {
+            (Some(g), false) => PlanarController::Cascaded(g.at(start)),
+            _ => PlanarController::Direct,
+        };
+        PlanarGroup { model: l.models.at(start), controller, setpoint: l.refs.at(start) }
+    }
+
+    #[inline(always)]
+    fn setpoint(group: &PlanarGroup<'_>) -> PlanarReference<Lanes> {
+        *group.setpoint
+    }
+
+    #[inline(always)]
+    fn target(reference: &PlanarReference<Lanes>) -> [Lanes; 2] {
+        reference.pos
+    }
+
+    #[inline(always)]
+    fn trajectory_target([x, y, _]: [Lanes; 3]) -> [Lanes; 2] {
+        [x, y]
+    }
+
+    #[inline(always)]
+    fn trajectory_reference(sample: &LaneSample, _: &PlanarReference<Lanes>, _: bool) -> PlanarReference<Lanes> {
+        planar_trajectory_reference(&sample.lanes())
+    }
+
+    #[inline(always)]
+    fn step(
         state: &mut PlanarState<Lanes>,
         metrics: &mut Metrics<Lanes>,
         status: &mut Lanes,
+        group: &PlanarGroup<'_>,
+        reference: &PlanarReference<Lanes>,
+        target_after: [Lanes; 2],
+        noise: &StepNoise<Lanes>,
+        k: &StepConstants<Lanes>,
+        run_controller: bool,
+        time_after: Lanes,
     ) {
-        let sh = self;
-        let model = PlanarModel::gather(sh.models, &LaneIndex::new(start, sh.models.len()));
-        // Only the running controller's gains are gathered.
-        let gains;
-        let controller = match sh.config.controller {
-            ControllerKind::Direct => PlanarController::Direct,
-            // The builder rejects LQR.
-            ControllerKind::Cascaded | ControllerKind::Lqr => {
-                gains = PlanarGains::gather(sh.gains, &LaneIndex::new(start, sh.gains.len()));
-                PlanarController::Cascaded(&gains)
-            }
-        };
-        let setpoint = PlanarReference::gather(sh.refs, &LaneIndex::new(start, sh.refs.len()));
-        let mut traj =
-            (!sh.traj_headers.is_empty()).then(|| LaneTrajectory::new(sh.traj_headers, sh.traj_segments, start));
-        // The quadrotor's noise keys and draws (`drone_key(seed, id_offset + i)`), the
-        // planar axes only.
-        let keys = (sh.k.gust || sh.k.impulses).then(|| {
-            let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
-            drone_key_lanes(sh.config.disturbance.seed, &ids)
-        });
-        let mut reference = setpoint;
-        for s in 0..sh.steps as u64 {
-            let step = sh.first_step + s;
-            let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
-            let run_controller = sh.config.is_control_step(step);
-            let target_after = match &mut traj {
-                None => setpoint.pos,
-                Some(tr) => {
-                    if run_controller {
-                        reference = planar_trajectory_reference(&tr.sample((step as f64 * sh.dt) as f32).lanes());
-                    }
-                    let [x, y, _] = tr.position(((step + 1) as f64 * sh.dt) as f32);
-                    [x, y]
-                }
-            };
-            let noise = match &keys {
-                None => StepNoise::zero(),
-                Some(keys) => draw_noise(keys, step as u32, &sh.k, NoiseAxes::PLANAR),
-            };
-            planar_step(
-                state,
-                metrics,
-                status,
-                &model,
-                controller,
-                &reference,
-                target_after,
-                &noise,
-                &sh.k,
-                run_controller,
-                time_after,
-            );
-        }
+        planar_step(
+            state,
+            metrics,
+            status,
+            group.model,
+            group.controller,
+            reference,
+            target_after,
+            noise,
+            k,
+            run_controller,
+            time_after,
+        );
     }
 }

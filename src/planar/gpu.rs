@@ -1,67 +1,39 @@
-//! The planar batch on the GPU backend: how the slab machinery of `src/gpu/` reads a
-//! [`PlanarBatch`] ([`DeviceBatch`]): 14 state components (`layout::PLANAR_STATE_INDEX`, the gust last),
-//! three constant arrays (models, gains, references) and the planar WGSL program
-//! (`shaders/planar_*.wgsl`).
+//! The planar drone on the GPU backend: its WGSL program
+//! ([`PLANAR_PROGRAM`](crate::gpu::shader::PLANAR_PROGRAM)), three constant arrays
+//! (models, gains, references), the cascaded and direct controllers, and its 14 state
+//! components ([`PLANAR_STATE_INDEX`], the gust last).
 
-use super::sim::PlanarBatch;
+use super::layout::{PLANAR_CONSTANT_BINDINGS, PLANAR_ENTRY_POINT, PLANAR_STATE_COMPONENTS, PLANAR_STATE_INDEX};
+use super::sim::{Planar, PlanarConstants};
 use super::PlanarState;
-use crate::batch::{ControllerKind, Metrics, SimConfig};
-use crate::error::Result;
-use crate::gpu::layout::{PLANAR_STATE_COMPONENTS, PLANAR_STATE_INDEX};
-use crate::gpu::{impl_soa_components, ConstantArray, DeviceBatch, SoaComponents, Vehicle};
-use crate::trajectory::{TrajHeader, TrajSegment};
+use crate::batch::ControllerKind;
+use crate::gpu::{impl_soa_components, ConstantArray, GpuProgram, GpuVehicle, SoaComponents};
 
 impl_soa_components!(PlanarState, PLANAR_STATE_INDEX, PLANAR_STATE_COMPONENTS);
 
-impl DeviceBatch for PlanarBatch {
-    type State = PlanarState;
-    const VEHICLE: Vehicle = Vehicle::Planar;
-    const POSITION: (u32, u32) = (PLANAR_STATE_INDEX.pos[0], 2);
-    const ROTORS: u32 = 2;
-    fn drones(&self) -> usize {
-        self.drones
-    }
-    fn config(&self) -> &SimConfig {
-        &self.config
-    }
-    fn step(&self) -> u64 {
-        self.step
-    }
-    fn set_step(&mut self, step: u64) {
-        self.step = step;
-    }
-    fn host_version(&self) -> u64 {
-        self.host_version
-    }
-    fn id_offset(&self) -> u32 {
-        self.id_offset
-    }
-    fn constants(&self) -> Vec<ConstantArray<'_>> {
-        vec![
-            ConstantArray::of("quadbatch planar models", &self.models),
-            ConstantArray::of("quadbatch planar gains", &self.gains),
-            ConstantArray::of("quadbatch planar references", &self.refs),
-        ]
-    }
-    fn traj_headers(&self) -> &[TrajHeader] {
-        &self.traj_headers
-    }
-    fn traj_segments(&self) -> &[TrajSegment] {
-        &self.traj_segments
-    }
-    fn results(&self) -> (&PlanarState, &Metrics, &[u32]) {
-        (&self.state, &self.metrics, &self.status)
-    }
-    fn results_mut(&mut self) -> (&mut PlanarState, &mut Metrics, &mut [u32]) {
-        (&mut self.state, &mut self.metrics, &mut self.status)
-    }
-    /// The planar program has the cascaded and the direct controller (the builder
-    /// already refuses LQR; this keeps a hand-made batch from reaching the device).
-    fn check(&self) -> Result<()> {
-        if self.config.controller == ControllerKind::Lqr {
-            return Err(crate::gpu::gpu_error("the planar drone has no LQR controller"));
+impl GpuVehicle for Planar {
+    const PROGRAM: GpuProgram = GpuProgram {
+        name: "planar drone",
+        source: crate::gpu::shader::PLANAR_PROGRAM,
+        entry_point: PLANAR_ENTRY_POINT,
+        constant_bindings: &PLANAR_CONSTANT_BINDINGS,
+    };
+    const POSITION_COMPONENT: u32 = PLANAR_STATE_INDEX.pos[0];
+
+    /// The quadrotor's codes, without LQR.
+    fn controller_code(controller: ControllerKind) -> Option<u32> {
+        match controller {
+            ControllerKind::Lqr => None,
+            _ => crate::gpu::layout::controller_code(controller),
         }
-        Ok(())
+    }
+
+    fn constant_arrays(c: &PlanarConstants) -> Vec<ConstantArray<'_>> {
+        vec![
+            ConstantArray::of("quadbatch planar models", &c.models),
+            ConstantArray::of("quadbatch planar gains", &c.gains),
+            ConstantArray::of("quadbatch planar references", &c.refs),
+        ]
     }
 }
 

@@ -28,6 +28,8 @@ mod dynamics;
 mod flatness;
 #[cfg(feature = "gpu")]
 mod gpu;
+#[cfg(feature = "gpu")]
+pub mod layout;
 mod model;
 mod params;
 mod sim;
@@ -45,6 +47,6 @@ pub use flatness::{
 };
 pub use model::{actuation_inverse, actuation_matrix, PlanarModel, PLANAR_MODEL_FLOATS};
 pub use params::{PlanarDisturbance, PlanarParams, PlanarPreset};
-pub use sim::{planar_trajectory_reference, PlanarInitialState, PlanarSim, PlanarSimBuilder};
+pub use sim::{planar_trajectory_reference, Planar, PlanarConstants, PlanarInitialState, PlanarSim, PlanarSimBuilder};
 pub use state::{PlanarState, PLANAR_STATE_FLOATS};
 pub use step::{apply_planar_feedforward, planar_step, PlanarController};

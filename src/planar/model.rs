@@ -18,7 +18,7 @@
 
 use super::{PlanarDisturbance, PlanarParams, PlanarWrench};
 use crate::error::{check_positive, Result};
-use crate::math::{LaneIndex, Lanes, Real};
+use crate::math::{Lanes, Real};
 use crate::model::lag_factor;
 
 /// The actuation matrix `B` of notes eq. 5 (`[T, τ] = B [T1, T2]`), rows `[T; τ]`.
@@ -31,6 +31,7 @@ pub fn actuation_inverse(arm: f64) -> [[f64; 2]; 2] {
     [[0.5, -0.5 / arm], [0.5, 0.5 / arm]]
 }
 
+crate::math::constant_struct! {
 /// Per-drone constants of the planar step, derived from [`PlanarParams`], the time step
 /// and the constant [`PlanarDisturbance`].
 ///
@@ -66,6 +67,7 @@ pub struct PlanarModel<R = f32> {
     pub ext_force: [R; 2],
     /// Constant external torque (N·m).
     pub ext_torque: R,
+}
 }
 
 /// Number of `f32` in a [`PlanarModel`].
@@ -120,30 +122,7 @@ impl PlanarModel<f32> {
     }
 }
 
-impl PlanarModel<Lanes> {
-    /// Gathers the models of the drones `idx` names (one per lane).
-    #[inline(always)]
-    pub fn gather(models: &[PlanarModel<f32>], idx: &LaneIndex) -> Self {
-        macro_rules! g {
-            ($($f:tt)+) => { idx.gather(models, |m| m.$($f)+) };
-        }
-        PlanarModel {
-            mass: g!(mass),
-            inv_mass: g!(inv_mass),
-            inertia: g!(inertia),
-            inv_inertia: g!(inv_inertia),
-            arm: g!(arm),
-            inv_two_arm: g!(inv_two_arm),
-            drag: [g!(drag[0]), g!(drag[1])],
-            thrust_min: g!(thrust_min),
-            thrust_max: g!(thrust_max),
-            lag_up: g!(lag_up),
-            lag_down: g!(lag_down),
-            ext_force: [g!(ext_force[0]), g!(ext_force[1])],
-            ext_torque: g!(ext_torque),
-        }
-    }
-}
+impl PlanarModel<Lanes> {}
 
 impl<R: Real> PlanarModel<R> {
     /// `B · [T1, T2]` (notes eq. 5): `T = T1 + T2` (N), `τ = d (T2 − T1)` (N·m).

@@ -5,10 +5,10 @@
 //! [`StepConstants`], its [`StepNoise`] and the batch's [`Metrics`].
 
 use super::{planar_control, planar_integrate, PlanarGains, PlanarModel, PlanarReference, PlanarState};
-use crate::batch::{Metrics, Status};
+use crate::batch::Metrics;
 use crate::math::Real;
 use crate::model::rotor_lag;
-use crate::step::{StepConstants, StepNoise};
+use crate::step::{finish_step, StepConstants, StepEnd, StepNoise};
 
 /// The controller of a planar batch with the gains it reads for this drone (or lanes).
 #[derive(Clone, Copy, Debug)]
@@ -34,7 +34,7 @@ pub fn apply_planar_feedforward<R: Real>(reference: &PlanarReference<R>, k: &Ste
 
 /// Advances one planar drone (or one lane group) by one step.
 ///
-/// `status` holds the [`Status`] code as a real number (0 = running); a drone that is not
+/// `status` holds the [`Status`](crate::batch::Status) code as a real number (0 = running); a drone that is not
 /// running is left untouched. `reference` is what the controller tracks at the start of
 /// the step, `target_after` the reference position at its end (for the metrics);
 /// `run_controller` is true on control steps; `time_after` is the simulated time at the
@@ -71,7 +71,6 @@ pub fn planar_step<R: Real>(
     run_controller: bool,
     time_after: R,
 ) {
-    let running = status.lt(R::splat(0.5));
     let body = state.body();
     let mut next = *state;
     let mut m = *metrics;
@@ -128,12 +127,7 @@ pub fn planar_step<R: Real>(
     let ey = new_body.pos[1] - target_after[1];
     let err_sq = ex * ex + ey * ey;
     let err = err_sq.sqrt();
-    m.active_time[0] += k.dt;
-    m.err_sq_int[0] += err_sq * k.dt;
-    m.err_max[0] = m.err_max[0].max(err);
-    m.effort[0] += (next.thrust[0] * next.thrust[0] + next.thrust[1] * next.thrust[1]) * k.dt;
-    m.settle_time[0] = R::select(err.gt(k.settle_band), time_after, m.settle_time[0]);
-
+    let effort = next.thrust[0] * next.thrust[0] + next.thrust[1] * next.thrust[1];
     let [px, py] = new_body.pos;
     let [vx, vy] = new_body.vel;
     let pos_sq = px * px + py * py;
@@ -142,17 +136,7 @@ pub fn planar_step<R: Real>(
         & (vx * vx + vy * vy).is_finite()
         & (new_body.theta * new_body.theta + new_body.omega * new_body.omega).is_finite();
     let in_bounds = pos_sq.lt(k.max_position_sq) & new_body.omega.abs().lt(k.max_rate);
-    let diverged = !(finite & in_bounds);
-    let crashed = py.lt(k.ground_z) & !diverged;
-    let new_status = R::select(
-        diverged,
-        R::splat(Status::Diverged as u32 as f64),
-        R::select(crashed, R::splat(Status::Crashed as u32 as f64), *status),
-    );
-
-    // A drone that fails this step keeps its last good state; a frozen one keeps all.
-    let keep_new_state = running & !diverged;
+    let end = StepEnd { err, err_sq, effort, finite, in_bounds, height: py };
+    let keep_new_state = finish_step(metrics, m, status, &end, k, time_after);
     state.select_from(keep_new_state, &next);
-    metrics.select_from(keep_new_state, &m);
-    *status = R::select(running, new_status, *status);
 }

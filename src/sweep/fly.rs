@@ -1,7 +1,7 @@
 //! One batch of a sweep: whole gain sets × repetitions built as a quadrotor
-//! [`SimBuilder`](crate::sim::SimBuilder) (cascaded gains or LQR gains designed per gain
-//! set) or a [`PlanarSimBuilder`](crate::planar::PlanarSimBuilder), flown for the
-//! horizon, and reduced per gain set.
+//! [`SimBuilder`](crate::SimBuilder) (cascaded gains or LQR gains designed per gain set)
+//! or a [`PlanarSimBuilder`](crate::PlanarSimBuilder), then flown for the horizon and
+//! reduced per gain set by one generic [`Plan::fly_batch`].
 
 use super::gains::{GainName, GainSet};
 use super::sample::GainSets;
@@ -13,9 +13,9 @@ use crate::batch::{PerDrone, SimConfig};
 use crate::control::lqr::LqrGain;
 use crate::control::Setpoint;
 use crate::error::{Error, Result};
-use crate::planar::{PlanarReference, PlanarSim, PlanarSimBuilder};
+use crate::planar::PlanarReference;
 use crate::scenario::VehicleKind;
-use crate::sim::{BackendKind, Sim, SimBuilder};
+use crate::sim::{BackendKind, SimBuilder, Vehicle};
 use crate::trajectory::Trajectory;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -67,16 +67,8 @@ impl Engine {
         self.backend
     }
 
-    fn configure(&self, builder: SimBuilder) -> SimBuilder {
-        let builder = builder.backend(self.backend);
-        #[cfg(feature = "gpu")]
-        if let Some(c) = &self.context {
-            return builder.gpu_context(c.clone());
-        }
-        builder
-    }
-
-    fn configure_planar(&self, builder: PlanarSimBuilder) -> PlanarSimBuilder {
+    /// `builder` on this engine's backend (and GPU context).
+    fn configure<V: Vehicle>(&self, builder: SimBuilder<V>) -> SimBuilder<V> {
         let builder = builder.backend(self.backend);
         #[cfg(feature = "gpu")]
         if let Some(c) = &self.context {
@@ -182,21 +174,12 @@ impl Plan<'_> {
     }
 
     fn fly_quadrotor(&self, engine: &Engine, g0: u64, g1: u64, on_steps: impl FnMut(u64)) -> Result<Flown> {
-        let (reps, r) = (self.reps as usize, &self.spec.randomize);
-        let n = (g1 - g0) as usize * reps;
-        let first = g0 * self.reps;
-        let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.params(k));
-        let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.initial(k));
-        let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.wind(k));
+        let reps = self.reps as usize;
+        let spread = (|k| self.spread.params(k), |k| self.spread.initial(k), |k| self.spread.wind(k));
+        let setpoint = Setpoint::at(self.setpoint, self.spec.task.yaw);
+        let (mut builder, n) = self.builder::<crate::Quadrotor>(g0, g1, spread, setpoint);
         let sets: Vec<GainSet> = (g0..g1).map(|g| self.sets.set(g as usize)).collect();
         let base_gains = self.spec.base_gains();
-        let mut builder = Sim::builder(n)
-            .params(params)
-            .setpoints(Setpoint::at(self.setpoint, self.spec.task.yaw))
-            .initial(initial)
-            .disturbances(wind)
-            .config(self.config)
-            .drone_id_offset(first as u32);
         builder = match self.sets.base() {
             GainSet::Lqr(_) => {
                 let designs = sets
@@ -212,10 +195,14 @@ impl Plan<'_> {
                 builder.gains(PerDrone::each(gains))
             }
         };
-        if let Some(t) = &self.trajectory {
-            builder = builder.trajectories(t.clone());
-        }
-        let mut sim = engine.configure(builder).build()?;
+        let sim = engine.configure(builder).build()?;
+        self.fly_batch(sim, on_steps)
+    }
+
+    /// Flies a built batch for the horizon and reduces it per gain set: on the device
+    /// when the backend can, else on the host.
+    fn fly_batch<V: Vehicle>(&self, mut sim: crate::sim::Sim<V>, on_steps: impl FnMut(u64)) -> Result<Flown> {
+        let reps = self.reps as usize;
         let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
         let (stats, reduction) = match sim.reduce_gain_sets_on_device(reps)? {
             Some(stats) => (stats, Reduction::Device),
@@ -239,33 +226,49 @@ impl Plan<'_> {
     }
 
     fn fly_planar(&self, engine: &Engine, g0: u64, g1: u64, on_steps: impl FnMut(u64)) -> Result<Flown> {
-        let (reps, r) = (self.reps as usize, &self.spec.randomize);
-        let n = (g1 - g0) as usize * reps;
-        let first = g0 * self.reps;
-        let params = self.per_drone(r.spreads_params(), n, first, |k| self.spread.planar_params(k));
-        let initial = self.per_drone(r.spreads_initial(), n, first, |k| self.spread.planar_initial(k));
-        let wind = self.per_drone(r.spreads_wind(), n, first, |k| self.spread.planar_wind(k));
+        let reps = self.reps as usize;
+        let spread =
+            (|k| self.spread.planar_params(k), |k| self.spread.planar_initial(k), |k| self.spread.planar_wind(k));
+        let setpoint = PlanarReference::at([self.setpoint[0], self.setpoint[1]]);
+        let (builder, n) = self.builder::<crate::planar::Planar>(g0, g1, spread, setpoint);
         let base = self.sets.base().planar().copied().unwrap_or(crate::planar::PlanarPreset::Crazyflie.gains());
         let sets: Vec<_> = (g0..g1).map(|g| self.sets.set(g as usize).planar().copied().unwrap_or(base)).collect();
         let gains = (0..n).map(|i| sets[i / reps]).collect();
-        let mut builder = PlanarSim::builder(n)
-            .params(params)
-            .gains(PerDrone::each(gains))
-            .setpoints(PlanarReference::at([self.setpoint[0], self.setpoint[1]]))
-            .initial(initial)
-            .disturbances(wind)
+        let sim = engine.configure(builder.gains(PerDrone::each(gains))).build().map_err(spec_key)?;
+        self.fly_batch(sim, on_steps)
+    }
+
+    /// The builder of gain sets `[g0, g1)` (and its drone count): the spread's
+    /// parameters, initial states and winds (`spread`, each a function of a drone's
+    /// spread key, per drone only where the spec randomizes them), `setpoint`, the
+    /// batch settings, the drones' global ids and the task's trajectory. The caller adds
+    /// the gains.
+    #[allow(clippy::type_complexity)]
+    fn builder<V: Vehicle>(
+        &self,
+        g0: u64,
+        g1: u64,
+        spread: (
+            impl Fn(u32) -> V::Params + Sync,
+            impl Fn(u32) -> V::Initial + Sync,
+            impl Fn(u32) -> V::Disturbance + Sync,
+        ),
+        setpoint: V::Setpoint,
+    ) -> (SimBuilder<V>, usize) {
+        let r = &self.spec.randomize;
+        let n = (g1 - g0) as usize * self.reps as usize;
+        let first = g0 * self.reps;
+        let mut builder = SimBuilder::<V>::new(n)
+            .params(self.per_drone(r.spreads_params(), n, first, spread.0))
+            .setpoints(setpoint)
+            .initial(self.per_drone(r.spreads_initial(), n, first, spread.1))
+            .disturbances(self.per_drone(r.spreads_wind(), n, first, spread.2))
             .config(self.config)
             .drone_id_offset(first as u32);
         if let Some(t) = &self.trajectory {
             builder = builder.trajectories(t.clone());
         }
-        let mut sim = engine.configure_planar(builder).build().map_err(spec_key)?;
-        let stepping_s = self.steps_loop(|k| sim.step_on_device(k), on_steps)?;
-        let (stats, reduction) = match sim.reduce_gain_sets_on_device(reps)? {
-            Some(stats) => (stats, Reduction::Device),
-            None => (sim.reduce_gain_sets_on_host(reps)?, Reduction::Host),
-        };
-        Ok(Flown { stats, stepping_s, backend: (sim.backend().name().to_string(), sim.backend_note()), reduction })
+        (builder, n)
     }
 }
 

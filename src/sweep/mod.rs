@@ -48,5 +48,4 @@ pub use spec::{
     CostSpec, Dimension, DisturbanceSpec, GainRange, Method, OutputSpec, RandomizeSpec, Scale, SimSettings, Statistic,
     SweepSpec, SweepTable, TaskKind, TaskSpec, BUILTIN_SPEC, MAX_GAIN_SETS,
 };
-pub(crate) use stats::reduce_host;
 pub use stats::{ranks, GainSetStats, Metric, Summary, METRICS};

@@ -130,28 +130,9 @@ fn rng_constants_match_rust() {
 #[test]
 fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
     let module = parse("the program", PROGRAM);
-    assert_struct_matches(
-        &module,
-        "DroneModel",
-        rust_layout!(DroneModel<f32> {
-            mass: f32, inv_mass: f32, inertia: [f32; 3], inv_inertia: [f32; 3], drag: [f32; 3],
-            mix: [f32; 16], mix_inv: [f32; 16], k_f: f32, inv_k_f: f32, thrust_min: f32, thrust_max: f32,
-            lag_up: f32, lag_down: f32, ext_force: [f32; 3], ext_torque: [f32; 3],
-        }),
-    );
-    assert_struct_matches(
-        &module,
-        "Gains",
-        rust_layout!(Gains<f32> { kp_pos: [f32; 3], kd_pos: [f32; 3], ki_pos: [f32; 3], i_limit: [f32; 3], kp_att: [f32; 3], kd_att: [f32; 3] }),
-    );
-    assert_struct_matches(
-        &module,
-        "Reference",
-        rust_layout!(Reference<f32> {
-            pos: [f32; 3], vel: [f32; 3], acc: [f32; 3], yaw_cos_half: f32, yaw_sin_half: f32,
-            jerk: [f32; 3], snap: [f32; 3], yaw_rate: f32, yaw_acc: f32,
-        }),
-    );
+    assert_struct_matches(&module, "DroneModel", (size_of::<DroneModel<f32>>(), DroneModel::<f32>::FIELDS.to_vec()));
+    assert_struct_matches(&module, "Gains", (size_of::<Gains<f32>>(), Gains::<f32>::FIELDS.to_vec()));
+    assert_struct_matches(&module, "Reference", (size_of::<Reference<f32>>(), Reference::<f32>::FIELDS.to_vec()));
     assert_eq!(size_of::<Reference<f32>>(), layout::REFERENCE_FLOATS * 4);
     // The trajectory tables are bound as `u32` words, but their WGSL structs (what
     // `traj_header` / `traj_segment` assemble) have the Rust layout word for word.
@@ -171,7 +152,7 @@ fn host_structs_have_the_same_layout_in_wgsl_and_rust() {
         "TrajHeader",
         rust_layout!(TrajHeader { first: u32, count: u32, has_yaw: u32, pad: u32 }),
     );
-    assert_struct_matches(&module, "LqrGain", rust_layout!(LqrGain<f32> { k: [[f32; 12]; 4] }));
+    assert_struct_matches(&module, "LqrGain", (size_of::<LqrGain<f32>>(), LqrGain::<f32>::FIELDS.to_vec()));
     assert_eq!(size_of::<LqrGain<f32>>(), layout::LQR_GAIN_FLOATS * 4);
     // Row-major `k[input][state]`: the inner array's stride is one f32, the outer one row.
     let ty = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("LqrGain")).expect("LqrGain").1;
@@ -251,7 +232,7 @@ fn the_shared_slab_file_matches_rust() {
     );
     for (table, own) in [
         (&BINDINGS[..], &layout::CONSTANT_BINDINGS[..]),
-        (&layout::PLANAR_BINDINGS[..], &layout::PLANAR_CONSTANT_BINDINGS[..]),
+        (&quadbatch::planar::layout::PLANAR_BINDINGS[..], &quadbatch::planar::layout::PLANAR_CONSTANT_BINDINGS[..]),
     ] {
         let mut want: Vec<_> = layout::SLAB_BINDINGS.iter().chain(own).copied().collect();
         want.sort_by_key(|b| b.0);

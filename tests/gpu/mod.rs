@@ -7,6 +7,7 @@
 mod disturbance;
 mod errors;
 mod layout;
+mod lockstep;
 mod lqr;
 mod parity;
 mod planar;

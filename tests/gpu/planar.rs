@@ -26,10 +26,10 @@ use super::wgsl::{
     assert_struct_matches, constant_u32, parse, rust_layout, validate,
 };
 use quadbatch::batch::{ControllerKind, FeedForward, PerDrone, RandomDisturbance, SimConfig, Status};
-use quadbatch::gpu::layout;
 use quadbatch::gpu::shader::PLANAR_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
 use quadbatch::gpu::{GpuContext, GpuOptions};
+use quadbatch::planar::layout;
 use quadbatch::planar::{
     PlanarDisturbance, PlanarGains, PlanarInitialState, PlanarModel, PlanarParams, PlanarPreset, PlanarReference,
     PlanarSim, PlanarSimBuilder,

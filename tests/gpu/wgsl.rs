@@ -83,44 +83,7 @@ pub fn assert_struct_matches(module: &naga::Module, name: &str, (size, fields): 
 /// The uniforms `StepUniforms` (declared once, in `slab.wgsl`) have the layout of
 /// [`StepUniforms`] in `module`.
 pub fn assert_step_uniforms_match(module: &naga::Module) {
-    assert_struct_matches(
-        module,
-        "StepUniforms",
-        rust_layout!(StepUniforms {
-            drones: u32,
-            model_len: u32,
-            gains_len: u32,
-            ref_len: u32,
-            steps: u32,
-            ctrl_phase: u32,
-            ctrl_decimation: u32,
-            time_step_lo: u32,
-            time_step_hi: u32,
-            lqr_len: u32,
-            traj_len: u32,
-            traj_seg_base: u32,
-            seed_lo: u32,
-            seed_hi: u32,
-            id_base: u32,
-            gust_on: u32,
-            impulses_on: u32,
-            dt: f32,
-            dt_ctrl: f32,
-            settle_band: f32,
-            ground_z: f32,
-            max_position_sq: f32,
-            max_rate: f32,
-            ff_acc: f32,
-            ff_high: f32,
-            gust_a: f32,
-            gust_b_x: f32,
-            gust_b_y: f32,
-            gust_b_z: f32,
-            impulse_p: f32,
-            impulse_force: f32,
-            impulse_torque: f32,
-        }),
-    );
+    assert_struct_matches(module, "StepUniforms", (size_of::<StepUniforms>(), StepUniforms::FIELDS.to_vec()));
     assert_eq!(size_of::<StepUniforms>(), layout::STEP_UNIFORMS_BYTES);
     assert_eq!(offset_of!(StepUniforms, impulse_torque) + 4, layout::STEP_UNIFORMS_BYTES);
 }

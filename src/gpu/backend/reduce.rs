@@ -4,23 +4,24 @@
 //! ([`REDUCE_OUT_WORDS`] words per gain set instead of the per-drone state).
 
 use super::{map_all, SlabEngine};
+use crate::batch::reduce::{GainSetStats, Summary};
+use crate::batch::Batch;
 use crate::error::Result;
 use crate::gpu::layout::{ReduceUniforms, REDUCE_MAX_REPS, REDUCE_OUT_WORDS, REDUCE_WORKGROUP_SIZE};
-use crate::gpu::{gpu_error, DeviceBatch};
-use crate::sweep::{GainSetStats, Summary};
+use crate::gpu::{gpu_error, GpuVehicle};
 
 impl SlabEngine {
     /// Reduces the batch per gain set of `reps` consecutive drones on the device, as
-    /// `sweep::stats::reduce_host` does on the host (final errors measured from
+    /// `batch::reduce::reduce_host` does on the host (final errors measured from
     /// `target`; the planar drone ignores its z), or `None` when the device cannot: `reps`
     /// is 0 or above [`REDUCE_MAX_REPS`], does not divide the batch, a gain set would
     /// straddle two slabs, or a slab's output would exceed one storage binding.
     ///
     /// Constants or state the host changed are uploaded first; the host copy of the
     /// batch is left as it is (stale, if steps ran on the device since the last sync).
-    pub(crate) fn reduce_sets<B: DeviceBatch>(
+    pub(super) fn reduce_sets<V: GpuVehicle>(
         &mut self,
-        batch: &mut B,
+        batch: &mut Batch<V>,
         reps: usize,
         target: [f32; 3],
     ) -> Result<Option<Vec<GainSetStats>>> {
@@ -36,8 +37,8 @@ impl SlabEngine {
             return Ok(None);
         }
         let program = self.context.reduce_program()?;
-        let model_stride = (batch.constants().first().map_or(4, |c| c.element_bytes) / 4) as u32;
-        let (pos_component, dims) = B::POSITION;
+        let model_stride = (V::constant_arrays(&batch.constants).first().map_or(4, |c| c.element_bytes) / 4) as u32;
+        let (pos_component, dims) = (V::POSITION_COMPONENT, V::DIMS as u32);
         let segment = reps.next_power_of_two() as u32;
         let max_x = limits.max_compute_workgroups_per_dimension.max(1) as usize;
         let context = self.context.clone();
@@ -59,7 +60,7 @@ impl SlabEngine {
                     model_stride,
                     pos_component,
                     dims,
-                    rotors: B::ROTORS as f32,
+                    rotors: V::ROTORS as f32,
                     target_x: target[0],
                     target_y: target[1],
                     target_z: target[2],

@@ -1,0 +1,294 @@
+//! [`GpuBackend`]: the device-resident copy of a batch, split into sub-batches ("slabs")
+//! that each fit the device's storage-binding limit, and the dispatches that advance it.
+//!
+//! Written once for every vehicle, generic over [`GpuVehicle`] (how many state
+//! components a drone has, which per-drone constant arrays it binds, which WGSL program
+//! advances it): `slabs.rs` lays the slabs out, `transfer.rs` uploads what the host
+//! changed and reads results back, `dispatch.rs` records the steps, `reduce.rs` runs
+//! the per-gain-set reduction on the device.
+
+use super::context::{GpuContext, PipelineKey};
+use super::layout::METRIC_COMPONENTS;
+use super::vehicle::{GpuVehicle, SoaComponents};
+use super::{gpu_error, GpuOptions};
+use crate::batch::reduce::GainSetStats;
+use crate::batch::{Batch, Versions};
+use crate::error::Result;
+use slabs::{Slab, TrajShape};
+use std::sync::Arc;
+
+mod dispatch;
+mod reduce;
+mod slabs;
+mod transfer;
+
+use transfer::map_all;
+
+/// Device-resident copy of a batch of any vehicle ([`GpuVehicle`]) and the pipeline that
+/// advances it.
+///
+/// The batch is split into slabs of consecutive drones, each with its own buffers and
+/// bind group, so that no binding exceeds the device's `max_storage_buffer_binding_size`;
+/// each slab's dispatch is two-dimensional when it needs more workgroups than one
+/// dimension allows. Steps are split into dispatches of at most
+/// [`GpuOptions::max_drone_steps_per_dispatch`] drone-steps.
+pub struct GpuBackend {
+    engine: SlabEngine,
+}
+
+impl std::fmt::Debug for GpuBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.engine.fmt(f)
+    }
+}
+
+impl GpuBackend {
+    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch, with
+    /// the context's [`GpuOptions`].
+    pub fn new<V: GpuVehicle>(context: Arc<GpuContext>, batch: &Batch<V>) -> Result<Self> {
+        Ok(GpuBackend { engine: SlabEngine::new(context, batch)? })
+    }
+
+    /// Name of the adapter.
+    pub fn adapter_name(&self) -> String {
+        self.engine.adapter_name()
+    }
+
+    /// The context this backend runs on.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        self.engine.context()
+    }
+
+    /// Number of sub-batches the batch is split into (1 unless it exceeds the storage
+    /// binding limit).
+    pub fn slab_count(&self) -> usize {
+        self.engine.slab_count()
+    }
+
+    /// The dispatch grid `(x, y)` in workgroups of each sub-batch.
+    pub fn dispatch_grids(&self) -> Vec<(u32, u32)> {
+        self.engine.dispatch_grids()
+    }
+
+    /// Advances `batch` by `steps` on the device; reads results back into `batch` if
+    /// `readback`.
+    ///
+    /// What the host changed since the last upload is uploaded first: each per-drone
+    /// constant array and state component on its own (see [`Versions`]); the state only
+    /// when the host is current. Without `readback` the host state,
+    /// metrics and status are stale until [`GpuBackend::read_back`], but the step counter
+    /// advances. On error (validation error, device lost) the host state is left as it
+    /// was at the last readback, the step counter is reset to match it, and the next call
+    /// uploads the host state again.
+    pub fn advance<V: GpuVehicle>(&mut self, batch: &mut Batch<V>, steps: u32, readback: bool) -> Result<()> {
+        self.engine.advance(batch, steps, readback)
+    }
+
+    /// Copies device state, metrics and status into `batch` (one submission, one wait for
+    /// all slabs). Does nothing if the host is already current.
+    pub fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
+        self.engine.read_back(batch)
+    }
+
+    /// The sweep's reduction per gain set of `reps` drones, on the device (see
+    /// `SlabEngine::reduce_sets`); `None` when the device cannot do it.
+    pub(crate) fn reduce_sets<V: GpuVehicle>(
+        &mut self,
+        batch: &mut Batch<V>,
+        reps: usize,
+        target: [f32; 3],
+    ) -> Result<Option<Vec<GainSetStats>>> {
+        self.engine.reduce_sets(batch, reps, target)
+    }
+}
+
+/// The device copy of any vehicle's batch: slabs, uploads, dispatches and readbacks.
+/// [`GpuBackend`]'s docs describe the behaviour; each method takes the host batch it was
+/// built for.
+struct SlabEngine {
+    context: Arc<GpuContext>,
+    key: PipelineKey,
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    options: GpuOptions,
+    drones: usize,
+    /// Lengths of the per-drone constant arrays the slabs were built for (in
+    /// [`GpuVehicle::constant_arrays`] order).
+    lens: Vec<usize>,
+    /// Shape of the trajectory tables the slabs were built for (see [`traj_shape`]).
+    traj_shape: TrajShape,
+    slabs: Vec<Slab>,
+    /// The batch's change counters at the last upload; `None` forces a full upload.
+    uploaded: Option<Versions>,
+    /// Device state is ahead of the host (steps ran without readback).
+    host_stale: bool,
+    /// The step count the host state belongs to.
+    host_step: u64,
+}
+
+impl std::fmt::Debug for SlabEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuBackend")
+            .field("adapter", &self.context.adapter_name())
+            .field("vehicle", &self.key.program)
+            .field("drones", &self.drones)
+            .field("slabs", &self.slabs.len())
+            .field("host_stale", &self.host_stale)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Bytes per drone that a readback of `B` copies: state, metrics and status.
+fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
+    4 * (V::State::COMPONENTS + METRIC_COMPONENTS as usize + 1) as u64
+}
+
+/// The pipeline key of `batch`.
+fn key_of<V: GpuVehicle>(batch: &Batch<V>) -> PipelineKey {
+    PipelineKey { program: V::PROGRAM.name, integrator: batch.config.integrator, controller: batch.config.controller }
+}
+
+/// The compiled pipeline of `V`'s program for `key`.
+fn pipeline_of<V: GpuVehicle>(context: &GpuContext, key: PipelineKey) -> Result<wgpu::ComputePipeline> {
+    let code = V::controller_code(key.controller).ok_or_else(|| {
+        gpu_error(format!("the GPU backend has no {:?} controller for the {}", key.controller, V::NAME))
+    })?;
+    context.pipeline(&V::PROGRAM, key, code)
+}
+
+/// Refuses a batch the vehicle's program cannot run.
+fn check<V: GpuVehicle>(batch: &Batch<V>) -> Result<()> {
+    if let Some(why) = V::unsupported(&batch.config, &batch.constants) {
+        return Err(gpu_error(why));
+    }
+    if V::controller_code(batch.config.controller).is_none() {
+        return Err(gpu_error(format!(
+            "the GPU backend has no {:?} controller for the {}",
+            batch.config.controller,
+            V::NAME
+        )));
+    }
+    Ok(())
+}
+
+/// The [`TrajShape`] of `batch` (a change rebuilds the slabs: buffer sizes depend on it).
+fn traj_shape<V: GpuVehicle>(batch: &Batch<V>) -> TrajShape {
+    (batch.traj.headers.len(), batch.traj.segments.len())
+}
+
+/// Lengths of a batch's per-drone constant arrays.
+fn constant_lens<V: GpuVehicle>(batch: &Batch<V>) -> Vec<usize> {
+    V::constant_arrays(&batch.constants).iter().map(|c| c.len).collect()
+}
+
+impl SlabEngine {
+    /// Creates buffers and pipelines for `batch` on `context` and uploads the batch.
+    fn new<V: GpuVehicle>(context: Arc<GpuContext>, batch: &Batch<V>) -> Result<Self> {
+        check::<V>(batch)?;
+        let options = context.options();
+        let key = key_of(batch);
+        let pipeline = pipeline_of::<V>(&context, key)?;
+        let layout = context.bind_group_layout(V::PROGRAM)?;
+        let mut engine = SlabEngine {
+            context,
+            key,
+            pipeline,
+            layout,
+            options,
+            drones: batch.drones,
+            lens: constant_lens(batch),
+            traj_shape: traj_shape(batch),
+            slabs: Vec::new(),
+            uploaded: None,
+            host_stale: false,
+            host_step: batch.step,
+        };
+        engine.build_slabs(batch)?;
+        engine.upload(batch)?;
+        Ok(engine)
+    }
+
+    /// Name of the adapter.
+    fn adapter_name(&self) -> String {
+        self.context.adapter_name()
+    }
+
+    /// The context this engine runs on.
+    fn context(&self) -> &Arc<GpuContext> {
+        &self.context
+    }
+
+    /// Number of sub-batches.
+    fn slab_count(&self) -> usize {
+        self.slabs.len()
+    }
+
+    /// The dispatch grid `(x, y)` in workgroups of each sub-batch.
+    fn dispatch_grids(&self) -> Vec<(u32, u32)> {
+        self.slabs.iter().map(|s| s.grid).collect()
+    }
+
+    /// See [`GpuBackend::advance`].
+    fn advance<V: GpuVehicle>(&mut self, batch: &mut Batch<V>, steps: u32, readback: bool) -> Result<()> {
+        let result = self.advance_inner(batch, steps, readback);
+        if result.is_err() {
+            self.uploaded = None;
+            self.host_stale = false;
+            batch.step = self.host_step;
+        }
+        result
+    }
+
+    fn advance_inner<V: GpuVehicle>(&mut self, batch: &mut Batch<V>, steps: u32, readback: bool) -> Result<()> {
+        if batch.drones != self.drones {
+            return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
+        }
+        check::<V>(batch)?;
+        let key = key_of(batch);
+        if key.program != self.key.program {
+            return Err(gpu_error(format!(
+                "the device copy runs the {} program, not the {}",
+                self.key.program, key.program
+            )));
+        }
+        if key != self.key {
+            self.pipeline = pipeline_of::<V>(&self.context, key)?;
+            self.key = key;
+        }
+        if constant_lens(batch) != self.lens || traj_shape(batch) != self.traj_shape {
+            // The shape of the per-drone constants changed: rebuild the slabs. If the
+            // device is ahead, bring its state to the host first (constants are never
+            // read back, so the host's new constants survive).
+            if self.host_stale {
+                self.read_back_inner(batch)?;
+            }
+            self.lens = constant_lens(batch);
+            self.traj_shape = traj_shape(batch);
+            self.build_slabs(batch)?;
+            self.uploaded = None;
+        }
+        if self.uploaded.as_ref() != Some(&batch.versions) {
+            self.upload(batch)?;
+        }
+        if steps > 0 {
+            self.dispatch(batch, steps)?;
+            batch.step += steps as u64;
+            self.host_stale = true;
+        }
+        if readback {
+            self.read_back_inner(batch)?;
+        }
+        Ok(())
+    }
+
+    /// See [`GpuBackend::read_back`].
+    fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
+        let result = self.read_back_inner(batch);
+        if result.is_err() {
+            self.uploaded = None;
+            self.host_stale = false;
+            batch.step = self.host_step;
+        }
+        result
+    }
+}

@@ -1,0 +1,125 @@
+//! The quadrotor on the CPU backend: its constants in lanes, what the shared step loop
+//! (`cpu::kernel`) reads for a 16-drone group, and the step it runs ([`step_drone`] on
+//! [`Lanes`]).
+
+use super::{QuadConstants, Quadrotor};
+use crate::batch::{ControllerKind, Metrics, QuadState, SimConfig};
+use crate::control::lqr::LqrGain;
+use crate::control::{Gains, Reference};
+use crate::cpu::{CpuVehicle, LaneArray, LaneSample, NoiseAxes, ANY_CONTROLLER};
+use crate::math::{Lanes, Mask16, Real, LANES};
+use crate::model::DroneModel;
+use crate::step::{step_drone, trajectory_reference, Controller, StepConstants, StepNoise};
+
+/// A quadrotor batch's constants in lanes.
+pub struct QuadLanes {
+    models: LaneArray<DroneModel<Lanes>>,
+    gains: LaneArray<Gains<Lanes>>,
+    /// Only under the LQR controller.
+    lqr: Option<LaneArray<LqrGain<Lanes>>>,
+    refs: LaneArray<Reference<Lanes>>,
+}
+
+/// What the step reads of a 16-drone group's constants.
+pub struct QuadGroup<'a> {
+    model: &'a DroneModel<Lanes>,
+    controller: Controller<'a, Lanes>,
+    setpoint: &'a Reference<Lanes>,
+}
+
+impl CpuVehicle for Quadrotor {
+    type LaneConstants = QuadLanes;
+    type Group<'a> = QuadGroup<'a>;
+    type Reference = Reference<Lanes>;
+    type Target = [Lanes; 3];
+    const NOISE_AXES: NoiseAxes = NoiseAxes::QUAD;
+
+    fn lane_constants(c: &QuadConstants, config: &SimConfig, drones: usize) -> QuadLanes {
+        QuadLanes {
+            models: LaneArray::build(c.models.len(), drones, |idx| DroneModel::gather(&c.models, idx)),
+            gains: LaneArray::build(c.gains.len(), drones, |idx| Gains::gather(&c.gains, idx)),
+            lqr: (config.controller == ControllerKind::Lqr && !c.lqr.is_empty())
+                .then(|| LaneArray::build(c.lqr.len(), drones, |idx| LqrGain::gather(&c.lqr, idx))),
+            refs: LaneArray::build(c.refs.len(), drones, |idx| Reference::gather(&c.refs, idx)),
+        }
+    }
+
+    #[inline(always)]
+    fn group<'a, const C: u8>(l: &'a QuadLanes, config: &SimConfig, start: usize) -> QuadGroup<'a> {
+        let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
+        let controller = match kind {
+            k if k == ControllerKind::Cascaded as u8 => Controller::Cascaded(l.gains.at(start)),
+            k if k == ControllerKind::Lqr as u8 => match &l.lqr {
+                Some(lqr) => Controller::Lqr(lqr.at(start)),
+                None => Controller::Direct,
+            },
+            _ => Controller::Direct,
+        };
+        QuadGroup { model: l.models.at(start), controller, setpoint: l.refs.at(start) }
+    }
+
+    #[inline(always)]
+    fn setpoint(group: &QuadGroup<'_>) -> Reference<Lanes> {
+        *group.setpoint
+    }
+
+    #[inline(always)]
+    fn target(reference: &Reference<Lanes>) -> [Lanes; 3] {
+        reference.pos
+    }
+
+    #[inline(always)]
+    fn trajectory_target(position: [Lanes; 3]) -> [Lanes; 3] {
+        position
+    }
+
+    /// The trajectory's yaw where it has one (the half-angle cosine and sine of a shared
+    /// sample taken in `f32`), the setpoint's elsewhere.
+    #[inline(always)]
+    fn trajectory_reference(sample: &LaneSample, setpoint: &Reference<Lanes>, any_yaw: bool) -> Reference<Lanes> {
+        match sample {
+            LaneSample::Shared(s, has_yaw) => {
+                let yaw_cs = has_yaw.then(|| {
+                    let (sn, c) = (0.5 * s.yaw).sin_cos();
+                    (Lanes::splat(c as f64), Lanes::splat(sn as f64))
+                });
+                trajectory_reference(&sample.lanes(), Mask16([*has_yaw; LANES]), setpoint, yaw_cs)
+            }
+            LaneSample::PerDrone(s, has_yaw) => {
+                let yaw_cs = any_yaw.then(|| {
+                    let (sn, c) = (s.yaw * Lanes::splat(0.5)).sin_cos();
+                    (c, sn)
+                });
+                trajectory_reference(s, *has_yaw, setpoint, yaw_cs)
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn step(
+        state: &mut QuadState<Lanes>,
+        metrics: &mut Metrics<Lanes>,
+        status: &mut Lanes,
+        group: &QuadGroup<'_>,
+        reference: &Reference<Lanes>,
+        target_after: [Lanes; 3],
+        noise: &StepNoise<Lanes>,
+        k: &StepConstants<Lanes>,
+        run_controller: bool,
+        time_after: Lanes,
+    ) {
+        step_drone(
+            state,
+            metrics,
+            status,
+            group.model,
+            group.controller,
+            reference,
+            target_after,
+            noise,
+            k,
+            run_controller,
+            time_after,
+        );
+    }
+}
