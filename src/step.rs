@@ -1,5 +1,5 @@
 //! One physics step of one drone (or one [`Lanes`](crate::math::Lanes) of 16), in the
-//! order DESIGN.md fixes for both backends:
+//! order both backends run:
 //! reference → controller (every `ctrl_decimation` steps) → allocation → rotor lag →
 //! wrench (with random gust and impulses) → integration → metrics and status. Pure
 //! math; the CPU backend loops it (sampling the trajectory and drawing the noise), the

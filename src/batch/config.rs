@@ -8,10 +8,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
-    /// The cascaded position/attitude controller (notes §2.3).
+    /// The cascaded position/attitude controller (attitude loop on SO(3): Lee, Leok &
+    /// McClamroch 2010).
     #[default]
     Cascaded,
-    /// Linear-quadratic regulator about hover (notes §2.4), one gain matrix per drone.
+    /// Linear-quadratic regulator about hover, one gain matrix per drone.
     Lqr,
     /// No controller: rotors follow the commands set with
     /// [`Sim::set_rotor_thrusts`](crate::Sim::set_rotor_thrusts) (e.g. a learning policy's

@@ -1,4 +1,4 @@
-//! One physics step of one planar drone (or one `Lanes` of 16), in DESIGN.md's order:
+//! One physics step of one planar drone (or one `Lanes` of 16), in the quadrotor's order:
 //! reference (given) → controller (on control steps, held in between) → allocation →
 //! rotor lag → wrench (with random gust and impulses) → integration → metrics and
 //! status. Pure math, the twin of [`crate::step::step_drone`], reusing its

@@ -138,7 +138,7 @@ impl std::fmt::Debug for SlabEngine {
     }
 }
 
-/// Bytes per drone that a readback of `B` copies: state, metrics and status.
+/// Bytes per drone that a readback of a `V` batch copies: state, metrics and status.
 fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
     4 * (V::State::COMPONENTS + METRIC_COMPONENTS as usize + 1) as u64
 }

@@ -1,7 +1,7 @@
 //! Host ↔ device copies: uploads of what the host changed (per-drone constant arrays,
 //! trajectory tables, state components, each by its own version), readbacks of state,
 //! metrics and status (one submission and one wait for every slab), and the
-//! byte-level helpers.
+//! byte-level copies.
 
 use super::slabs::Slab;
 use super::{readback_bytes_per_drone, SlabEngine};
