@@ -56,6 +56,10 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     /// The reference of a trajectory sample; `any_yaw` is false when no trajectory of
     /// the batch has a yaw profile.
     fn trajectory_reference(sample: &LaneSample, setpoint: &Self::Reference, any_yaw: bool) -> Self::Reference;
+    /// Advances every drone of `batch` by `steps` steps: [`run`]`::<Self>`, written in the
+    /// vehicle's impl so that the step loop is compiled once, in this crate, rather than
+    /// in every crate that steps a batch.
+    fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32);
     /// One physics step of the group (see `crate::step::step_drone` for the arguments).
     #[allow(clippy::too_many_arguments)]
     fn step(
@@ -135,9 +139,24 @@ impl<V: CpuVehicle> LaneCache<V> {
     }
 }
 
-/// Advances every drone of `batch` by `steps` steps with the step loop for controller
-/// kind `C` (the caller advances the step counter).
-pub(crate) fn advance<V: CpuVehicle, const C: u8>(
+/// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
+/// [`CpuVehicle::advance`]). The cascaded controller gets a step loop of its own; the
+/// other kinds share one that reads the batch's kind at run time ([`ANY_CONTROLLER`]).
+/// Which kinds get their own loop is measured, not reasoned (quadrotor, RK4, 65 536
+/// drones, AVX-512, drone-steps/s): the cascaded controller's own loop is 8.0–8.3e7
+/// against 7.0–7.3e7 in the shared one (the LQR's inlined flatness map next to it costs
+/// it that much), while the LQR (5.0–5.9e7 vs 6.5–6.9e7) and direct control (0.8e8 vs
+/// 1.15e8) are faster in the shared one.
+pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
+    match batch.config.controller {
+        ControllerKind::Cascaded => advance_with::<V, { ControllerKind::Cascaded as u8 }>(simd, batch, cache, steps),
+        ControllerKind::Lqr | ControllerKind::Direct => advance_with::<V, ANY_CONTROLLER>(simd, batch, cache, steps),
+    }
+    batch.step += steps as u64;
+}
+
+/// [`run`] with the step loop for controller kind `C`.
+fn advance_with<V: CpuVehicle, const C: u8>(
     simd: SimdLevel,
     batch: &mut Batch<V>,
     cache: &mut LaneCache<V>,

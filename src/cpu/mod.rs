@@ -11,7 +11,7 @@
 //! on [`Lanes`](crate::math::Lanes)); [`kernel`] runs the step loop (trajectory sampling,
 //! noise draws, control decimation) and [`chunks`] the threads and instruction sets.
 
-use crate::batch::{Batch, ControllerKind};
+use crate::batch::Batch;
 
 pub(crate) mod chunks;
 pub(crate) mod kernel;
@@ -20,7 +20,7 @@ pub(crate) mod trajectory;
 
 pub(crate) use chunks::impl_lane_soa;
 pub use chunks::LaneSoa;
-pub use kernel::{CpuVehicle, LaneArray, LaneCache, ANY_CONTROLLER};
+pub use kernel::{run, CpuVehicle, LaneArray, LaneCache, ANY_CONTROLLER};
 pub(crate) use noise::draw_noise;
 pub use noise::NoiseAxes;
 pub use trajectory::LaneSample;
@@ -111,26 +111,10 @@ impl CpuBackend {
         self.simd
     }
 
-    /// Advances every drone of `batch` by `steps` physics steps.
-    ///
-    /// The cascaded controller gets a chunk runner of its own; the other kinds share one
-    /// that reads the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their
-    /// own runner is measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512,
-    /// drone-steps/s): the cascaded controller's own runner is 8.0–8.3e7 against
-    /// 7.0–7.3e7 in the shared one (the LQR's inlined flatness map next to it costs it
-    /// that much), while the LQR (5.0–5.9e7 vs 6.5–6.9e7) and direct control (0.8e8 vs
-    /// 1.15e8) are faster in the shared one.
-    /// `cache` holds the batch's constants in lanes between calls (rebuilt when they
-    /// change).
+    /// Advances every drone of `batch` by `steps` physics steps (the vehicle's
+    /// [`CpuVehicle::advance`]); `cache` holds the batch's constants in lanes between
+    /// calls (laid out again when they change).
     pub fn advance<V: CpuVehicle>(&self, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
-        match batch.config.controller {
-            ControllerKind::Cascaded => {
-                kernel::advance::<V, { ControllerKind::Cascaded as u8 }>(self.simd, batch, cache, steps)
-            }
-            ControllerKind::Lqr | ControllerKind::Direct => {
-                kernel::advance::<V, ANY_CONTROLLER>(self.simd, batch, cache, steps)
-            }
-        }
-        batch.step += steps as u64;
+        V::advance(self.simd, batch, cache, steps);
     }
 }

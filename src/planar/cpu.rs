@@ -9,8 +9,8 @@
 
 use super::sim::{planar_trajectory_reference, Planar, PlanarConstants};
 use super::{planar_step, PlanarController, PlanarGains, PlanarModel, PlanarReference, PlanarState};
-use crate::batch::{ControllerKind, Metrics, SimConfig};
-use crate::cpu::{impl_lane_soa, CpuVehicle, LaneArray, LaneSample, NoiseAxes, ANY_CONTROLLER};
+use crate::batch::{Batch, ControllerKind, Metrics, SimConfig};
+use crate::cpu::{impl_lane_soa, CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
 use crate::math::Lanes;
 use crate::step::{StepConstants, StepNoise};
 
@@ -76,6 +76,10 @@ impl CpuVehicle for Planar {
     #[inline(always)]
     fn trajectory_reference(sample: &LaneSample, _: &PlanarReference<Lanes>, _: bool) -> PlanarReference<Lanes> {
         planar_trajectory_reference(&sample.lanes())
+    }
+
+    fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32) {
+        crate::cpu::run(simd, batch, cache, steps)
     }
 
     #[inline(always)]

@@ -3,10 +3,10 @@
 //! [`Lanes`]).
 
 use super::{QuadConstants, Quadrotor};
-use crate::batch::{ControllerKind, Metrics, QuadState, SimConfig};
+use crate::batch::{Batch, ControllerKind, Metrics, QuadState, SimConfig};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
-use crate::cpu::{CpuVehicle, LaneArray, LaneSample, NoiseAxes, ANY_CONTROLLER};
+use crate::cpu::{CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
 use crate::math::{Lanes, Mask16, Real, LANES};
 use crate::model::DroneModel;
 use crate::step::{step_drone, trajectory_reference, Controller, StepConstants, StepNoise};
@@ -93,6 +93,10 @@ impl CpuVehicle for Quadrotor {
                 trajectory_reference(s, *has_yaw, setpoint, yaw_cs)
             }
         }
+    }
+
+    fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32) {
+        crate::cpu::run(simd, batch, cache, steps)
     }
 
     #[inline(always)]
