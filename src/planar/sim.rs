@@ -157,6 +157,9 @@ impl Vehicle for Planar {
     type Model = PlanarModel;
     type Extra = ();
     const NOTE: &'static str = ", planar drone";
+    fn footprint(_builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> crate::memory::Footprint {
+        crate::memory::Footprint::planar(per_drone)
+    }
 
     fn default_params() -> PlanarParams {
         PlanarPreset::Crazyflie.params()

@@ -96,6 +96,10 @@ impl Vehicle for Quadrotor {
     /// LQR gains, if given ([`SimBuilder::lqr_gains`]).
     type Extra = Option<PerDrone<LqrGain>>;
     const NOTE: &'static str = "";
+    fn footprint(builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> crate::memory::Footprint {
+        let lqr = builder.extra.is_some() || builder.config.controller == crate::batch::ControllerKind::Lqr;
+        crate::memory::Footprint::quadrotor(per_drone, lqr)
+    }
 
     fn default_params() -> QuadParams {
         Preset::Crazyflie.params()

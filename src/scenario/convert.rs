@@ -14,8 +14,8 @@ use crate::planar::{
     PlanarGains, PlanarInitialState, PlanarParams, PlanarPreset, PlanarReference, PlanarSim, PlanarSimBuilder,
 };
 use crate::rng::uniform_range;
-use crate::sim::{Sim, SimBuilder};
 use crate::trajectory::{min_snap, Boundary, Trajectory};
+use crate::{Sim, SimBuilder};
 use std::path::Path;
 
 impl TrajectorySpec {

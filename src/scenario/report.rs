@@ -5,7 +5,7 @@
 use crate::batch::stats::percentile;
 use crate::batch::{Metrics, SimConfig, Status};
 use crate::planar::PlanarSim;
-use crate::sim::Sim;
+use crate::Sim;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::PathBuf;
 

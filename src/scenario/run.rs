@@ -17,6 +17,17 @@ pub fn run_scenario(
     chunk: u32,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<RunSummary> {
+    // Before anything per drone is allocated (the initial states come first): a batch
+    // that cannot fit is an error naming the need and what is available.
+    let footprint = match scenario.vehicle_kind() {
+        VehicleKind::Planar => crate::memory::Footprint::planar(true),
+        VehicleKind::Quadrotor => crate::memory::Footprint::quadrotor(true, scenario.lqr.is_some()),
+    };
+    crate::memory::check_host(
+        &format!("{}: drones = {}", name.display(), scenario.drones),
+        scenario.drones as u64,
+        &footprint,
+    )?;
     let trajectory = scenario.trajectory()?;
     let total = scenario.steps_with(trajectory.as_ref());
     match scenario.vehicle_kind() {

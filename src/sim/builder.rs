@@ -138,6 +138,12 @@ impl<V: Vehicle> SimBuilder<V> {
         self.setpoints.check_len("setpoints", n)?;
         self.initial.check_len("initial", n)?;
         self.disturbances.check_len("disturbances", n)?;
+        // Before anything per drone is allocated: a batch that cannot fit is an error that
+        // says what it needs and what is available, not an allocation abort.
+        let lens =
+            [self.params.len(), self.gains.len(), self.setpoints.len(), self.initial.len(), self.disturbances.len()];
+        let footprint = V::footprint(&self, lens.iter().any(|&l| l > 1));
+        crate::memory::check_host(&format!("a batch of {n} drones"), n as u64, &footprint)?;
 
         for (k, d) in self.disturbances.values().iter().enumerate() {
             d.validate(&indexed("disturbances", k, self.disturbances.len()))?;

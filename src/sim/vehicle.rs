@@ -74,6 +74,9 @@ pub trait Vehicle: Backends {
     /// The initial state of every drone (rotors at hover), the gusts started from their
     /// stationary distribution ([`gust_start`](crate::batch::gust_start)).
     fn initial_state(builder: &SimBuilder<Self>, constants: &Self::Constants) -> Self::State;
+    /// Host bytes per drone of a batch ([`crate::memory::Footprint`]), `per_drone` when
+    /// its constants are given per drone; the builder checks it against free memory.
+    fn footprint(builder: &SimBuilder<Self>, per_drone: bool) -> crate::memory::Footprint;
     /// Writes rotor thrust commands (N, `thrusts[ROTORS * drone + rotor]`, finite)
     /// into the state's rotor-command components, clamped to each rotor's limits.
     fn write_rotor_commands(constants: &Self::Constants, state: &mut Self::State, thrusts: &[f32]);

@@ -22,7 +22,6 @@
 use super::scenario::{compare, Tolerance};
 use quadbatch::batch::{ControllerKind, FeedForward, PerDrone, RandomDisturbance, SimConfig, Status};
 use quadbatch::gpu::{GpuContext, GpuOptions};
-use quadbatch::planar::layout;
 use quadbatch::planar::{
     PlanarDisturbance, PlanarGains, PlanarInitialState, PlanarParams, PlanarPreset, PlanarReference, PlanarSim,
     PlanarSimBuilder,

@@ -6,9 +6,9 @@ use super::wgsl::{
     assert_struct_matches, constant_u32, parse, rust_layout, validate,
 };
 use quadbatch::batch::ControllerKind;
-use quadbatch::gpu::layout;
 use quadbatch::gpu::shader::PLANAR_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
+use quadbatch::planar::layout;
 use quadbatch::planar::{PlanarGains, PlanarModel, PlanarReference};
 
 fn parse_planar() -> (naga::Module, naga::valid::ModuleInfo) {
