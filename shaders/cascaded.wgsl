@@ -179,3 +179,16 @@ fn cascaded_control(
     let a = allocate(thrust, torque, model);
     return ControlOutput(a.thrusts, a.saturated, a.finite, pc.pos_int);
 }
+
+/// Body-rate loop (`ControllerKind::Rate`; Rust: `rate_control`): the command packed in
+/// the reference, `vel` = body-rate command `ω_d` (rad/s), `acc.z` = mass-normalized
+/// collective thrust `c` (m/s²). `α = K_D,τ ∘ (ω_d − ω)`, `τ = J α − (J ω) × ω`,
+/// `T = m c`, then allocation with clamping; the position-error integral is kept.
+fn rate_control(body: RigidBody, command: Reference, gains: Gains, model: DroneModel, pos_int: vec3<f32>) -> ControlOutput {
+    let omega = body.omega;
+    let alpha = (vec3_from_array(command.vel) - omega) * vec3_from_array(gains.kd_att);
+    let j = vec3_from_array(model.inertia);
+    let torque = alpha * j - vec3_cross(omega * j, omega);
+    let a = allocate(model.mass * command.acc[2], torque, model);
+    return ControlOutput(a.thrusts, a.saturated, a.finite, pos_int);
+}

@@ -27,6 +27,9 @@ const CONTROLLER_CASCADED: u32 = 0u;
 const CONTROLLER_DIRECT: u32 = 1u;
 /// `ControllerKind::Lqr`: the LQR controller about hover of `lqr.wgsl`.
 const CONTROLLER_LQR: u32 = 2u;
+/// `ControllerKind::Rate`: the body-rate loop of `rate_control` in `cascaded.wgsl`
+/// (collective thrust and body rates packed in the reference).
+const CONTROLLER_RATE: u32 = 3u;
 
 /// The controller of this pipeline, one of the `CONTROLLER_*` codes (a pipeline-
 /// overridable constant, like `INTEGRATOR`).
@@ -191,7 +194,7 @@ fn quad_state_set_body(s: ptr<function, QuadState>, b: RigidBody) {
 /// `run_controller` is true on control steps; `time_after` is the simulated time at the
 /// end of this step (s). The Rust twin's `controller` argument (the kind
 /// with the gains it reads) is the pipeline constant `CONTROLLER` here, with the gains of
-/// both kinds passed in: `gains` (cascaded) and `lqr` (LQR); each pipeline reads only its
+/// both kinds passed in: `gains` (cascaded and rate) and `lqr` (LQR); each pipeline reads only its
 /// own controller's, and `CONTROLLER_DIRECT` runs none.
 fn step_drone(
     state: ptr<function, QuadState>,
@@ -220,6 +223,8 @@ fn step_drone(
         let r = apply_feedforward(reference, k);
         if CONTROLLER == CONTROLLER_LQR {
             out = lqr_control(body, r, lqr, model, k.ff_acc);
+        } else if CONTROLLER == CONTROLLER_RATE {
+            out = rate_control(body, reference, gains, model, (*state).pos_int);
         } else {
             out = cascaded_control(body, r, gains, model, (*state).pos_int, k.dt_ctrl, k.ff_acc);
         }

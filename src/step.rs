@@ -7,7 +7,7 @@
 
 use crate::batch::{FeedForward, Metrics, QuadState, SimConfig, Status};
 use crate::control::lqr::{lqr_control, LqrGain};
-use crate::control::{cascaded_control, Gains, Reference};
+use crate::control::{cascaded_control, rate_control, Gains, Reference};
 use crate::math::{Real, Vec3};
 use crate::model::{integrate, rotor_lag, speed_from_thrust, thrust_from_speed, DroneModel, Integrator, Wrench};
 use crate::trajectory::TrajSample;
@@ -154,6 +154,9 @@ pub enum Controller<'a, R> {
     Lqr(&'a LqrGain<R>),
     /// Rotor commands held as set by the host.
     Direct,
+    /// Body-rate loop tracking the collective thrust and body rates packed in the
+    /// reference ([`rate_control`]).
+    Rate(&'a Gains<R>),
 }
 
 /// Advances one drone (or one lane group) by one step.
@@ -192,6 +195,9 @@ pub fn step_drone<R: Real>(
             Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl, k.ff_acc))
         }
         Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model, k.ff_acc)),
+        Controller::Rate(gains) => {
+            Some(rate_control(&body, reference, gains, model, Vec3::from_array(state.pos_int)))
+        }
         Controller::Direct => None,
     };
     if let Some(out) = output {

@@ -18,6 +18,12 @@ pub enum ControllerKind {
     /// [`Sim::set_rotor_thrusts`](crate::Sim::set_rotor_thrusts) (e.g. a learning policy's
     /// actions), held until changed.
     Direct,
+    /// Collective thrust and body rates (CTBR), the output of most learned drone
+    /// controllers: a body-rate loop runs at the control rate and tracks the command the
+    /// host sets in the references ([`crate::control::Reference::rate_command`],
+    /// [`crate::control::rate_control`]), with the cascaded gains' `kd_att` as its rate
+    /// gains. Quadrotor only.
+    Rate,
 }
 
 impl ControllerKind {
@@ -27,6 +33,7 @@ impl ControllerKind {
             ControllerKind::Cascaded => "cascaded",
             ControllerKind::Lqr => "lqr",
             ControllerKind::Direct => "direct",
+            ControllerKind::Rate => "rate",
         }
     }
 }

@@ -224,6 +224,11 @@ impl<V: BatchVehicle> Batch<V> {
         self.versions.constants[k] += 1;
     }
 
+    /// Marks the data as a whole (state, metrics and status) as changed by the host.
+    pub(crate) fn touch_data(&mut self) {
+        self.versions.data += 1;
+    }
+
     /// Marks state components `components` (state component order) as changed by the host.
     pub(crate) fn touch_state(&mut self, components: std::ops::Range<usize>) {
         for c in components {

@@ -48,10 +48,11 @@ fn parse_backend(s: &str) -> Result<quadbatch::BackendKind, String> {
 
 /// Parses a controller name.
 fn parse_controller(s: &str) -> Result<quadbatch::ControllerKind, String> {
-    [quadbatch::ControllerKind::Cascaded, quadbatch::ControllerKind::Lqr, quadbatch::ControllerKind::Direct]
+    use quadbatch::ControllerKind as C;
+    [C::Cascaded, C::Lqr, C::Direct, C::Rate]
         .into_iter()
         .find(|c| c.name() == s)
-        .ok_or_else(|| format!("unknown controller `{s}`; expected cascaded, lqr or direct"))
+        .ok_or_else(|| format!("unknown controller `{s}`; expected cascaded, lqr, direct or rate"))
 }
 
 /// Parses an integrator name.

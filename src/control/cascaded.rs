@@ -133,7 +133,26 @@ pub struct Reference<R = f32> {
 }
 }
 
-impl Reference<f32> {}
+impl Reference<f32> {
+    /// The command of [`ControllerKind::Rate`](crate::batch::ControllerKind) packed into a
+    /// reference (see [`rate_control`]): `pos` is `target`, which only the metrics read
+    /// (the position error is measured against it), `vel` the body-rate command (rad/s,
+    /// body frame), `acc = [0, 0, c]` with `c` the mass-normalized collective thrust
+    /// (m/s²); the other fields are zero and the yaw is 0.
+    pub fn rate_command(target: [f32; 3], collective: f32, rates: [f32; 3]) -> Self {
+        Reference {
+            pos: target,
+            vel: rates,
+            acc: [0.0, 0.0, collective],
+            yaw_cos_half: 1.0,
+            yaw_sin_half: 0.0,
+            jerk: [0.0; 3],
+            snap: [0.0; 3],
+            yaw_rate: 0.0,
+            yaw_acc: 0.0,
+        }
+    }
+}
 
 /// Result of one controller update.
 #[derive(Clone, Copy, Debug)]
@@ -272,6 +291,29 @@ pub fn cascaded_control<R: Real>(
     let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
     let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
+    ControlOutput { thrusts, saturated, finite, pos_int }
+}
+
+/// Body-rate loop of [`ControllerKind::Rate`](crate::batch::ControllerKind): collective
+/// thrust and body rates in, rotor thrusts out. The command is read from the reference
+/// ([`Reference::rate_command`]): `vel` holds the body-rate command `ω_d` (rad/s, body
+/// frame) and `acc[2]` the mass-normalized collective thrust `c` (m/s²). Then
+/// `α = K_D,τ ∘ (ω_d − ω)`, `τ = J α − (J ω) × ω` (the attitude loop's inner rate term,
+/// with its `kd_att` gains), `T = m c`, and allocation with clamping. The position-error
+/// integral is left as it is.
+#[inline(always)]
+pub fn rate_control<R: Real>(
+    body: &RigidBody<R>,
+    command: &Reference<R>,
+    gains: &Gains<R>,
+    model: &DroneModel<R>,
+    pos_int: Vec3<R>,
+) -> ControlOutput<R> {
+    let omega = body.omega;
+    let alpha = (Vec3::from_array(command.vel) - omega).mul_elem(Vec3::from_array(gains.kd_att));
+    let j = Vec3::from_array(model.inertia);
+    let torque = alpha.mul_elem(j) - omega.mul_elem(j).cross(omega);
+    let (thrusts, saturated, finite) = allocate(model.mass * command.acc[2], torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
 }
 

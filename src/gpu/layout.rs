@@ -49,24 +49,26 @@ pub fn integrator_code(integrator: Integrator) -> u32 {
 pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
 
 /// The controller kind's code, the value of the WGSL override `CONTROLLER` (WGSL:
-/// `CONTROLLER_CASCADED`, `CONTROLLER_DIRECT`, `CONTROLLER_LQR`); `None` for a controller
-/// the WGSL program does not implement (none today; kept for kinds added on the CPU
-/// first).
+/// `CONTROLLER_CASCADED`, `CONTROLLER_DIRECT`, `CONTROLLER_LQR`, `CONTROLLER_RATE`);
+/// `None` for a controller the WGSL program does not implement (none today; kept for
+/// kinds added on the CPU first).
 pub fn controller_code(controller: ControllerKind) -> Option<u32> {
     #[allow(unreachable_patterns)] // controllers the shaders do not have yet
     match controller {
         ControllerKind::Cascaded => Some(0),
         ControllerKind::Direct => Some(1),
         ControllerKind::Lqr => Some(2),
+        ControllerKind::Rate => Some(3),
         _ => None,
     }
 }
 
 /// The WGSL constant naming each controller code.
-pub const CONTROLLER_CONSTANTS: [(&str, ControllerKind); 3] = [
+pub const CONTROLLER_CONSTANTS: [(&str, ControllerKind); 4] = [
     ("CONTROLLER_CASCADED", ControllerKind::Cascaded),
     ("CONTROLLER_DIRECT", ControllerKind::Direct),
     ("CONTROLLER_LQR", ControllerKind::Lqr),
+    ("CONTROLLER_RATE", ControllerKind::Rate),
 ];
 
 /// The WGSL constant naming each integrator code.

@@ -20,10 +20,10 @@ impl GpuVehicle for Planar {
     };
     const POSITION_COMPONENT: u32 = PLANAR_STATE_INDEX.pos[0];
 
-    /// The quadrotor's codes, without LQR.
+    /// The quadrotor's codes, without LQR and rate control.
     fn controller_code(controller: ControllerKind) -> Option<u32> {
         match controller {
-            ControllerKind::Lqr => None,
+            ControllerKind::Lqr | ControllerKind::Rate => None,
             _ => crate::gpu::layout::controller_code(controller),
         }
     }

@@ -144,7 +144,8 @@ impl BatchVehicle for Planar {
     /// The planar step has the cascaded and the direct controller (the builder already
     /// refuses LQR; this keeps a hand-made batch from reaching a backend).
     fn unsupported(config: &SimConfig, _: &PlanarConstants) -> Option<String> {
-        (config.controller == ControllerKind::Lqr).then(|| "the planar drone has no LQR controller".to_string())
+        matches!(config.controller, ControllerKind::Lqr | ControllerKind::Rate)
+            .then(|| format!("the planar drone has no {} controller", config.controller.name()))
     }
 }
 
@@ -174,11 +175,11 @@ impl Vehicle for Planar {
         PlanarInitialState::at([0.0, 1.0])
     }
     fn check_config(config: &SimConfig) -> Result<()> {
-        if config.controller == ControllerKind::Lqr {
+        if matches!(config.controller, ControllerKind::Lqr | ControllerKind::Rate) {
             return Err(Error::invalid(
                 "config.controller",
-                "lqr",
-                "cascaded or direct (the planar batch has no LQR controller yet)",
+                config.controller.name(),
+                "cascaded or direct (the planar batch has no LQR or rate controller)",
             ));
         }
         Ok(())

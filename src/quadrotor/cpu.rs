@@ -49,6 +49,7 @@ impl CpuVehicle for Quadrotor {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
         let controller = match kind {
             k if k == ControllerKind::Cascaded as u8 => Controller::Cascaded(l.gains.at(start)),
+            k if k == ControllerKind::Rate as u8 => Controller::Rate(l.gains.at(start)),
             k if k == ControllerKind::Lqr as u8 => match &l.lqr {
                 Some(lqr) => Controller::Lqr(lqr.at(start)),
                 None => Controller::Direct,

@@ -7,6 +7,7 @@
 //! quadrotor-only builder methods ([`SimBuilder::preset`], [`SimBuilder::lqr_gains`]).
 
 mod cpu;
+mod edit;
 #[cfg(feature = "gpu")]
 mod gpu;
 
@@ -145,22 +146,7 @@ impl Vehicle for Quadrotor {
         for i in 0..n {
             let init = b.initial.get(i).copied().unwrap_or_default();
             let m = &c.models[i % c.models.len()];
-            let qn = init.attitude.iter().map(|x| x * x).sum::<f32>().sqrt();
-            let hover = speed_from_thrust(
-                m.inv_k_f,
-                (m.mass * crate::model::GRAVITY as f32 / 4.0).clamp(m.thrust_min, m.thrust_max),
-            );
-            let s = QuadState {
-                pos: init.position,
-                vel: init.velocity,
-                quat: init.attitude.map(|x| x / qn),
-                omega: init.omega,
-                rotor_speed: [hover; 4],
-                rotor_cmd: [hover; 4],
-                pos_int: [0.0; 3],
-                gust: gust_start(&b.config, b.id_offset.wrapping_add(i as u32)),
-            };
-            state.set_drone(i, &s);
+            state.set_drone(i, &hover_state(&init, m, &b.config, b.id_offset.wrapping_add(i as u32)));
         }
         state
     }
@@ -173,6 +159,25 @@ impl Vehicle for Quadrotor {
                 state.rotor_cmd[r][i] = speed_from_thrust(m.inv_k_f, t);
             }
         }
+    }
+}
+
+/// The state of a drone starting from `init` (attitude normalized) with its rotors at
+/// hover (clamped to their limits), a zero error integral and the gust process's
+/// stationary draw for random-stream id `id`.
+fn hover_state(init: &InitialState, m: &DroneModel, config: &SimConfig, id: u32) -> QuadState<f32> {
+    let qn = init.attitude.iter().map(|x| x * x).sum::<f32>().sqrt();
+    let hover =
+        speed_from_thrust(m.inv_k_f, (m.mass * crate::model::GRAVITY as f32 / 4.0).clamp(m.thrust_min, m.thrust_max));
+    QuadState {
+        pos: init.position,
+        vel: init.velocity,
+        quat: init.attitude.map(|x| x / qn),
+        omega: init.omega,
+        rotor_speed: [hover; 4],
+        rotor_cmd: [hover; 4],
+        pos_int: [0.0; 3],
+        gust: gust_start(config, id),
     }
 }
 

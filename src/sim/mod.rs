@@ -254,6 +254,12 @@ impl<V: Vehicle> Sim<V> {
         &self.batch
     }
 
+    /// The batch, for a vehicle's own editing methods: constants may be changed (with
+    /// their `touch_*`); state, metrics and status only after a [`Sim::sync`].
+    pub(crate) fn batch_mut(&mut self) -> &mut Batch<V> {
+        &mut self.batch
+    }
+
     /// Where drone `i` should be now (m; `z = 0` in the plane): its trajectory's position
     /// at the current time, or its setpoint's position.
     pub(crate) fn target(&self, i: usize) -> [f32; 3] {
