@@ -33,7 +33,9 @@ pub fn reason_names() -> Vec<&'static str> {
 /// tables as dicts); an unknown key or a bad value raises `ValueError` naming it.
 #[pyclass(name = "RustVecEnv", module = "quadbatch._quadbatch")]
 pub struct PyVecEnv {
-    env: VecEnv,
+    /// Boxed: the env's batch holds 64-byte-aligned SIMD lanes, and a Python object's
+    /// storage is only 16-byte aligned.
+    env: Box<VecEnv>,
 }
 
 fn env_count(num_envs: i64) -> PyResult<usize> {
@@ -53,7 +55,7 @@ impl PyVecEnv {
             Some(c) => from_json(to_json(c.as_any(), "")?, "env config")?,
         };
         let env = detached(py, move || VecEnv::new(n, config))?;
-        Ok(PyVecEnv { env })
+        Ok(PyVecEnv { env: Box::new(env) })
     }
 
     /// An environment from a TOML config (the `EnvConfig` tables).
@@ -63,7 +65,7 @@ impl PyVecEnv {
         let n = env_count(num_envs)?;
         let config = EnvConfig::from_toml(text).py()?;
         let env = detached(py, move || VecEnv::new(n, config))?;
-        Ok(PyVecEnv { env })
+        Ok(PyVecEnv { env: Box::new(env) })
     }
 
     /// Number of environments (drones).

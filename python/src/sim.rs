@@ -31,7 +31,9 @@ pub fn state_columns() -> Vec<String> {
 /// naming the field.
 #[pyclass(name = "Sim", module = "quadbatch._quadbatch")]
 pub struct PySim {
-    sim: quadbatch::Sim,
+    /// Boxed: the batch holds 64-byte-aligned SIMD lanes, and a Python object's storage
+    /// is only 16-byte aligned.
+    sim: Box<quadbatch::Sim>,
 }
 
 fn backend_kind(name: &str) -> PyResult<BackendKind> {
@@ -113,7 +115,7 @@ impl PySim {
             builder = builder.initial(if count == 1 { PerDrone::shared(init[0]) } else { PerDrone::each(init) });
         }
         let sim = detached(py, move || builder.build())?;
-        Ok(PySim { sim })
+        Ok(PySim { sim: Box::new(sim) })
     }
 
     /// A batch from a TOML scenario (the format of `quadbatch run`; quadrotor only).
@@ -132,7 +134,7 @@ impl PySim {
             scenario.backend = backend_kind(b)?;
         }
         let sim = detached(py, move || scenario.builder()?.build())?;
-        Ok(PySim { sim })
+        Ok(PySim { sim: Box::new(sim) })
     }
 
     /// Advances every running drone by `steps` physics steps, with the GIL released.
