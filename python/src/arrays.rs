@@ -88,7 +88,12 @@ pub fn scalars(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f32
 }
 
 /// A row-major `rows × cols` matrix handed to numpy without a copy.
-pub fn matrix<'py, T: numpy::Element>(py: Python<'py>, data: Vec<T>, rows: usize, cols: usize) -> Bound<'py, PyArray2<T>> {
+pub fn matrix<'py, T: numpy::Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    rows: usize,
+    cols: usize,
+) -> Bound<'py, PyArray2<T>> {
     debug_assert_eq!(data.len(), rows * cols);
     match Array2::from_shape_vec((rows, cols).into_shape_with_order(), data) {
         Ok(a) => PyArray2::from_owned_array(py, a),

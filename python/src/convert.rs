@@ -34,9 +34,8 @@ pub fn to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
     if let Ok(d) = obj.cast::<PyDict>() {
         let mut map = Map::new();
         for (k, v) in d.iter() {
-            let key: String = k
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("`{path}`: keys must be strings, got {k}")))?;
+            let key: String =
+                k.extract().map_err(|_| PyTypeError::new_err(format!("`{path}`: keys must be strings, got {k}")))?;
             let sub = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
             map.insert(key, to_json(&v, &sub)?);
         }

@@ -192,6 +192,11 @@ impl PyVecEnv {
     }
 
     fn __repr__(&self) -> String {
-        format!("RustVecEnv(num_envs={}, obs_dim={}, action_dim={})", self.num_envs(), self.obs_dim(), self.action_dim())
+        format!(
+            "RustVecEnv(num_envs={}, obs_dim={}, action_dim={})",
+            self.num_envs(),
+            self.obs_dim(),
+            self.action_dim()
+        )
     }
 }

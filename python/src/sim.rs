@@ -38,15 +38,16 @@ pub struct PySim {
 
 fn backend_kind(name: &str) -> PyResult<BackendKind> {
     BackendKind::from_name(name).ok_or_else(|| {
-        PyValueError::new_err(format!("invalid value for `backend`: got {name:?}, expected \"cpu\", \"gpu\" or \"auto\""))
+        PyValueError::new_err(format!(
+            "invalid value for `backend`: got {name:?}, expected \"cpu\", \"gpu\" or \"auto\""
+        ))
     })
 }
 
 fn drone_count(drones: i64) -> PyResult<usize> {
-    usize::try_from(drones)
-        .ok()
-        .filter(|&n| n > 0)
-        .ok_or_else(|| PyValueError::new_err(format!("invalid value for `drones`: got {drones}, expected at least 1 drone")))
+    usize::try_from(drones).ok().filter(|&n| n > 0).ok_or_else(|| {
+        PyValueError::new_err(format!("invalid value for `drones`: got {drones}, expected at least 1 drone"))
+    })
 }
 
 /// Setpoints from positions (`(3,)` or `(N, 3)`) and yaws (a number or `(N,)`).
@@ -57,8 +58,7 @@ fn setpoints(position: &Bound<'_, PyAny>, yaw: Option<&Bound<'_, PyAny>>, n: usi
         None => vec![0.0],
     };
     let count = pos.len().max(yaw.len());
-    let sp: Vec<Setpoint> =
-        (0..count).map(|i| Setpoint::at(pos[i % pos.len()], yaw[i % yaw.len()])).collect();
+    let sp: Vec<Setpoint> = (0..count).map(|i| Setpoint::at(pos[i % pos.len()], yaw[i % yaw.len()])).collect();
     Ok(if count == 1 { PerDrone::shared(sp[0]) } else { PerDrone::each(sp) })
 }
 

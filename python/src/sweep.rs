@@ -65,7 +65,9 @@ pub fn sweep(
     let backend = match backend {
         None => None,
         Some(b) => Some(BackendKind::from_name(b).ok_or_else(|| {
-            PyValueError::new_err(format!("invalid value for `backend`: got {b:?}, expected \"cpu\", \"gpu\" or \"auto\""))
+            PyValueError::new_err(format!(
+                "invalid value for `backend`: got {b:?}, expected \"cpu\", \"gpu\" or \"auto\""
+            ))
         })?),
     };
     if max_batch == Some(0) {
@@ -77,7 +79,8 @@ pub fn sweep(
         checkpoint::check_out_dir(&out, &spec, shard).py()?;
     }
     std::fs::create_dir_all(&out).map_err(|source| to_py(quadbatch::Error::Io { path: out.clone(), source }))?;
-    let opts = RunOptions { backend, max_batch: max_batch.unwrap_or(DEFAULT_MAX_BATCH), shard, ..RunOptions::default() };
+    let opts =
+        RunOptions { backend, max_batch: max_batch.unwrap_or(DEFAULT_MAX_BATCH), shard, ..RunOptions::default() };
 
     let stop = AtomicBool::new(false);
     let mut interrupt: Option<PyErr> = None;
@@ -116,9 +119,8 @@ pub fn sweep(
             }))
         })
     };
-    let (json, stopped_by) = result
-        .map_err(|_| PyRuntimeError::new_err("internal error in quadbatch: the sweep panicked"))?
-        .py()?;
+    let (json, stopped_by) =
+        result.map_err(|_| PyRuntimeError::new_err("internal error in quadbatch: the sweep panicked"))?.py()?;
     if let Some(e) = interrupt {
         return Err(e);
     }
