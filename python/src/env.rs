@@ -183,6 +183,25 @@ impl PyVecEnv {
         )
     }
 
+    /// Runs `steps` env steps with the same `actions` entirely in Rust (the GIL released)
+    /// and returns the wall time in seconds: the Rust loop's throughput, to compare with
+    /// a Python loop over `step` (`examples/python/bench.py`).
+    fn benchmark(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>, steps: u32) -> PyResult<f64> {
+        let (n, a, d) = (self.env.num_envs(), self.env.action_dim(), self.env.obs_dim());
+        let view = f32_matrix(actions, "actions", n, a)?;
+        let slice = view.as_slice().map_err(|e| PyValueError::new_err(format!("`actions`: {e}")))?;
+        let env = &mut self.env;
+        detached(py, move || {
+            let start = std::time::Instant::now();
+            for _ in 0..steps {
+                // A fresh result each step, as `step` hands to Python.
+                let r = env.step(slice)?;
+                debug_assert_eq!(r.obs.len(), n * d);
+            }
+            Ok(start.elapsed().as_secs_f64())
+        })
+    }
+
     /// Where environment `i`'s drone should be now (m).
     fn target(&self, i: usize) -> PyResult<[f32; 3]> {
         if i >= self.env.num_envs() {
