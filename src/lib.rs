@@ -34,6 +34,7 @@
 pub mod batch;
 pub mod control;
 pub mod cpu;
+pub mod env;
 mod error;
 #[cfg(feature = "gpu")]
 pub mod gpu;

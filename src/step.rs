@@ -195,9 +195,7 @@ pub fn step_drone<R: Real>(
             Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl, k.ff_acc))
         }
         Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model, k.ff_acc)),
-        Controller::Rate(gains) => {
-            Some(rate_control(&body, reference, gains, model, Vec3::from_array(state.pos_int)))
-        }
+        Controller::Rate(gains) => Some(rate_control(&body, reference, gains, model, Vec3::from_array(state.pos_int))),
         Controller::Direct => None,
     };
     if let Some(out) = output {

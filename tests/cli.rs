@@ -223,3 +223,37 @@ fn scenarios_can_pick_the_lqr_controller() {
     assert_eq!(code, 2);
     assert!(err.contains("lqr.q_diag"), "{err}");
 }
+
+#[test]
+fn bench_env_reports_env_and_physics_rates() {
+    let args = [
+        "bench",
+        "--env",
+        "hover",
+        "--drones",
+        "1,64",
+        "--integrator",
+        "rk4",
+        "--decimation",
+        "5",
+        "--min-time",
+        "0.05",
+        "--json",
+    ];
+    let (code, out, err) = quadbatch(&args);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 2);
+    for v in &lines {
+        let n = v["drones"].as_f64().unwrap();
+        let env = v["env_steps_per_s"].as_f64().unwrap();
+        let physics = v["physics_drone_steps_per_s"].as_f64().unwrap();
+        assert!(env > 0.0 && v["batch_drone_steps_per_s"].as_f64().unwrap() > 0.0, "{v}");
+        assert!((physics - env * n * 5.0).abs() <= 1e-6 * physics, "{v}");
+        assert_eq!(v["action"], "ctbr");
+        assert_eq!(v["decimation"], 5);
+    }
+    let (code, _, err) = quadbatch(&["bench", "--env", "loiter", "--drones", "1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown env task `loiter`"), "{err}");
+}

@@ -7,6 +7,7 @@ mod control;
 mod determinism;
 mod disturbance;
 mod engine;
+mod env;
 mod errors;
 mod flatness;
 mod gpu;

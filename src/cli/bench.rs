@@ -46,6 +46,17 @@ pub struct BenchArgs {
     /// Print one JSON object per configuration instead of the table.
     #[arg(long)]
     json: bool,
+    /// Measure the vectorized environment on this task (hover, waypoint, track) instead
+    /// of a plain batch: env steps/s and physics drone-steps/s, next to a plain batch
+    /// with the same controller and `--decimation` steps per call.
+    #[arg(long, value_parser = super::bench_env::parse_task)]
+    env: Option<quadbatch::env::Task>,
+    /// With `--env`: physics steps per env step.
+    #[arg(long, default_value_t = 10)]
+    decimation: u32,
+    /// With `--env`: action mode (rotor-thrusts, ctbr, attitude, velocity, position).
+    #[arg(long, default_value = "ctbr", value_parser = super::bench_env::parse_action)]
+    action: quadbatch::env::ActionMode,
 }
 
 #[derive(Serialize)]
@@ -71,6 +82,9 @@ struct Record {
 }
 
 pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    if let Some(task) = args.env {
+        return bench_env(task, &args);
+    }
     let controllers = if args.no_controller { vec![ControllerKind::Direct] } else { args.controller.clone() };
     let mut rows = Vec::new();
     for &backend in &args.backend {
@@ -212,4 +226,70 @@ fn measure(
         drone_steps_per_s: n as f64 * steps as f64 / wall,
         bytes_per_drone: sim.batch().memory_bytes() as f64 / n as f64,
     })
+}
+
+/// `bench --env`: one row per backend, integrator and drone count.
+fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()> {
+    let mut table = Vec::new();
+    let mut device = String::new();
+    for &backend in &args.backend {
+        for &integrator in &args.integrator {
+            for &n in &args.drones {
+                let r = super::bench_env::measure_env(
+                    backend,
+                    integrator,
+                    task,
+                    args.action,
+                    args.decimation.max(1),
+                    n,
+                    args.min_time,
+                )?;
+                if args.json {
+                    println!("{}", serde_json::to_string(&r)?);
+                    continue;
+                }
+                let v = serde_json::to_value(&r)?;
+                let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+                eprintln!(
+                    "  {} {} N={} ... {} env steps/s",
+                    v["backend"],
+                    v["integrator"],
+                    n,
+                    super::table::sci(f("env_steps_per_s"))
+                );
+                device = v["device"].as_str().unwrap_or("").to_string();
+                table.push(vec![
+                    v["backend"].as_str().unwrap_or("").to_string(),
+                    v["integrator"].as_str().unwrap_or("").to_string(),
+                    n.to_string(),
+                    super::table::sci(f("env_steps_per_s")),
+                    super::table::sci(f("physics_drone_steps_per_s")),
+                    super::table::sci(f("batch_drone_steps_per_s")),
+                    format!("{:.2}", f("physics_drone_steps_per_s") / f("batch_drone_steps_per_s")),
+                    v["episodes_ended"].to_string(),
+                ]);
+            }
+        }
+    }
+    if !args.json {
+        let header = [
+            "backend",
+            "integrator",
+            "drones",
+            "env steps/s",
+            "physics drone-steps/s",
+            "plain batch",
+            "ratio",
+            "episodes ended",
+        ];
+        println!("{}", super::table::render(&header, &table));
+        println!(
+            "task {}, action {}, decimation {} (physics steps per env step); plain batch: the same controller, {} steps per call; device: {device}",
+            task.name(),
+            args.action.name(),
+            args.decimation,
+            args.decimation
+        );
+    }
+    Ok(())
 }

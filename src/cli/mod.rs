@@ -1,6 +1,7 @@
 //! Argument parsing and the subcommands.
 
 mod bench;
+mod bench_env;
 mod lqr;
 mod run;
 mod sweep;

@@ -6,7 +6,6 @@ pub mod lqr;
 
 pub use cascaded::{
     allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, rate_control,
-    ControlOutput,
-    Gains, Reference, Setpoint,
+    ControlOutput, Gains, Reference, Setpoint,
 };
 pub use flatness::{attitude_reference, flat_to_state, AttitudeReference, FlatOutput, FlatState};

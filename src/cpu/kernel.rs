@@ -150,7 +150,9 @@ impl<V: CpuVehicle> LaneCache<V> {
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     match batch.config.controller {
         ControllerKind::Cascaded => advance_with::<V, { ControllerKind::Cascaded as u8 }>(simd, batch, cache, steps),
-        ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => advance_with::<V, ANY_CONTROLLER>(simd, batch, cache, steps),
+        ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => {
+            advance_with::<V, ANY_CONTROLLER>(simd, batch, cache, steps)
+        }
     }
     batch.step += steps as u64;
 }

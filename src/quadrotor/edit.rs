@@ -82,6 +82,25 @@ impl Sim {
     }
 }
 
+impl Sim {
+    /// Holds drone `i` where it is (status [`Done`](crate::Status::Done)): the step leaves
+    /// it untouched until [`Sim::reset_drone`]. A drone that already failed keeps its
+    /// status.
+    pub fn hold_drone(&mut self, i: usize) -> Result<()> {
+        let n = self.batch().drones;
+        if i >= n {
+            return Err(Error::invalid("drone", i, format!("an index below {n}")));
+        }
+        self.sync()?;
+        let b = self.batch_mut();
+        if b.status[i] == crate::Status::Running as u32 {
+            b.status[i] = crate::Status::Done as u32;
+            b.touch_data();
+        }
+        Ok(())
+    }
+}
+
 /// The 19 words of a reference, in field order (the order of `Reference::FIELDS`).
 fn reference_words(r: &Reference) -> [f32; 19] {
     let mut w = [0.0; 19];

@@ -4,6 +4,7 @@
 #![cfg(feature = "gpu")]
 
 mod disturbance;
+mod env;
 mod errors;
 mod layout;
 mod lockstep;
