@@ -6,7 +6,6 @@
 
 mod arrays;
 mod convert;
-#[cfg(feature = "env")]
 mod env;
 mod errors;
 mod sim;
@@ -22,11 +21,8 @@ fn _quadbatch(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("METRIC_COLUMNS", sim::METRIC_COLUMNS.to_vec())?;
     m.add("STATUS_NAMES", vec!["running", "diverged", "crashed", "done"])?;
     m.add_class::<sim::PySim>()?;
-    #[cfg(feature = "env")]
-    {
-        m.add("REASON_NAMES", env::reason_names())?;
-        m.add_class::<env::PyVecEnv>()?;
-    }
+    m.add("REASON_NAMES", env::reason_names())?;
+    m.add_class::<env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     Ok(())
 }
