@@ -64,7 +64,11 @@ def main() -> None:
             }
         )
     if args.json:
-        print(json.dumps({"cpu": platform.processor(), "cores": os.cpu_count(), "rows": rows}, indent=2))
+        print(
+            json.dumps(
+                {"cpu": platform.processor(), "cores": os.cpu_count(), "rows": rows}, indent=2
+            )
+        )
         return
     print(f"env steps/s, {os.cpu_count()} cores ({platform.machine()})")
     print(f"{'num_envs':>9} {'rust loop':>12} {'binding':>12} {'gymnasium':>12} {'share':>7}")

@@ -27,7 +27,14 @@ MAX_ACCEL = 2.25 * G
 class PdHover:
     """Collective thrust + body rates from a PD law on the position error."""
 
-    def __init__(self, names: list[str], rate_limits: list[float], kp: float = 6.0, kd: float = 4.0, k_att: float = 6.0):
+    def __init__(
+        self,
+        names: list[str],
+        rate_limits: list[float],
+        kp: float = 6.0,
+        kd: float = 4.0,
+        k_att: float = 6.0,
+    ):
         self.kp, self.kd, self.k_att = kp, kd, k_att
         self.rate_limits = np.asarray(rate_limits, dtype=np.float64)
         self.err = [names.index(n) for n in ("ex", "ey", "ez")]

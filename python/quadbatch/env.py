@@ -11,7 +11,7 @@ returned by one step is never changed by a later one.
 from __future__ import annotations
 
 import time
-from typing import Any, Optional, Union
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -56,7 +56,7 @@ class VecEnv(gym.vector.VectorEnv):
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, render_mode: Optional[str] = None, **config: Any) -> None:
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **config: Any) -> None:
         if not has_rust_env():
             raise RuntimeError("this build of quadbatch has no Rust environment (RustVecEnv)")
         if render_mode is not None:
@@ -96,8 +96,8 @@ class VecEnv(gym.vector.VectorEnv):
     def reset(
         self,
         *,
-        seed: Optional[Union[int, list[int]]] = None,
-        options: Optional[dict[str, Any]] = None,
+        seed: int | list[int] | None = None,
+        options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every environment, or those where `options["reset_mask"]` is True.
 
@@ -119,7 +119,9 @@ class VecEnv(gym.vector.VectorEnv):
         if options:
             unknown = set(options) - {"reset_mask"}
             if unknown:
-                raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected 'reset_mask'")
+                raise ValueError(
+                    f"unknown reset option(s) {sorted(unknown)}; expected 'reset_mask'"
+                )
             if options.get("reset_mask") is not None:
                 mask = np.ascontiguousarray(options["reset_mask"], dtype=np.bool_)
                 if mask.shape != (self.num_envs,):

@@ -11,16 +11,15 @@ holds its statistics as SB3's `Monitor` would.
 from __future__ import annotations
 
 import time
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv as _Sb3VecEnv
 except ImportError as e:  # pragma: no cover - exercised only without SB3
-    raise ImportError(
-        "quadbatch.sb3 needs stable-baselines3: pip install stable-baselines3"
-    ) from e
+    raise ImportError("quadbatch.sb3 needs stable-baselines3: pip install stable-baselines3") from e
 
 import gymnasium as gym
 
@@ -35,14 +34,12 @@ class VecEnv(_Sb3VecEnv):
     def __init__(self, num_envs: int = 1, **config: Any) -> None:
         mode = config.pop("autoreset", "same-step")
         if mode not in ("same-step", gym.vector.AutoresetMode.SAME_STEP):
-            raise ValueError(
-                f"invalid value for `autoreset`: got {mode!r}; SB3 needs 'same-step'"
-            )
+            raise ValueError(f"invalid value for `autoreset`: got {mode!r}; SB3 needs 'same-step'")
         self.env = _GymVecEnv(num_envs, autoreset="same-step", **config)
         super().__init__(
             self.env.num_envs, self.env.single_observation_space, self.env.single_action_space
         )
-        self._actions: Optional[np.ndarray] = None
+        self._actions: np.ndarray | None = None
         self._episode_start = np.full(self.num_envs, time.perf_counter())
 
     def reset(self) -> np.ndarray:
@@ -111,5 +108,5 @@ class VecEnv(_Sb3VecEnv):
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         return [False for _ in self._indices(indices)]
 
-    def get_images(self) -> Sequence[Optional[np.ndarray]]:
+    def get_images(self) -> Sequence[np.ndarray | None]:
         return [None for _ in range(self.num_envs)]

@@ -71,7 +71,9 @@ def test_spaces_contain_every_observation(num_envs: int) -> None:
     assert env.single_observation_space.dtype == np.float32
     assert env.single_action_space.shape == (a,)
     assert env.single_action_space.dtype == np.float32
-    assert np.all(env.single_action_space.low == -1.0) and np.all(env.single_action_space.high == 1.0)
+    assert np.all(env.single_action_space.low == -1.0) and np.all(
+        env.single_action_space.high == 1.0
+    )
     assert env.observation_space.shape == (num_envs, d)
     assert env.action_space.shape == (num_envs, a)
     assert len(env.observation_names) == d
@@ -107,7 +109,7 @@ def test_next_step_autoreset() -> None:
     assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     env.reset(seed=2)
     zeros = zero_actions(env)
-    for k in range(4):
+    for _k in range(4):
         _, _, term, trunc, infos = env.step(zeros)
         assert not trunc.any() and not term.any() and "episode" not in infos
     last, _, term, trunc, infos = env.step(zeros)
@@ -122,7 +124,7 @@ def test_next_step_autoreset() -> None:
     assert "episode" not in infos
     assert not np.array_equal(obs, last)
     # ... and the episode runs its full length again.
-    for k in range(4):
+    for _k in range(4):
         _, _, term, trunc, _ = env.step(zeros)
         assert not trunc.any()
     _, _, _, trunc, _ = env.step(zeros)
@@ -268,7 +270,9 @@ def test_nan_action_terminates_only_that_env() -> None:
     expected[3] = True
     np.testing.assert_array_equal(term, expected)
     assert not trunc.any()
-    assert _quadbatch.REASON_NAMES[infos["reason"][3]] == "invalid-action" or infos["reason"][3] == 5
+    assert (
+        _quadbatch.REASON_NAMES[infos["reason"][3]] == "invalid-action" or infos["reason"][3] == 5
+    )
     assert np.all(np.isfinite(obs)), "a NaN action must not leak NaN into observations"
     assert np.all(np.isfinite(rewards))
     # The others keep flying.

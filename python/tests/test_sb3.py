@@ -7,7 +7,9 @@ import pytest
 
 import quadbatch
 
-pytestmark = pytest.mark.skipif(not quadbatch.has_rust_env(), reason="no Rust environment in this build")
+pytestmark = pytest.mark.skipif(
+    not quadbatch.has_rust_env(), reason="no Rust environment in this build"
+)
 
 sb3 = pytest.importorskip("stable_baselines3", reason="stable-baselines3 is not installed")
 

@@ -24,14 +24,25 @@ def test_arrays_shapes_and_dtypes() -> None:
     n = 10
     sim = Sim(n, dt=0.001, integrator="euler")
     state = sim.state()
-    expected = {"pos": 3, "vel": 3, "quat": 4, "omega": 3, "rotor_speed": 4, "rotor_cmd": 4, "pos_int": 3, "gust": 3}
+    expected = {
+        "pos": 3,
+        "vel": 3,
+        "quat": 4,
+        "omega": 3,
+        "rotor_speed": 4,
+        "rotor_cmd": 4,
+        "pos_int": 3,
+        "gust": 3,
+    }
     assert {k: v.shape for k, v in state.items()} == {k: (d, n) for k, d in expected.items()}
     assert all(v.dtype == np.float32 for v in state.values())
     stacked = sim.state_array()
     assert stacked.shape == (n, len(quadbatch.STATE_COLUMNS)) == (n, 27)
     assert stacked.dtype == np.float32
     assert stacked.flags["C_CONTIGUOUS"]
-    np.testing.assert_array_equal(stacked[:, quadbatch.STATE_COLUMNS.index("pos[2]")], state["pos"][2])
+    np.testing.assert_array_equal(
+        stacked[:, quadbatch.STATE_COLUMNS.index("pos[2]")], state["pos"][2]
+    )
     metrics = sim.metrics()
     assert set(quadbatch.METRIC_COLUMNS) | {"rms_error"} == set(metrics)
     assert all(v.shape == (n,) and v.dtype == np.float32 for v in metrics.values())

@@ -51,4 +51,7 @@ def test_sweep_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError):
         # Another sweep's folder is refused unless force=True.
         quadbatch.sweep(SPEC.replace("seed = 5", "seed = 6"), tmp_path / "w")
-    assert quadbatch.sweep(SPEC.replace("seed = 5", "seed = 6"), tmp_path / "w", force=True)["seed"] == 6
+    assert (
+        quadbatch.sweep(SPEC.replace("seed = 5", "seed = 6"), tmp_path / "w", force=True)["seed"]
+        == 6
+    )
