@@ -39,7 +39,8 @@ def loop_rate(step, actions: np.ndarray, n: int, seconds: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--sizes", default="1,1024,4096,65536")
-    parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--seconds", type=float, default=3.0, help="per loop and size")
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
@@ -49,11 +50,16 @@ def main() -> None:
         env.reset(seed=0)
         actions = np.zeros((n, env.action_dim), dtype=np.float32)
         rust = env.rust_env
-        # The Rust loop: as many steps as take about `seconds`.
-        steps = max(10, int(args.seconds * loop_rate(rust.step, actions, n, 0.2) / n))
-        rust_rate = steps * n / rust.benchmark(actions, steps)
-        raw_rate = loop_rate(rust.step, actions, n, args.seconds)
-        gym_rate = loop_rate(env.step, actions, n, args.seconds)
+        # The Rust loop: as many steps as take about `seconds / rounds`. The three loops
+        # take turns `rounds` times and the best rate of each counts, so that a burst of
+        # other load on the machine does not land on one of them only.
+        share = args.seconds / args.rounds
+        steps = max(10, int(share * loop_rate(rust.step, actions, n, 0.2) / n))
+        rust_rate = raw_rate = gym_rate = 0.0
+        for _ in range(args.rounds):
+            rust_rate = max(rust_rate, steps * n / rust.benchmark(actions, steps))
+            raw_rate = max(raw_rate, loop_rate(rust.step, actions, n, share))
+            gym_rate = max(gym_rate, loop_rate(env.step, actions, n, share))
         rows.append(
             {
                 "num_envs": n,
