@@ -82,6 +82,9 @@ class VecEnv(gym.vector.VectorEnv):
         #: Names of the observation columns.
         self.observation_names: list[str] = list(self._env.observation_names())
         self._episode_start = np.full(self.num_envs, time.perf_counter())
+        # Disabled autoreset: environments whose episode ended and that wait for a
+        # reset (Rust repeats their flag; their episode is reported once).
+        self._waiting = np.zeros(self.num_envs, dtype=np.bool_)
 
     @property
     def rust_env(self) -> Any:
@@ -132,8 +135,10 @@ class VecEnv(gym.vector.VectorEnv):
         now = time.perf_counter()
         if mask is None:
             self._episode_start[:] = now
+            self._waiting[:] = False
         else:
             self._episode_start[mask] = now
+            self._waiting[mask] = False
         return obs, {}
 
     def step(
@@ -153,6 +158,10 @@ class VecEnv(gym.vector.VectorEnv):
         ) = self._env.step(actions)
         infos: dict[str, Any] = {}
         done = terminations | truncations
+        if self.autoreset == "disabled":
+            ended = done & ~self._waiting
+            self._waiting |= done
+            done = ended
         if done.any():
             now = time.perf_counter()
             infos["episode"] = {

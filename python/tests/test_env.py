@@ -154,10 +154,26 @@ def test_same_step_autoreset_keeps_final_obs() -> None:
     assert not trunc2.any() and not term2.any()
 
 
-def test_autoreset_mode_enum_and_disabled() -> None:
-    env = quadbatch.VecEnv(2, autoreset=gym.vector.AutoresetMode.DISABLED)
+def test_disabled_autoreset_waits_for_reset() -> None:
+    env = quadbatch.VecEnv(3, autoreset=gym.vector.AutoresetMode.DISABLED, max_episode_steps=2)
     assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.DISABLED
     assert env.config["autoreset"] == "disabled"
+    env.reset(seed=0)
+    zeros = zero_actions(env)
+    env.step(zeros)
+    last, _, _, trunc, infos = env.step(zeros)
+    assert trunc.all() and infos["_episode"].all()
+    # Until reset: the same observation, reward 0, the flag kept, the episode reported once.
+    obs, rewards, _, trunc, infos = env.step(zeros)
+    np.testing.assert_array_equal(obs, last)
+    np.testing.assert_array_equal(rewards, np.zeros(3, dtype=np.float32))
+    assert trunc.all() and "episode" not in infos
+    env.reset(options={"reset_mask": np.array([True, False, False])})
+    _, _, _, trunc, infos = env.step(zeros)
+    np.testing.assert_array_equal(trunc, [False, True, True])
+    assert "episode" not in infos
+    _, _, _, trunc, infos = env.step(zeros)
+    np.testing.assert_array_equal(infos["_episode"], [True, False, False])
 
 
 def test_reset_mask_resets_only_marked_envs() -> None:

@@ -155,5 +155,13 @@ def test_from_toml_errors_name_the_key() -> None:
         Sim.from_toml('[vehicle]\nkind = "planar"\n')
 
 
+def test_auto_backend_hovers() -> None:
+    """`backend="auto"`: the GPU where an adapter exists (lavapipe in CI), else the CPU."""
+    sim = Sim(64, backend="auto", initial_position=[0.0, 0.0, 0.0])
+    assert sim.backend in ("cpu", "gpu") and sim.backend_note
+    sim.step(2500)
+    assert np.all(np.abs(sim.state()["pos"][2] - 1.0) < 0.02)
+
+
 def test_repr() -> None:
     assert "Sim(drones=2" in repr(Sim(2))
