@@ -338,8 +338,8 @@ impl VecEnv {
                 *dst = x.clamp(-1.0, 1.0);
             }
             if mode == ActionMode::RotorThrusts {
-                for k in 0..4 {
-                    self.thrusts[4 * i + k] = action::rotor_thrust(applied[k], model);
+                for (t, &x) in self.thrusts[4 * i..4 * i + 4].iter_mut().zip(applied.iter()) {
+                    *t = action::rotor_thrust(x, model);
                 }
             } else {
                 let target = target_at(&self.config, &self.trajectory, &self.targets, i, self.ep_steps[i]).0;

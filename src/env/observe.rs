@@ -203,8 +203,8 @@ pub fn write_row(
             [(0, 3, n.position), (3, 3, n.velocity), (6, layout.attitude, n.attitude), (layout.rates, 3, n.rates)];
         for (start, len, sigma) in groups {
             if sigma > 0.0 {
-                for c in start..start + len {
-                    row[c] += sigma * rng::normal(seed, id, env_step, streams::OBS_NOISE + c as u32);
+                for (c, x) in row.iter_mut().enumerate().skip(start).take(len) {
+                    *x += sigma * rng::normal(seed, id, env_step, streams::OBS_NOISE + c as u32);
                 }
             }
         }

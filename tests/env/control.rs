@@ -1,6 +1,6 @@
 //! Closed loops through the API: a PD policy written here outputting collective thrust
-//! + body rates, and one outputting rotor thrusts, hover every drone; and the body-rate
-//! controller's command against its formula.
+//! and body rates, and one outputting rotor thrusts, hover every drone; and the
+//! body-rate controller's command against its formula.
 
 use quadbatch::control::Reference;
 use quadbatch::env::{ActionMode, EnvConfig, VecEnv};
