@@ -54,6 +54,11 @@ pub struct BenchArgs {
     /// With `--env`: physics steps per env step.
     #[arg(long, default_value_t = 10)]
     decimation: u32,
+    /// With `--env`: domain randomization at every reset, the same relative half-width
+    /// for mass, inertia, thrust coefficient, torque ratio, rotor time constants and
+    /// drag (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    randomize: f32,
     /// With `--env`: action mode (rotor-thrusts, ctbr, attitude, velocity, position).
     #[arg(long, default_value = "ctbr", value_parser = super::bench_env::parse_action)]
     action: quadbatch::env::ActionMode,
@@ -241,6 +246,7 @@ fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()>
                     task,
                     args.action,
                     args.decimation.max(1),
+                    args.randomize,
                     n,
                     args.min_time,
                 )?;
@@ -284,10 +290,11 @@ fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()>
         ];
         println!("{}", super::table::render(&header, &table));
         println!(
-            "task {}, action {}, decimation {} (physics steps per env step); plain batch: the same controller, {} steps per call; device: {device}",
+            "task {}, action {}, decimation {} (physics steps per env step), randomization ±{}; plain batch: the same controller, {} steps per call; device: {device}",
             task.name(),
             args.action.name(),
             args.decimation,
+            args.randomize,
             args.decimation
         );
     }

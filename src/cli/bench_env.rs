@@ -26,6 +26,8 @@ pub struct EnvRecord {
     batch_drone_steps_per_s: f64,
     /// Episodes that ended during the run (each reset on the host).
     episodes_ended: u64,
+    /// Relative half-width of the domain randomization at reset (0 = off).
+    randomize: f32,
     threads: usize,
 }
 
@@ -61,16 +63,21 @@ fn hover_action(env: &VecEnv) -> Vec<f32> {
 }
 
 /// Measures one configuration for at least `min_time` seconds.
+#[allow(clippy::too_many_arguments)]
 pub fn measure_env(
     backend: BackendKind,
     integrator: Integrator,
     task: Task,
     action: ActionMode,
     decimation: u32,
+    randomize: f32,
     n: usize,
     min_time: f64,
 ) -> quadbatch::Result<EnvRecord> {
-    let config = EnvConfig { task, action, decimation, integrator, backend, ..EnvConfig::default() };
+    let mut config = EnvConfig { task, action, decimation, integrator, backend, ..EnvConfig::default() };
+    let r = &mut config.randomize;
+    (r.mass, r.inertia, r.thrust_coeff, r.torque_ratio, r.rotor_tau, r.drag) =
+        (randomize, randomize, randomize, randomize, randomize, randomize);
     let mut env = VecEnv::new(n, config)?;
     let actions = hover_action(&env);
     let mut out = StepResult::new(n, env.obs_dim());
@@ -101,6 +108,7 @@ pub fn measure_env(
         physics_drone_steps_per_s: steps as f64 * n as f64 * decimation as f64 / wall,
         batch_drone_steps_per_s: batch,
         episodes_ended: ended,
+        randomize,
         threads: rayon::current_num_threads(),
     })
 }

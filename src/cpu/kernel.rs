@@ -43,6 +43,20 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     /// Lays out `constants` in lanes for a batch of `drones` drones under
     /// `config.controller` (only the running controller's gains need to be there).
     fn lane_constants(constants: &Self::Constants, config: &SimConfig, drones: usize) -> Self::LaneConstants;
+    /// Lays out again only the constant arrays marked in `changed` (indexed like
+    /// `Versions::constants`), e.g. the references a learning loop sets every step while
+    /// per-drone models stay; the controller kind and the batch size are unchanged. The
+    /// default lays out everything.
+    fn update_lane_constants(
+        lanes: &mut Self::LaneConstants,
+        constants: &Self::Constants,
+        config: &SimConfig,
+        drones: usize,
+        changed: &[bool],
+    ) {
+        let _ = changed;
+        *lanes = Self::lane_constants(constants, config, drones);
+    }
     /// The constants of the drones `start .. start + 16` (`start` a multiple of 16) for
     /// controller kind `C` (`ControllerKind as u8`, or [`ANY_CONTROLLER`]:
     /// `config.controller`).
@@ -128,14 +142,21 @@ impl<V: CpuVehicle> std::fmt::Debug for LaneCache<V> {
 }
 
 impl<V: CpuVehicle> LaneCache<V> {
-    /// The lanes of `batch`'s constants, laid out again if they changed.
+    /// The lanes of `batch`'s constants: laid out again when the controller kind or the
+    /// batch size changed, only the changed arrays when just some versions moved.
     fn lanes(&mut self, batch: &Batch<V>) -> &V::LaneConstants {
         let key = (batch.versions.constants.clone(), batch.config.controller, batch.drones);
-        if self.key.as_ref() != Some(&key) || self.lanes.is_none() {
-            self.lanes = None;
-            self.key = Some(key);
+        match (&self.key, &mut self.lanes) {
+            (Some(old), Some(lanes)) if old.1 == key.1 && old.2 == key.2 => {
+                if old.0 != key.0 {
+                    let changed: Vec<bool> = old.0.iter().zip(&key.0).map(|(a, b)| a != b).collect();
+                    V::update_lane_constants(lanes, &batch.constants, &batch.config, batch.drones, &changed);
+                }
+            }
+            _ => self.lanes = Some(V::lane_constants(&batch.constants, &batch.config, batch.drones)),
         }
-        self.lanes.get_or_insert_with(|| V::lane_constants(&batch.constants, &batch.config, batch.drones))
+        self.key = Some(key);
+        self.lanes.as_ref().expect("laid out above")
     }
 }
 

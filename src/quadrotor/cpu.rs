@@ -44,6 +44,31 @@ impl CpuVehicle for Quadrotor {
         }
     }
 
+    /// Array order: models, gains, references, LQR gains (as in `QuadConstants`' GPU
+    /// bindings and `Versions::constants`).
+    fn update_lane_constants(
+        l: &mut QuadLanes,
+        c: &QuadConstants,
+        config: &SimConfig,
+        drones: usize,
+        changed: &[bool],
+    ) {
+        let at = |k: usize| changed.get(k).copied().unwrap_or(true);
+        if at(0) {
+            l.models = LaneArray::build(c.models.len(), drones, |idx| DroneModel::gather(&c.models, idx));
+        }
+        if at(1) {
+            l.gains = LaneArray::build(c.gains.len(), drones, |idx| Gains::gather(&c.gains, idx));
+        }
+        if at(2) {
+            l.refs = LaneArray::build(c.refs.len(), drones, |idx| Reference::gather(&c.refs, idx));
+        }
+        if at(3) {
+            l.lqr = (config.controller == ControllerKind::Lqr && !c.lqr.is_empty())
+                .then(|| LaneArray::build(c.lqr.len(), drones, |idx| LqrGain::gather(&c.lqr, idx)));
+        }
+    }
+
     #[inline(always)]
     fn group<'a, const C: u8>(l: &'a QuadLanes, config: &SimConfig, start: usize) -> QuadGroup<'a> {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
