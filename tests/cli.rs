@@ -132,6 +132,20 @@ fn bench_json_has_the_documented_fields() {
     assert_eq!(lines[0]["integrator"], "rk4");
     assert_eq!(lines[3]["integrator"], "euler");
     assert_eq!(lines[1]["drones"], 1024);
+    // Every record names its machine: the processor model as the OS reports it and the
+    // cores the process may use.
+    let cores = std::thread::available_parallelism().unwrap().get();
+    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|info| {
+        info.lines().find(|l| l.starts_with("model name")).map(|l| l.split_once(':').unwrap().1.trim().to_string())
+    });
+    for v in &lines {
+        assert_eq!(v["cores"], cores, "{v}");
+        let reported = v["cpu_model"].as_str().unwrap();
+        match &model {
+            Some(m) => assert_eq!(reported.split_whitespace().collect::<Vec<_>>(), m.split_whitespace().collect::<Vec<_>>()),
+            None => assert!(!reported.is_empty()),
+        }
+    }
 }
 
 #[test]
@@ -252,6 +266,7 @@ fn bench_env_reports_env_and_physics_rates() {
         assert!((physics - env * n * 5.0).abs() <= 1e-6 * physics, "{v}");
         assert_eq!(v["action"], "ctbr");
         assert_eq!(v["decimation"], 5);
+        assert!(!v["cpu_model"].as_str().unwrap().is_empty() && v["cores"].as_u64().unwrap() >= 1, "{v}");
     }
     let (code, _, err) = quadbatch(&["bench", "--env", "loiter", "--drones", "1"]);
     assert_eq!(code, 2);

@@ -68,6 +68,9 @@ pub struct BenchArgs {
 struct Record {
     backend: String,
     device: String,
+    /// The processor's model string and the logical cores the process may use.
+    cpu_model: String,
+    cores: usize,
     drones: usize,
     /// Drones flagged diverged or crashed by the end (their steps still count: a failed
     /// drone is frozen but stepped).
@@ -166,6 +169,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 largest.bytes_per_drone,
                 largest.drones
             );
+            println!("machine: {}, {} cores", first.cpu_model, first.cores);
         }
     }
     Ok(())
@@ -216,6 +220,8 @@ fn measure(
     Ok(Record {
         backend: sim.backend().name().to_string(),
         device: sim.backend_note().to_string(),
+        cpu_model: super::machine::cpu_model(),
+        cores: super::machine::cores(),
         drones: n,
         failed: (0..n).filter(|&i| matches!(sim.status(i), Status::Diverged | Status::Crashed)).count(),
         steps,
@@ -290,12 +296,14 @@ fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()>
         ];
         println!("{}", super::table::render(&header, &table));
         println!(
-            "task {}, action {}, decimation {} (physics steps per env step), randomization ±{}; plain batch: the same controller, {} steps per call; device: {device}",
+            "task {}, action {}, decimation {} (physics steps per env step), randomization ±{}; plain batch: the same controller, {} steps per call; device: {device}; machine: {}, {} cores",
             task.name(),
             args.action.name(),
             args.decimation,
             args.randomize,
-            args.decimation
+            args.decimation,
+            super::machine::cpu_model(),
+            super::machine::cores()
         );
     }
     Ok(())

@@ -12,6 +12,9 @@ use std::time::Instant;
 pub struct EnvRecord {
     backend: String,
     device: String,
+    /// The processor's model string and the logical cores the process may use.
+    cpu_model: String,
+    cores: usize,
     task: &'static str,
     action: &'static str,
     integrator: &'static str,
@@ -97,6 +100,8 @@ pub fn measure_env(
     Ok(EnvRecord {
         backend: env.sim().backend().name().to_string(),
         device: env.sim().backend_note().to_string(),
+        cpu_model: super::machine::cpu_model(),
+        cores: super::machine::cores(),
         task: task.name(),
         action: action.name(),
         integrator: integrator.name(),

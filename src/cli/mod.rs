@@ -3,6 +3,7 @@
 mod bench;
 mod bench_env;
 mod lqr;
+mod machine;
 mod run;
 mod sweep;
 mod table;
