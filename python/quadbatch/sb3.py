@@ -4,8 +4,15 @@ Importing this module needs `stable-baselines3` (`pip install "./python[sb3]"`);
 of the package does not. SB3 resets finished environments in the same step, so the
 adapter runs the Rust environment in same-step autoreset mode: a finished environment's
 last observation is `infos[i]["terminal_observation"]`, `infos[i]["TimeLimit.truncated"]`
-says the episode was cut by the time limit, and `infos[i]["episode"]` (`r`, `l`, `t`)
-holds its statistics as SB3's `Monitor` would.
+is True exactly when the time limit cut the episode (and False when it terminated), and
+`infos[i]["episode"]` holds its statistics as SB3's `Monitor` writes them (`r` the sum of
+its rewards, `l` its length, `t` seconds since the adapter was made).
+
+All `num_envs` environments live in one Rust batch, so attributes and methods belong to
+the batch: `get_attr` returns the batch's value once per index asked for,
+`env_method` calls the batch's method once and returns its result once per index, and
+`set_attr` sets a value for every environment at once (a subset of the indices is an
+error).
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from typing import Any
 import numpy as np
 
 try:
+    from stable_baselines3.common.monitor import Monitor as _Sb3Monitor
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv as _Sb3VecEnv
 except ImportError as e:  # pragma: no cover - exercised only without SB3
     raise ImportError("quadbatch.sb3 needs stable-baselines3: pip install stable-baselines3") from e
@@ -29,36 +37,51 @@ __all__ = ["VecEnv"]
 
 
 class VecEnv(_Sb3VecEnv):
-    """`num_envs` quadbatch environments as one SB3 `VecEnv` (keywords as `quadbatch.VecEnv`)."""
+    """`num_envs` quadbatch environments as one SB3 `VecEnv`.
+
+    The keywords are those of `quadbatch.VecEnv` (the fields of the Rust `EnvConfig`);
+    `autoreset` may only be `"same-step"`, the mode SB3 needs (the default here).
+    """
 
     def __init__(self, num_envs: int = 1, **config: Any) -> None:
         mode = config.pop("autoreset", "same-step")
         if mode not in ("same-step", gym.vector.AutoresetMode.SAME_STEP):
-            raise ValueError(f"invalid value for `autoreset`: got {mode!r}; SB3 needs 'same-step'")
+            raise ValueError(
+                f"invalid value for `autoreset`: got {mode!r}; Stable-Baselines3 needs 'same-step'"
+            )
+        #: The gymnasium vector environment this adapts (same-step autoreset).
         self.env = _GymVecEnv(num_envs, autoreset="same-step", **config)
         super().__init__(
             self.env.num_envs, self.env.single_observation_space, self.env.single_action_space
         )
         self._actions: np.ndarray | None = None
-        self._episode_start = np.full(self.num_envs, time.perf_counter())
+        self._t_start = time.perf_counter()
 
     def reset(self) -> np.ndarray:
-        seeds = getattr(self, "_seeds", [None])
-        seed = seeds[0] if seeds else None
-        obs, _ = self.env.reset(seed=seed)
-        if hasattr(self, "_reset_seeds"):
-            self._reset_seeds()
-        if hasattr(self, "_reset_options"):
-            self._reset_options()
-        self._episode_start[:] = time.perf_counter()
+        """Resets every environment.
+
+        After `seed(s)` the next reset restarts the random streams with `s` (environment
+        `i` draws from stream `s + i`, the seeds SB3 hands out); options set with
+        `set_options` (only `reset_mask`) are passed on once.
+        """
+        seed = self._seeds[0] if self._seeds else None
+        options = self._options[0] if self._options else {}
+        obs, _ = self.env.reset(seed=seed, options=options or None)
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.ascontiguousarray(actions, dtype=np.float32).reshape(
-            self.num_envs, self.env.action_dim
-        )
+        """Takes the actions of the next step: `(num_envs, action_dim)`, any float dtype."""
+        actions = np.ascontiguousarray(actions, dtype=np.float32)
+        expected = (self.num_envs, self.env.action_dim)
+        if actions.shape != expected:
+            raise ValueError(f"`actions` must have shape {expected}; got shape {actions.shape}")
+        self._actions = actions
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Steps every environment with the actions given to `step_async`."""
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
         obs, rewards, terminated, truncated, infos = self.env.step(self._actions)
@@ -66,47 +89,65 @@ class VecEnv(_Sb3VecEnv):
         dones = terminated | truncated
         out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
-            now = time.perf_counter()
+            t = round(time.perf_counter() - self._t_start, 6)
             episode = infos["episode"]
-            final_obs = infos.get("final_obs")
+            final_obs = infos["final_obs"]
             for i in np.flatnonzero(dones):
-                info = out[i]
-                info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                if final_obs is not None and final_obs[i] is not None:
-                    info["terminal_observation"] = final_obs[i]
-                info["episode"] = {
-                    "r": float(episode["r"][i]),
-                    "l": int(episode["l"][i]),
-                    "t": round(now - self._episode_start[i], 6),
+                out[i] = {
+                    "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                    "terminal_observation": final_obs[i],
+                    "episode": {
+                        "r": float(episode["r"][i]),
+                        "l": int(episode["l"][i]),
+                        "t": t,
+                    },
                 }
-            self._episode_start[dones] = now
         return obs, rewards.astype(np.float32, copy=False), dones, out
 
     def close(self) -> None:
+        """Releases the environment."""
         self.env.close()
 
-    def _indices(self, indices: Any) -> Sequence[int]:
+    def _indices(self, indices: Any) -> list[int]:
         if indices is None:
-            return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
+            return list(range(self.num_envs))
+        items = [indices] if isinstance(indices, (int, np.integer)) else list(indices)
+        for i in items:
+            if not isinstance(i, (int, np.integer)) or not 0 <= int(i) < self.num_envs:
+                raise ValueError(
+                    f"`indices` must hold environment indices in [0, {self.num_envs}); got {i!r}"
+                )
+        return [int(i) for i in items]
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """The batch's attribute `attr_name`, once per index (AttributeError if none)."""
         value = getattr(self.env, attr_name)
         return [value for _ in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        """Sets `attr_name` on the batch, i.e. for every environment at once."""
+        if sorted(set(self._indices(indices))) != list(range(self.num_envs)):
+            raise ValueError(
+                f"`indices`: set_attr({attr_name!r}) sets the value for all {self.num_envs} "
+                "environments of the batch at once; pass indices=None"
+            )
         setattr(self.env, attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
     ) -> list[Any]:
+        """Calls the batch's method once and returns its result once per index."""
+        targets = self._indices(indices)
         result = getattr(self.env, method_name)(*method_args, **method_kwargs)
-        return [result for _ in self._indices(indices)]
+        return [result for _ in targets]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
+        """True for SB3's `Monitor` (and its bases): the adapter writes Monitor's
+        `infos[i]["episode"]`, so `evaluate_policy` reads the episode statistics from it.
+        False for every other wrapper."""
+        wrapped = isinstance(wrapper_class, type) and issubclass(_Sb3Monitor, wrapper_class)
+        return [wrapped for _ in self._indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
+        """No rendering: None for every environment."""
         return [None for _ in range(self.num_envs)]
