@@ -80,6 +80,13 @@ class VecEnv(_Sb3VecEnv):
             raise ValueError(f"`actions` must have shape {expected}; got shape {actions.shape}")
         self._actions = actions
 
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """`step_async(actions)` then `step_wait()`: `(obs, rewards, dones, infos)`."""
+        self.step_async(actions)
+        return self.step_wait()
+
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         """Steps every environment with the actions given to `step_async`."""
         if self._actions is None:

@@ -23,6 +23,7 @@ pytest.importorskip(
 )
 
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.running_mean_std import RunningMeanStd  # noqa: E402
 from stable_baselines3.common.utils import check_for_correct_spaces  # noqa: E402
 from stable_baselines3.common.vec_env import (  # noqa: E402
     VecCheckNan,
@@ -70,7 +71,7 @@ def mixed_rollout(n: int = 16, steps: int = 100, seed: int = 5) -> Rollout:
     """Steps the adapter and a twin `quadbatch.VecEnv` in disabled-autoreset mode (which
     returns an episode's last observation as its `obs` and waits for a masked reset)
     with the same seed and actions, resetting the twin wherever an episode ended."""
-    config = {"max_episode_steps": TIME_LIMIT, "seed": seed}
+    config: dict[str, Any] = {"max_episode_steps": TIME_LIMIT, "seed": seed}
     venv = VecEnv(n, **config)
     twin = quadbatch.VecEnv(n, autoreset="disabled", **config)
     venv.seed(seed)
@@ -270,6 +271,7 @@ def test_claims_monitor_so_evaluate_policy_reads_raw_episodes() -> None:
         total[alive] += rewards[alive]
         count[alive] += 1
         alive &= ~(term | trunc)
+    assert isinstance(returns, list) and isinstance(lengths, list)
     np.testing.assert_allclose(sorted(returns), sorted(total.tolist()), rtol=1e-6)
     assert sorted(lengths) == sorted(count.tolist())
 
@@ -317,6 +319,7 @@ def test_vec_normalize_normalizes_terminal_observations_too() -> None:
         np.testing.assert_array_equal(rewards, raw_rewards)
         np.testing.assert_array_equal(dones, raw_dones)
         rms = norm.obs_rms
+        assert isinstance(rms, RunningMeanStd)
         expected = np.clip((raw_obs - rms.mean) / np.sqrt(rms.var + norm.epsilon), -10, 10)
         np.testing.assert_allclose(obs, expected, rtol=1e-5, atol=1e-5)
         for i in np.flatnonzero(dones):
@@ -365,8 +368,9 @@ def test_ppo_trains_saves_and_loads(tmp_path: Any) -> None:
     model.learn(total_timesteps=1024)
     # 2 rollouts of 32 steps with 20-step time limits: every environment ended.
     assert model.num_timesteps == 1024
-    assert len(model.ep_info_buffer) >= 16
-    assert all(1 <= e["l"] <= 20 for e in model.ep_info_buffer)
+    episodes = model.ep_info_buffer
+    assert episodes is not None and len(episodes) >= 16
+    assert all(1 <= e["l"] <= 20 for e in episodes)
     path = tmp_path / "ppo.zip"
     model.save(path)
     loaded = PPO.load(path, env=venv)  # SB3 checks the spaces against the env
