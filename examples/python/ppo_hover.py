@@ -1,14 +1,15 @@
 """PPO (Stable-Baselines3) learning to hover on quadbatch's vectorized environment.
 
     pip install "./python[sb3]"        # stable-baselines3 and torch
-    python examples/python/ppo_hover.py --timesteps 3000000 --csv ppo_hover.csv
+    python examples/python/ppo_hover.py --csv ppo_hover.csv --plot ppo_hover.png
 
-Trains SB3's PPO over `quadbatch.sb3.VecEnv` (hover task, collective thrust + body-rate
-actions, 500 Hz physics and a 50 Hz policy, observations and rewards normalized by SB3's
-`VecNormalize`). After every rollout it prints and records the reward curve: the mean
-return and length of the episodes that ended during the rollout, and the share of them
-that ran to the time limit instead of crashing. `--csv` writes that curve, `--plot` a PNG
-of it (needs matplotlib), `--save` the policy and the normalization statistics.
+Trains SB3's PPO (15 M steps by default, about 6 minutes on 2 cores) over
+`quadbatch.sb3.VecEnv` (hover task, collective thrust + body-rate actions, 500 Hz
+physics and a 50 Hz policy, observations and rewards normalized by SB3's `VecNormalize`).
+After every rollout it prints and records the reward curve: the mean return and length
+of the episodes that ended during the rollout, and the share of them that ran to the
+time limit instead of crashing. `--csv` writes that curve, `--plot` a PNG of it (needs
+matplotlib), `--save` the policy and the normalization statistics.
 
 At the end it flies the deterministic policy on fresh episodes (another seed) and, on the
 same episodes, the PD hover policy of `pd_hover.py`, and reports for each the mean
@@ -164,7 +165,7 @@ def plot(path: Path, rows: list[dict[str, float]]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=int, default=256)
-    parser.add_argument("--timesteps", type=int, default=3_000_000)
+    parser.add_argument("--timesteps", type=int, default=15_000_000)
     parser.add_argument("--n-steps", type=int, default=64, help="steps per env per rollout")
     parser.add_argument("--batch-size", type=int, default=4096)
     parser.add_argument("--epochs", type=int, default=5)

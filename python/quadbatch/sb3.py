@@ -64,11 +64,14 @@ class VecEnv(_Sb3VecEnv):
         `i` draws from stream `s + i`, the seeds SB3 hands out); options set with
         `set_options` (only `reset_mask`) are passed on once.
         """
-        seed = self._seeds[0] if self._seeds else None
-        options = self._options[0] if self._options else {}
+        # `_seeds`, `_options` and their resets come from SB3's base class (older
+        # releases have no options).
+        seed = (getattr(self, "_seeds", None) or [None])[0]
+        options = (getattr(self, "_options", None) or [{}])[0]
         obs, _ = self.env.reset(seed=seed, options=options or None)
-        self._reset_seeds()
-        self._reset_options()
+        for clear in ("_reset_seeds", "_reset_options"):
+            if hasattr(self, clear):
+                getattr(self, clear)()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
 
