@@ -142,7 +142,9 @@ fn bench_json_has_the_documented_fields() {
         assert_eq!(v["cores"], cores, "{v}");
         let reported = v["cpu_model"].as_str().unwrap();
         match &model {
-            Some(m) => assert_eq!(reported.split_whitespace().collect::<Vec<_>>(), m.split_whitespace().collect::<Vec<_>>()),
+            Some(m) => {
+                assert_eq!(reported.split_whitespace().collect::<Vec<_>>(), m.split_whitespace().collect::<Vec<_>>())
+            }
             None => assert!(!reported.is_empty()),
         }
     }

@@ -9,7 +9,7 @@
 //! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
 //! `J ω̇ = (J ω) × ω + τ`.
 
-use super::flatness::{attitude_reference, thrust_direction, AttitudeReference};
+use super::flatness::attitude_reference;
 use crate::error::{check_finite, check_non_negative, Result};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, RigidBody, GRAVITY};
@@ -240,13 +240,6 @@ pub fn attitude_control<R: Real>(
     body_torque(alpha, omega, model)
 }
 
-/// [`attitude_control`] with `ω_d = ω̇_d = 0`: `α = −K_P,τ e_R − K_D,τ ω`.
-#[inline(always)]
-pub fn attitude_control_level<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
-    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att)) - omega.mul_elem(Vec3::from_array(gains.kd_att));
-    body_torque(alpha, omega, model)
-}
-
 /// The torque `τ = J α − (J ω) × ω` that gives the angular acceleration `α`.
 #[inline(always)]
 fn body_torque<R: Real>(alpha: Vec3<R>, omega: Vec3<R>, model: &DroneModel<R>) -> Vec3<R> {
@@ -291,53 +284,24 @@ pub fn cascaded_control<R: Real>(
 ) -> ControlOutput<R> {
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
     let q = body.quat;
-    // The drag feed-forward and the flatness rates are skipped for a lane group whose
-    // reference has no velocity (no jerk, snap and yaw derivatives): they are exactly zero
-    // there (a setpoint), and most of the controller's arithmetic.
-    let v_ref = Vec3::from_array(reference.vel);
-    let f_d = if R::all(v_ref.x.is_zero() & v_ref.y.is_zero() & v_ref.z.is_zero()) || R::all(ff_drag.is_zero()) {
-        f_d
-    } else {
-        let drag = q.rotate(q.rotate_inv(v_ref).mul_elem(Vec3::from_array(model.drag)));
-        f_d + drag.scale(model.inv_mass * ff_drag)
-    };
+    let drag = q.rotate(q.rotate_inv(Vec3::from_array(reference.vel)).mul_elem(Vec3::from_array(model.drag)));
+    let f_d = f_d + drag.scale(model.inv_mass * ff_drag);
     let thrust = model.mass * f_d.dot(body.quat.body_z());
-    let [j, s] = [reference.jerk, reference.snap];
-    let level = j[0].is_zero()
-        & j[1].is_zero()
-        & j[2].is_zero()
-        & s[0].is_zero()
-        & s[1].is_zero()
-        & s[2].is_zero()
-        & reference.yaw_rate.is_zero()
-        & reference.yaw_acc.is_zero();
-    let level = R::all(level);
-    let att = if level {
-        let (z, _) = thrust_direction(f_d);
-        let zero = Vec3::new(R::zero(), R::zero(), R::zero());
-        AttitudeReference {
-            quat: desired_attitude(z, reference.yaw_cos_half, reference.yaw_sin_half),
-            omega: zero,
-            omega_dot: zero,
-        }
-    } else {
-        attitude_reference(
-            f_d,
-            Vec3::from_array(reference.jerk),
-            Vec3::from_array(reference.snap),
-            reference.yaw_cos_half,
-            reference.yaw_sin_half,
-            reference.yaw_rate,
-            reference.yaw_acc,
-        )
-    };
+    // No branch on the reference here (e.g. skipping the flatness rates of a setpoint,
+    // which are zero): values that cross a branch inside the step loop are split into
+    // scalar lanes by the compiler, which costs more than the arithmetic saved.
+    let att = attitude_reference(
+        f_d,
+        Vec3::from_array(reference.jerk),
+        Vec3::from_array(reference.snap),
+        reference.yaw_cos_half,
+        reference.yaw_sin_half,
+        reference.yaw_rate,
+        reference.yaw_acc,
+    );
     let q_e = att.quat.conjugate().mul(body.quat);
     let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
-    let torque = if level {
-        attitude_control_level(e_r, body.omega, gains, model)
-    } else {
-        attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model)
-    };
+    let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
 }

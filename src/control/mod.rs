@@ -5,8 +5,7 @@ pub mod flatness;
 pub mod lqr;
 
 pub use cascaded::{
-    allocate, attitude_control, attitude_control_level, attitude_error, cascaded_control, desired_attitude,
-    position_control, rate_control,
+    allocate, attitude_control, attitude_error, cascaded_control, desired_attitude, position_control, rate_control,
     ControlOutput, Gains, Reference, Setpoint,
 };
 pub use flatness::{attitude_reference, flat_to_state, thrust_direction, AttitudeReference, FlatOutput, FlatState};

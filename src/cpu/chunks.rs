@@ -98,13 +98,20 @@ pub(crate) fn advance_chunks<K: GroupKernel>(
     let count = status.len().div_ceil(CHUNK);
     let states = state.split(CHUNK, count);
     let metrics = metrics.split(CHUNK, count);
-    let chunks: Vec<Chunk<'_, K::State>> = status
+    let mut chunks: Vec<Chunk<'_, K::State>> = status
         .chunks_mut(CHUNK)
         .zip(states)
         .zip(metrics)
         .enumerate()
         .map(|(c, ((status, state), metrics))| Chunk { start: c * CHUNK, state, metrics, status })
         .collect();
+    if let [chunk] = chunks.as_mut_slice() {
+        // One chunk (a batch of at most `CHUNK` drones): run it on the calling thread.
+        // Handing it to the pool would cost a cross-thread wake-up per call, which is
+        // most of a small batch's time in a learning loop's `step(1)`.
+        run_chunk(simd, chunk, kernel);
+        return;
+    }
     chunks.into_par_iter().for_each(|mut chunk| run_chunk(simd, &mut chunk, kernel));
 }
 

@@ -243,22 +243,6 @@ impl Real for Lanes {
         Mask16([value; LANES])
     }
     #[inline(always)]
-    fn all(mask: Mask16) -> bool {
-        let mut all = true;
-        for i in 0..LANES {
-            all &= mask.0[i];
-        }
-        all
-    }
-    #[inline(always)]
-    fn is_zero(self) -> Mask16 {
-        let mut out = [false; LANES];
-        for i in 0..LANES {
-            out[i] = self.0[i] == 0.0;
-        }
-        Mask16(out)
-    }
-    #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         let (mut s, mut c) = ([0.0f32; LANES], [0.0f32; LANES]);
         for i in 0..LANES {

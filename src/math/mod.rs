@@ -61,10 +61,6 @@ pub trait Real:
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
     /// A mask with every element set to `value`.
     fn mask_splat(value: bool) -> Self::Mask;
-    /// True if every element of `mask` is set (one branch for a whole lane group).
-    fn all(mask: Self::Mask) -> bool;
-    /// Element-wise `self == 0` (false for NaN).
-    fn is_zero(self) -> Self::Mask;
     /// Element-wise `(sin x, cos x)` (the platform's `f32`/`f64` functions; not used in
     /// the hot path except for a trajectory's yaw).
     fn sin_cos(self) -> (Self, Self);
@@ -181,14 +177,6 @@ macro_rules! impl_real_for_float {
             #[inline(always)]
             fn mask_splat(value: bool) -> bool {
                 value
-            }
-            #[inline(always)]
-            fn all(mask: bool) -> bool {
-                mask
-            }
-            #[inline(always)]
-            fn is_zero(self) -> bool {
-                self == 0.0
             }
             #[inline(always)]
             fn sin_cos(self) -> (Self, Self) {
