@@ -98,10 +98,7 @@ fn desired_attitude(z_d: vec3<f32>, yaw_cos_half: f32, yaw_sin_half: f32) -> vec
     let safe = select(1.0, one_plus, upright);
     let inv = 1.0 / sqrt(2.0 * safe);
     let tilt = select(vec4<f32>(1.0, 0.0, 0.0, 0.0), vec4<f32>(-z_d.y * inv, z_d.x * inv, 0.0, one_plus * inv), upright);
-    // `tilt ⊗ (0, 0, sin ψ/2, cos ψ/2)` with `tilt.z = 0`, without the zero products.
-    let c = yaw_cos_half;
-    let s = yaw_sin_half;
-    return vec4<f32>(tilt.x * c + tilt.y * s, -(tilt.x * s) + tilt.y * c, tilt.w * s, tilt.w * c);
+    return quat_mul(tilt, vec4<f32>(0.0, 0.0, yaw_sin_half, yaw_cos_half));
 }
 
 /// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:

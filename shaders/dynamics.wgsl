@@ -54,9 +54,7 @@ struct Wrench {
 fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {
     let q = body.quat;
     let drag_body = -(quat_rotate_inv(q, body.vel) * vec3_from_array(model.drag));
-    // Thrust and drag are both body-frame forces: one rotation `R (T e3 − c ∘ Rᵀv)`.
-    let body_force = vec3<f32>(drag_body.x, drag_body.y, drag_body.z + wrench.thrust);
-    let force = quat_rotate(q, body_force) + vec3_from_array(model.ext_force) + wrench.force;
+    let force = quat_body_z(q) * wrench.thrust + quat_rotate(q, drag_body) + vec3_from_array(model.ext_force) + wrench.force;
     let accel = force * model.inv_mass + vec3<f32>(0.0, 0.0, -GRAVITY);
     let j = vec3_from_array(model.inertia);
     let j_omega = body.omega * j;

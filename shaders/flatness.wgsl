@@ -49,16 +49,16 @@ fn attitude_reference(
     let n_ddot = vec3_dot(z_dot, f_dot) + vec3_dot(z, f_ddot);
     let z_ddot = (f_ddot - z * n_ddot - z_dot * (2.0 * n_dot)) * inv_n;
 
-    let x_b = quat_body_x(quat);
-    let y_b = quat_body_y(quat);
+    let x_b = quat_rotate(quat, vec3<f32>(1.0, 0.0, 0.0));
+    let y_b = quat_rotate(quat, vec3<f32>(0.0, 1.0, 0.0));
     let one_plus = 1.0 + z.z;
     let upright = one_plus > 1e-6;
     let inv_op = select(0.0, 1.0 / select(1.0, one_plus, upright), upright);
     let c1 = z.x * z_dot.y - z.y * z_dot.x;
     let omega = vec3<f32>(-vec3_dot(z_dot, y_b), vec3_dot(z_dot, x_b), yaw_rate - c1 * inv_op);
 
-    // ω × (ω × e3) with ω × e3 = (ω_y, −ω_x, 0).
-    let b = quat_rotate_inv(quat, z_ddot) - vec3_cross(omega, vec3<f32>(omega.y, -omega.x, 0.0));
+    let e3 = vec3<f32>(0.0, 0.0, 1.0);
+    let b = quat_rotate_inv(quat, z_ddot) - vec3_cross(omega, vec3_cross(omega, e3));
     let c1_dot = z.x * z_ddot.y - z.y * z_ddot.x;
     let omega_dot = vec3<f32>(-b.y, b.x, yaw_acc - (c1_dot * one_plus - c1 * z_dot.z) * inv_op * inv_op);
     return AttitudeReference(quat, omega, omega_dot);

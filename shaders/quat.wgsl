@@ -72,32 +72,8 @@ fn quat_body_z(q: vec4<f32>) -> vec3<f32> {
     );
 }
 
-/// `R e1`: the body x axis in the world frame (`Quat::body_x`).
-fn quat_body_x(q: vec4<f32>) -> vec3<f32> {
-    return vec3<f32>(
-        1.0 - 2.0 * (q.y * q.y + q.z * q.z),
-        2.0 * (q.x * q.y + q.w * q.z),
-        2.0 * (q.x * q.z - q.w * q.y),
-    );
-}
-
-/// `R e2`: the body y axis in the world frame (`Quat::body_y`).
-fn quat_body_y(q: vec4<f32>) -> vec3<f32> {
-    return vec3<f32>(
-        2.0 * (q.x * q.y - q.w * q.z),
-        1.0 - 2.0 * (q.x * q.x + q.z * q.z),
-        2.0 * (q.y * q.z + q.w * q.x),
-    );
-}
-
 /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
-/// (the quaternion form of `Ṙ = R S(ω)`), written out without the zero scalar part's
-/// terms (`Quat::derivative`).
-fn quat_derivative(q: vec4<f32>, o: vec3<f32>) -> vec4<f32> {
-    return vec4<f32>(
-        q.w * o.x + q.y * o.z - q.z * o.y,
-        q.w * o.y - q.x * o.z + q.z * o.x,
-        q.w * o.z + q.x * o.y - q.y * o.x,
-        -(q.x * o.x) - q.y * o.y - q.z * o.z,
-    ) * 0.5;
+/// (the quaternion form of `Ṙ = R S(ω)`) (`Quat::derivative`).
+fn quat_derivative(q: vec4<f32>, omega: vec3<f32>) -> vec4<f32> {
+    return quat_scale(quat_mul(q, vec4<f32>(omega, 0.0)), 0.5);
 }

@@ -204,10 +204,7 @@ pub fn desired_attitude<R: Real>(z_d: Vec3<R>, yaw_cos_half: R, yaw_sin_half: R)
         Quat::new(-z_d.y * inv, z_d.x * inv, R::zero(), one_plus * inv),
         Quat::new(R::one(), R::zero(), R::zero(), R::zero()),
     );
-    // `tilt ⊗ (0, 0, sin ψ/2, cos ψ/2)` with `tilt.z = 0`, written out without the
-    // products of the zero components.
-    let (c, sn) = (yaw_cos_half, yaw_sin_half);
-    Quat::new(tilt.x * c + tilt.y * sn, -(tilt.x * sn) + tilt.y * c, tilt.w * sn, tilt.w * c)
+    tilt.mul(Quat::new(R::zero(), R::zero(), yaw_sin_half, yaw_cos_half))
 }
 
 /// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:
@@ -237,12 +234,6 @@ pub fn attitude_control<R: Real>(
         - (omega - omega_r).mul_elem(Vec3::from_array(gains.kd_att))
         - omega.cross(omega_r)
         + q_e.rotate_inv(omega_dot_d);
-    body_torque(alpha, omega, model)
-}
-
-/// The torque `τ = J α − (J ω) × ω` that gives the angular acceleration `α`.
-#[inline(always)]
-fn body_torque<R: Real>(alpha: Vec3<R>, omega: Vec3<R>, model: &DroneModel<R>) -> Vec3<R> {
     let j = Vec3::from_array(model.inertia);
     alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
 }
@@ -287,9 +278,6 @@ pub fn cascaded_control<R: Real>(
     let drag = q.rotate(q.rotate_inv(Vec3::from_array(reference.vel)).mul_elem(Vec3::from_array(model.drag)));
     let f_d = f_d + drag.scale(model.inv_mass * ff_drag);
     let thrust = model.mass * f_d.dot(body.quat.body_z());
-    // No branch on the reference here (e.g. skipping the flatness rates of a setpoint,
-    // which are zero): values that cross a branch inside the step loop are split into
-    // scalar lanes by the compiler, which costs more than the arithmetic saved.
     let att = attitude_reference(
         f_d,
         Vec3::from_array(reference.jerk),

@@ -49,7 +49,10 @@ pub fn attitude_reference<R: Real>(
     yaw_rate: R,
     yaw_acc: R,
 ) -> AttitudeReference<R> {
-    let (z, inv_n) = thrust_direction(f);
+    let n = f.norm();
+    let has_dir = n.gt(R::splat(1e-6));
+    let inv_n = R::select(has_dir, R::one() / R::select(has_dir, n, R::one()), R::zero());
+    let z = Vec3::select(has_dir, f.scale(inv_n), Vec3::new(R::zero(), R::zero(), R::one()));
     let quat = desired_attitude(z, yaw_cos_half, yaw_sin_half);
 
     let n_dot = z.dot(f_dot);
@@ -57,30 +60,19 @@ pub fn attitude_reference<R: Real>(
     let n_ddot = z_dot.dot(f_dot) + z.dot(f_ddot);
     let z_ddot = (f_ddot - z.scale(n_ddot) - z_dot.scale(R::splat(2.0) * n_dot)).scale(inv_n);
 
-    let x_b = quat.body_x();
-    let y_b = quat.body_y();
+    let x_b = quat.rotate(Vec3::new(R::one(), R::zero(), R::zero()));
+    let y_b = quat.rotate(Vec3::new(R::zero(), R::one(), R::zero()));
     let one_plus = R::one() + z.z;
     let upright = one_plus.gt(R::splat(1e-6));
     let inv_op = R::select(upright, R::one() / R::select(upright, one_plus, R::one()), R::zero());
     let c1 = z.x * z_dot.y - z.y * z_dot.x;
     let omega = Vec3::new(-z_dot.dot(y_b), z_dot.dot(x_b), yaw_rate - c1 * inv_op);
 
-    // ω × (ω × e3) with ω × e3 = (ω_y, −ω_x, 0).
-    let w_e3 = Vec3::new(omega.y, -omega.x, R::zero());
-    let b = quat.rotate_inv(z_ddot) - omega.cross(w_e3);
+    let e3 = Vec3::new(R::zero(), R::zero(), R::one());
+    let b = quat.rotate_inv(z_ddot) - omega.cross(omega.cross(e3));
     let c1_dot = z.x * z_ddot.y - z.y * z_ddot.x;
     let omega_dot = Vec3::new(-b.y, b.x, yaw_acc - (c1_dot * one_plus - c1 * z_dot.z) * inv_op * inv_op);
     AttitudeReference { quat, omega, omega_dot }
-}
-
-/// The unit direction `z = f / ‖f‖` of the specific force and `1/‖f‖`; `(e3, 0)` where
-/// `‖f‖ ≈ 0`.
-#[inline(always)]
-pub fn thrust_direction<R: Real>(f: Vec3<R>) -> (Vec3<R>, R) {
-    let n = f.norm();
-    let has_dir = n.gt(R::splat(1e-6));
-    let inv_n = R::select(has_dir, R::one() / R::select(has_dir, n, R::one()), R::zero());
-    (Vec3::select(has_dir, f.scale(inv_n), Vec3::new(R::zero(), R::zero(), R::one())), inv_n)
 }
 
 /// Flat outputs at one instant: position and yaw with their derivatives.

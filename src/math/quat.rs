@@ -96,26 +96,6 @@ impl<R: Real> Quat<R> {
             R::one() - two * (self.x * self.x + self.y * self.y),
         )
     }
-    /// `R e1`: the body x axis in the world frame (the first column of [`Quat::to_matrix`]).
-    #[inline(always)]
-    pub fn body_x(self) -> Vec3<R> {
-        let two = R::splat(2.0);
-        Vec3::new(
-            R::one() - two * (self.y * self.y + self.z * self.z),
-            two * (self.x * self.y + self.w * self.z),
-            two * (self.x * self.z - self.w * self.y),
-        )
-    }
-    /// `R e2`: the body y axis in the world frame (the second column of [`Quat::to_matrix`]).
-    #[inline(always)]
-    pub fn body_y(self) -> Vec3<R> {
-        let two = R::splat(2.0);
-        Vec3::new(
-            two * (self.x * self.y - self.w * self.z),
-            R::one() - two * (self.x * self.x + self.z * self.z),
-            two * (self.y * self.z + self.w * self.x),
-        )
-    }
     /// The rotation matrix, rows first: `m[r][c] = R_rc`.
     #[inline(always)]
     pub fn to_matrix(self) -> [[R; 3]; 3] {
@@ -129,17 +109,10 @@ impl<R: Real> Quat<R> {
         ]
     }
     /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
-    /// (the quaternion form of `Ṙ = R S(ω)`), the product written out without the
-    /// terms of the zero scalar part (the same sums as [`Quat::mul`] less `± x·0`).
+    /// (the quaternion form of `Ṙ = R S(ω)`).
     #[inline(always)]
     pub fn derivative(self, omega: Vec3<R>) -> Self {
-        let (o, half) = (omega, R::splat(0.5));
-        Quat::new(
-            (self.w * o.x + self.y * o.z - self.z * o.y) * half,
-            (self.w * o.y - self.x * o.z + self.z * o.x) * half,
-            (self.w * o.z + self.x * o.y - self.y * o.x) * half,
-            (-(self.x * o.x) - self.y * o.y - self.z * o.z) * half,
-        )
+        self.mul(Quat::new(omega.x, omega.y, omega.z, R::zero())).scale(R::splat(0.5))
     }
     /// Component-wise `if mask { a } else { b }`.
     #[inline(always)]
@@ -178,28 +151,6 @@ mod tests {
         assert!((z.x - m[0][2]).abs() < 1e-12 && (z.y - m[1][2]).abs() < 1e-12 && (z.z - m[2][2]).abs() < 1e-12);
         let back = q.rotate_inv(r);
         assert!((back - v).norm() < 1e-12);
-        // The body axes against rotating the unit vectors (the cross-product formula).
-        let x = q.rotate(Vec3::new(1.0, 0.0, 0.0));
-        let y = q.rotate(Vec3::new(0.0, 1.0, 0.0));
-        assert!((q.body_x() - x).norm() < 1e-12 && (q.body_y() - y).norm() < 1e-12);
-        assert!((q.body_z() - q.rotate(Vec3::new(0.0, 0.0, 1.0))).norm() < 1e-12);
-    }
-
-    #[test]
-    fn derivative_has_the_bits_of_the_full_product() {
-        // Dropping the `x·0` terms of `½ q ⊗ (ω, 0)` changes no bit of a finite result.
-        let mut x = 0.37f32;
-        let mut next = || {
-            x = (x * 3.7 + 0.11).fract();
-            4.0 * x - 2.0
-        };
-        for _ in 0..1000 {
-            let q = Quat::new(next(), next(), next(), next());
-            let w = Vec3::new(next(), next(), next());
-            let full = q.mul(Quat::new(w.x, w.y, w.z, 0.0)).scale(0.5);
-            let d = q.derivative(w);
-            assert_eq!([d.x, d.y, d.z, d.w].map(f32::to_bits), [full.x, full.y, full.z, full.w].map(f32::to_bits));
-        }
     }
 
     #[test]

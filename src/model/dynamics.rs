@@ -84,10 +84,9 @@ impl Integrator {
 #[inline(always)]
 pub fn derivative<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
     let q = body.quat;
-    // Thrust and drag are both body-frame forces: one rotation `R (T e3 − c ∘ Rᵀv)`.
     let drag_body = -q.rotate_inv(body.vel).mul_elem(Vec3::from_array(model.drag));
-    let body_force = Vec3::new(drag_body.x, drag_body.y, drag_body.z + wrench.thrust);
-    let force = q.rotate(body_force) + Vec3::from_array(model.ext_force) + wrench.force;
+    let force =
+        q.body_z().scale(wrench.thrust) + q.rotate(drag_body) + Vec3::from_array(model.ext_force) + wrench.force;
     let accel = force.scale(model.inv_mass) + Vec3::new(R::zero(), R::zero(), R::splat(-GRAVITY));
     let j = Vec3::from_array(model.inertia);
     let j_omega = body.omega.mul_elem(j);
@@ -134,40 +133,28 @@ pub fn integrate<R: Real>(
             }
         }
         Integrator::Rk4 => {
-            // The weighted sum `k1 + 2 k2 + 2 k3 + k4` is accumulated as each stage is
-            // computed (the same additions in the same order as writing it out at the
-            // end), so only one stage is alive at a time: four stages of 13 components
-            // each do not fit in the vector registers.
             let half = dt * R::splat(0.5);
-            let two = R::splat(2.0);
             let k1 = derivative(body, wrench, model);
-            let mut sum = k1;
             let k2 = derivative(&advance(body, &k1, half), wrench, model);
-            accumulate(&mut sum, &k2, Some(two));
             let k3 = derivative(&advance(body, &k2, half), wrench, model);
-            accumulate(&mut sum, &k3, Some(two));
             let k4 = derivative(&advance(body, &k3, dt), wrench, model);
-            accumulate(&mut sum, &k4, None);
-            advance(body, &sum, dt * R::splat(1.0 / 6.0))
+            let two = R::splat(2.0);
+            let sixth = dt * R::splat(1.0 / 6.0);
+            let qsum = k1.quat.add(k2.quat.scale(two)).add(k3.quat.scale(two)).add(k4.quat);
+            RigidBody {
+                pos: body.pos + rk4_sum(two, sixth, k1.pos, k2.pos, k3.pos, k4.pos),
+                vel: body.vel + rk4_sum(two, sixth, k1.vel, k2.vel, k3.vel, k4.vel),
+                quat: body.quat.add(qsum.scale(sixth)),
+                omega: body.omega + rk4_sum(two, sixth, k1.omega, k2.omega, k3.omega, k4.omega),
+            }
         }
     };
     next.quat = next.quat.normalize();
     next
 }
 
-/// `sum += k · w` (`w = None`: `sum += k`), component by component: one term of the RK4
-/// combination `(k1 + 2 k2 + 2 k3 + k4) · dt/6`.
+/// `(a + 2b + 2c + d) · dt/6`, the RK4 combination.
 #[inline(always)]
-fn accumulate<R: Real>(sum: &mut BodyDerivative<R>, k: &BodyDerivative<R>, w: Option<R>) {
-    let weigh = |v: Vec3<R>| match w {
-        Some(w) => v.scale(w),
-        None => v,
-    };
-    sum.pos = sum.pos + weigh(k.pos);
-    sum.vel = sum.vel + weigh(k.vel);
-    sum.omega = sum.omega + weigh(k.omega);
-    sum.quat = sum.quat.add(match w {
-        Some(w) => k.quat.scale(w),
-        None => k.quat,
-    });
+fn rk4_sum<R: Real>(two: R, sixth: R, a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>) -> Vec3<R> {
+    (a + b.scale(two) + c.scale(two) + d).scale(sixth)
 }
