@@ -143,3 +143,13 @@ fn planar_control(
     let a = planar_allocate(PlanarWrench(thrust, torque), model);
     return PlanarControlOutput(a.thrusts, a.saturated, a.finite, position.pos_int);
 }
+
+/// Pitch-rate loop (`ControllerKind::Rate`; Rust: `planar_rate_control`): the command
+/// packed in the reference, `vel[0]` = pitch-rate command `ω_d` (rad/s), `acc[1]` =
+/// mass-normalized collective thrust `c` (m/s²). `α = K_D,τ (ω_d − ω)`, `τ = J α`,
+/// `T = m c`, then allocation with clamping; the position-error integral is kept.
+fn planar_rate_control(body: PlanarBody, command: PlanarReference, gains: PlanarGains, model: PlanarModel, pos_int: vec2<f32>) -> PlanarControlOutput {
+    let alpha = gains.kd_att * (command.vel[0] - body.omega);
+    let a = planar_allocate(PlanarWrench(model.mass * command.acc[1], model.inertia * alpha), model);
+    return PlanarControlOutput(a.thrusts, a.saturated, a.finite, pos_int);
+}

@@ -63,7 +63,8 @@ fn apply_planar_feedforward(reference: PlanarReference, k: StepConstants) -> Pla
 /// end of this step (s). `k.ground_z` is the ground height along world **y**,
 /// `k.max_position_sq` bounds `‖p‖²`, `k.max_rate` bounds `|ω|`. The Rust twin's
 /// `controller` argument is the pipeline constant `CONTROLLER` here (with the gains
-/// passed in; `CONTROLLER_DIRECT` runs no controller). The rotor lag acts on each
+/// passed in; `CONTROLLER_RATE` runs the pitch-rate loop, `CONTROLLER_DIRECT` no
+/// controller). The rotor lag acts on each
 /// rotor's thrust: `T⁺ = T_c + (T − T_c) e^{−dt/τ}`. Random disturbances as in the
 /// Rust twin: the gust (`gust_b.x` along x, `gust_b.y` along y) held over the step and
 /// then advanced, and an impulse's force (`noise.impulse_force.xy`) and torque
@@ -90,8 +91,13 @@ fn planar_step(
     // 1–3. Reference (minus the feed-forward terms that are off), controller and
     // allocation (clamped thrust commands), on control steps.
     if run_controller && CONTROLLER != CONTROLLER_DIRECT {
-        let r = apply_planar_feedforward(reference, k);
-        let out = planar_control(body, r, gains, model, (*state).pos_int, k.dt_ctrl);
+        var out: PlanarControlOutput;
+        if CONTROLLER == CONTROLLER_RATE {
+            out = planar_rate_control(body, reference, gains, model, (*state).pos_int);
+        } else {
+            let r = apply_planar_feedforward(reference, k);
+            out = planar_control(body, r, gains, model, (*state).pos_int, k.dt_ctrl);
+        }
         next.thrust_cmd = out.thrusts;
         next.pos_int = out.pos_int;
         m.sat_time += select(0.0, k.dt_ctrl, out.saturated);

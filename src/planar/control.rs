@@ -122,6 +122,16 @@ impl PlanarReference<f32> {
     }
 }
 
+impl PlanarReference<f32> {
+    /// The command of [`ControllerKind::Rate`](crate::batch::ControllerKind) packed into
+    /// a reference (read by [`planar_rate_control`]): `target` is the position the
+    /// metrics measure from (m), `collective` the mass-normalized collective thrust `c`
+    /// (m/s², in `acc[1]`), `rate` the pitch-rate command `ω_d` (rad/s, in `vel[0]`).
+    pub fn rate_command(target: [f32; 2], collective: f32, rate: f32) -> Self {
+        PlanarReference { pos: target, vel: [rate, 0.0], acc: [0.0, collective], ..Default::default() }
+    }
+}
+
 impl<R: Real> PlanarReference<R> {
     /// The same sample with the flatness feed-forward removed (`j = s = 0`, so
     /// `ω_r = α_r = 0`); position, velocity and acceleration are kept.
@@ -178,6 +188,26 @@ pub fn planar_attitude_error<R: Real>(f_d: [R; 2], y_b: [R; 2]) -> R {
     let cross = f_d[0] * y_b[1] - f_d[1] * y_b[0];
     let dot = f_d[0] * y_b[0] + f_d[1] * y_b[1];
     atan2(cross, dot)
+}
+
+/// Pitch-rate loop of [`ControllerKind::Rate`](crate::batch::ControllerKind): the
+/// command packed by [`PlanarReference::rate_command`] (`vel[0]` = `ω_d` (rad/s),
+/// `acc[1]` = `c` (m/s²)). `α = K_D,τ (ω_d − ω)`, `τ = J α` (no gyroscopic term in the
+/// plane), `T = m c`, then allocation with clamping. The quadrotor's
+/// [`rate_control`](crate::control::rate_control) in the plane; the error integral is
+/// left as it is.
+#[inline(always)]
+pub fn planar_rate_control<R: Real>(
+    body: &PlanarBody<R>,
+    command: &PlanarReference<R>,
+    gains: &PlanarGains<R>,
+    model: &PlanarModel<R>,
+    pos_int: [R; 2],
+) -> PlanarControlOutput<R> {
+    let alpha = gains.kd_att * (command.vel[0] - body.omega);
+    let wrench = PlanarWrench { thrust: model.mass * command.acc[1], torque: model.inertia * alpha };
+    let (thrusts, saturated, finite) = planar_allocate(&wrench, model);
+    PlanarControlOutput { thrusts, saturated, finite, pos_int }
 }
 
 /// Attitude loop with flatness feed-forward: `τ = J (−K_P,τ e_θ − K_D,τ (ω − ω_r) + α_r)`

@@ -31,6 +31,12 @@ pub struct PlanarGroup<'a> {
     setpoint: &'a PlanarReference<Lanes>,
 }
 
+/// The gains in lanes; the builder rejects LQR, and only the direct controller reads none.
+fn planar_lane_gains(c: &PlanarConstants, config: &SimConfig, drones: usize) -> Option<LaneArray<PlanarGains<Lanes>>> {
+    (config.controller != ControllerKind::Direct)
+        .then(|| LaneArray::build(c.gains.len(), drones, |idx| PlanarGains::gather(&c.gains, idx)))
+}
+
 impl CpuVehicle for Planar {
     type LaneConstants = PlanarLanes;
     type Group<'a> = PlanarGroup<'a>;
@@ -41,18 +47,38 @@ impl CpuVehicle for Planar {
     fn lane_constants(c: &PlanarConstants, config: &SimConfig, drones: usize) -> PlanarLanes {
         PlanarLanes {
             models: LaneArray::build(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx)),
-            // The builder rejects LQR; only the direct controller reads no gains.
-            gains: (config.controller != ControllerKind::Direct)
-                .then(|| LaneArray::build(c.gains.len(), drones, |idx| PlanarGains::gather(&c.gains, idx))),
+            gains: planar_lane_gains(c, config, drones),
             refs: LaneArray::build(c.refs.len(), drones, |idx| PlanarReference::gather(&c.refs, idx)),
+        }
+    }
+
+    /// Only the arrays that changed (models, gains, references: the constants' order), so
+    /// that references set every env step do not gather per-drone models again.
+    fn update_lane_constants(
+        l: &mut PlanarLanes,
+        c: &PlanarConstants,
+        config: &SimConfig,
+        drones: usize,
+        changed: &[bool],
+    ) {
+        let at = |k: usize| changed.get(k).copied().unwrap_or(true);
+        if at(0) {
+            l.models = LaneArray::build(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx));
+        }
+        if at(1) {
+            l.gains = planar_lane_gains(c, config, drones);
+        }
+        if at(2) {
+            l.refs = LaneArray::build(c.refs.len(), drones, |idx| PlanarReference::gather(&c.refs, idx));
         }
     }
 
     #[inline(always)]
     fn group<'a, const C: u8>(l: &'a PlanarLanes, config: &SimConfig, start: usize) -> PlanarGroup<'a> {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
-        let controller = match (&l.gains, kind == ControllerKind::Direct as u8) {
-            (Some(g), false) => PlanarController::Cascaded(g.at(start)),
+        let controller = match (&l.gains, kind) {
+            (Some(g), k) if k == ControllerKind::Cascaded as u8 => PlanarController::Cascaded(g.at(start)),
+            (Some(g), k) if k == ControllerKind::Rate as u8 => PlanarController::Rate(g.at(start)),
             _ => PlanarController::Direct,
         };
         PlanarGroup { model: l.models.at(start), controller, setpoint: l.refs.at(start) }

@@ -1,6 +1,6 @@
 //! The planar drone on the GPU backend: its WGSL program
 //! ([`PLANAR_PROGRAM`](crate::gpu::shader::PLANAR_PROGRAM)), three constant arrays
-//! (models, gains, references), the cascaded and direct controllers, and its 14 state
+//! (models, gains, references), the cascaded, rate and direct controllers, and its 14 state
 //! components ([`PLANAR_STATE_INDEX`], the gust last).
 
 use super::layout::{PLANAR_CONSTANT_BINDINGS, PLANAR_ENTRY_POINT, PLANAR_STATE_COMPONENTS, PLANAR_STATE_INDEX};
@@ -20,10 +20,10 @@ impl GpuVehicle for Planar {
     };
     const POSITION_COMPONENT: u32 = PLANAR_STATE_INDEX.pos[0];
 
-    /// The quadrotor's codes, without LQR and rate control.
+    /// The quadrotor's codes, without LQR.
     fn controller_code(controller: ControllerKind) -> Option<u32> {
         match controller {
-            ControllerKind::Lqr | ControllerKind::Rate => None,
+            ControllerKind::Lqr => None,
             _ => crate::gpu::layout::controller_code(controller),
         }
     }

@@ -39,7 +39,8 @@ mod step;
 pub use angle::{atan2, sin_cos, wrap_angle, MAX_REDUCED_ANGLE};
 pub use control::{
     planar_allocate, planar_attitude_control, planar_attitude_error, planar_control, planar_position_control,
-    PlanarControlOutput, PlanarGains, PlanarReference, PLANAR_GAINS_FLOATS, PLANAR_REFERENCE_FLOATS,
+    planar_rate_control, PlanarControlOutput, PlanarGains, PlanarReference, PLANAR_GAINS_FLOATS,
+    PLANAR_REFERENCE_FLOATS,
 };
 pub use dynamics::{body_axes, planar_derivative, planar_integrate, PlanarBody, PlanarDerivative, PlanarWrench};
 pub use flatness::{

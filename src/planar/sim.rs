@@ -69,7 +69,9 @@ pub struct Planar;
 ///   as for the quadrotor (`feedforward = acceleration` keeps `a_r` and drops jerk and
 ///   snap, `off` drops all three).
 /// - `controller`: [`ControllerKind::Cascaded`](crate::batch::ControllerKind) (the flatness-based controller of
-///   [`planar_control`](super::planar_control)) or [`ControllerKind::Direct`](crate::batch::ControllerKind) (rotor
+///   [`planar_control`](super::planar_control)), [`ControllerKind::Rate`](crate::batch::ControllerKind) (the pitch-rate
+///   loop of [`planar_rate_control`](super::planar_rate_control), commands packed by
+///   [`PlanarReference::rate_command`](super::PlanarReference::rate_command)) or [`ControllerKind::Direct`](crate::batch::ControllerKind) (rotor
 ///   thrusts set with [`Sim::set_rotor_thrusts`](crate::sim::Sim::set_rotor_thrusts)). [`ControllerKind::Lqr`](crate::batch::ControllerKind) is
 ///   rejected (`config.controller`): the planar batch has no LQR controller yet.
 /// - `ground_z`: the ground height along world **y**, the planar drone's vertical axis.
@@ -141,10 +143,10 @@ impl BatchVehicle for Planar {
             + std::mem::size_of_val(c.gains.as_slice())
             + std::mem::size_of_val(c.refs.as_slice())
     }
-    /// The planar step has the cascaded and the direct controller (the builder already
-    /// refuses LQR; this keeps a hand-made batch from reaching a backend).
+    /// The planar step has the cascaded, the rate and the direct controller (the builder
+    /// already refuses LQR; this keeps a hand-made batch from reaching a backend).
     fn unsupported(config: &SimConfig, _: &PlanarConstants) -> Option<String> {
-        matches!(config.controller, ControllerKind::Lqr | ControllerKind::Rate)
+        matches!(config.controller, ControllerKind::Lqr)
             .then(|| format!("the planar drone has no {} controller", config.controller.name()))
     }
 }
@@ -175,11 +177,11 @@ impl Vehicle for Planar {
         PlanarInitialState::at([0.0, 1.0])
     }
     fn check_config(config: &SimConfig) -> Result<()> {
-        if matches!(config.controller, ControllerKind::Lqr | ControllerKind::Rate) {
+        if matches!(config.controller, ControllerKind::Lqr) {
             return Err(Error::invalid(
                 "config.controller",
                 config.controller.name(),
-                "cascaded or direct (the planar batch has no LQR or rate controller)",
+                "cascaded, rate or direct (the planar batch has no LQR controller)",
             ));
         }
         Ok(())
@@ -198,24 +200,50 @@ impl Vehicle for Planar {
         Ok(())
     }
 
-    fn initial_state(b: &PlanarSimBuilder, _: &PlanarConstants) -> PlanarState {
+    fn initial_state(b: &PlanarSimBuilder, c: &PlanarConstants) -> PlanarState {
         let n = b.drones;
         let mut state = PlanarState::zeros(n);
         for i in 0..n {
             let init = b.initial.get(i).copied().unwrap_or_default();
-            let p = b.params.get(i).copied().unwrap_or_else(Self::default_params);
-            let mut s = PlanarState::at_rest(init.position, init.theta, &p);
-            let hover = s.thrust[0].clamp(p.thrust_min, p.thrust_max);
-            s.thrust = [hover; 2];
-            s.thrust_cmd = [hover; 2];
-            s.vel = init.velocity;
-            s.omega = [init.omega];
-            // The quadrotor's stationary start (same key and stream), x and y.
-            let [gx, gy, _] = gust_start(&b.config, b.id_offset.wrapping_add(i as u32));
-            s.gust = [gx, gy];
-            state.set_drone(i, &s);
+            let m = &c.models[i % c.models.len()];
+            Self::write_start(&init, m, &b.config, b.id_offset.wrapping_add(i as u32), &mut state, i);
         }
         state
+    }
+
+    const MODEL_ARRAY: usize = 0;
+    fn models(c: &PlanarConstants) -> &[PlanarModel] {
+        &c.models
+    }
+    fn models_mut(c: &mut PlanarConstants) -> &mut Vec<PlanarModel> {
+        &mut c.models
+    }
+    fn write_start(
+        init: &PlanarInitialState,
+        m: &PlanarModel,
+        config: &SimConfig,
+        id: u32,
+        state: &mut PlanarState,
+        i: usize,
+    ) {
+        let hover = ((m.mass as f64 * crate::model::GRAVITY / 2.0) as f32).clamp(m.thrust_min, m.thrust_max);
+        use std::f64::consts::{PI, TAU};
+        let t = init.theta as f64;
+        // Wrapped into (−π, π].
+        let theta = (t - TAU * ((t - PI) / TAU).ceil()) as f32;
+        // The quadrotor's stationary gust start (same key and stream), x and y.
+        let [gx, gy, _] = gust_start(config, id);
+        let s = PlanarState {
+            pos: init.position,
+            vel: init.velocity,
+            theta: [theta],
+            omega: [init.omega],
+            thrust: [hover; 2],
+            thrust_cmd: [hover; 2],
+            pos_int: [0.0; 2],
+            gust: [gx, gy],
+        };
+        state.set_drone(i, &s);
     }
 
     fn write_rotor_commands(c: &PlanarConstants, state: &mut PlanarState, thrusts: &[f32]) {

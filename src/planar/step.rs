@@ -4,7 +4,9 @@
 //! status. Pure math, the twin of [`crate::step::step_drone`], reusing its
 //! [`StepConstants`], its [`StepNoise`] and the batch's [`Metrics`].
 
-use super::{planar_control, planar_integrate, PlanarGains, PlanarModel, PlanarReference, PlanarState};
+use super::{
+    planar_control, planar_integrate, planar_rate_control, PlanarGains, PlanarModel, PlanarReference, PlanarState,
+};
 use crate::batch::Metrics;
 use crate::math::Real;
 use crate::model::rotor_lag;
@@ -15,6 +17,9 @@ use crate::step::{finish_step, StepConstants, StepEnd, StepNoise};
 pub enum PlanarController<'a, R> {
     /// The flatness-based cascaded controller ([`planar_control`]).
     Cascaded(&'a PlanarGains<R>),
+    /// The pitch-rate loop ([`planar_rate_control`]) tracking the collective thrust and
+    /// pitch rate packed in the reference.
+    Rate(&'a PlanarGains<R>),
     /// Rotor thrust commands held as set by the host (`thrust_cmd`).
     Direct,
 }
@@ -78,9 +83,17 @@ pub fn planar_step<R: Real>(
 
     // 1–3. Reference (minus the feed-forward terms that are off), controller and
     // allocation (clamped thrust commands), on control steps.
-    if let (true, PlanarController::Cascaded(gains)) = (run_controller, controller) {
-        let r = apply_planar_feedforward(reference, k);
-        let out = planar_control(&body, &r, gains, model, state.pos_int, k.dt_ctrl);
+    let out = match (run_controller, controller) {
+        (true, PlanarController::Cascaded(gains)) => {
+            let r = apply_planar_feedforward(reference, k);
+            Some(planar_control(&body, &r, gains, model, state.pos_int, k.dt_ctrl))
+        }
+        (true, PlanarController::Rate(gains)) => {
+            Some(planar_rate_control(&body, reference, gains, model, state.pos_int))
+        }
+        _ => None,
+    };
+    if let Some(out) = out {
         next.thrust_cmd = out.thrusts;
         next.pos_int = out.pos_int;
         m.sat_time[0] += R::select(out.saturated, k.dt_ctrl, R::zero());

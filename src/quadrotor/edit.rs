@@ -1,17 +1,11 @@
 //! Changing a quadrotor batch between calls, as a learning loop does: the references the
-//! controller reads (setpoints, or packed rate commands), one drone's parameters
-//! (domain randomization at reset) and one drone's state (a reset). Each marks only what
-//! it changed, so the GPU backend uploads only that and the CPU backend lays out only
-//! the constant arrays that moved.
+//! controller reads (setpoints, or packed rate commands), marking only them, so the GPU
+//! backend uploads only those and the CPU backend lays out only them again. The edits
+//! every vehicle has (parameters, reset, hold) are `sim/edit.rs`'s.
 
-use super::{hover_state, Sim};
-use crate::batch::InitialState;
+use super::Sim;
 use crate::control::Reference;
 use crate::error::{Error, Result};
-use crate::model::{Disturbance, DroneModel, QuadParams};
-
-/// Index of the models among the quadrotor's constant arrays.
-const MODELS: usize = 0;
 
 impl Sim {
     /// Replaces the references every drone's controller reads: 1 (shared) or one per
@@ -35,68 +29,6 @@ impl Sim {
         refs.clear();
         refs.extend_from_slice(references);
         self.batch_mut().touch_constants(super::REFERENCES);
-        Ok(())
-    }
-
-    /// Gives drone `i` new physical parameters and constant disturbance (e.g. drawn at a
-    /// reset for domain randomization), validated like the builder's (errors name
-    /// `params[i]`). A shared model array becomes per drone. The drone's state is left as
-    /// it is; LQR gains are not redesigned. On the GPU backend the models are uploaded
-    /// again before the next step.
-    pub fn set_drone_params(&mut self, i: usize, params: &QuadParams, disturbance: &Disturbance) -> Result<()> {
-        let n = self.batch().drones;
-        if i >= n {
-            return Err(Error::invalid("drone", i, format!("an index below {n}")));
-        }
-        let model = DroneModel::new(params, disturbance, self.batch().config.dt, &format!("params[{i}]"))?;
-        let models = &mut self.batch_mut().constants.models;
-        if models.len() != n {
-            let shared = models[0];
-            models.resize(n, shared);
-        }
-        models[i] = model;
-        self.batch_mut().touch_constants(MODELS);
-        Ok(())
-    }
-
-    /// Restarts drone `i` from `initial` (attitude normalized, rotors spinning at hover,
-    /// error integral zero, the gust process restarted from its stationary draw), with
-    /// status [`Running`](crate::Status::Running) and its metrics zeroed; the other
-    /// drones are untouched. On the GPU backend the host copy is brought up to date
-    /// first, and the batch's data is uploaded again before the next step.
-    pub fn reset_drone(&mut self, i: usize, initial: &InitialState) -> Result<()> {
-        let n = self.batch().drones;
-        if i >= n {
-            return Err(Error::invalid("drone", i, format!("an index below {n}")));
-        }
-        initial.validate(&format!("initial[{i}]"))?;
-        self.sync()?;
-        let b = self.batch_mut();
-        let model = &b.constants.models[i % b.constants.models.len()];
-        let state = hover_state(initial, model, &b.config, b.id_offset.wrapping_add(i as u32));
-        b.state.set_drone(i, &state);
-        let _ = b.metrics.map_mut(|v| v[i] = 0.0);
-        b.status[i] = crate::Status::Running as u32;
-        b.touch_data();
-        Ok(())
-    }
-}
-
-impl Sim {
-    /// Holds drone `i` where it is (status [`Done`](crate::Status::Done)): the step leaves
-    /// it untouched until [`Sim::reset_drone`]. A drone that already failed keeps its
-    /// status.
-    pub fn hold_drone(&mut self, i: usize) -> Result<()> {
-        let n = self.batch().drones;
-        if i >= n {
-            return Err(Error::invalid("drone", i, format!("an index below {n}")));
-        }
-        self.sync()?;
-        let b = self.batch_mut();
-        if b.status[i] == crate::Status::Running as u32 {
-            b.status[i] = crate::Status::Done as u32;
-            b.touch_data();
-        }
         Ok(())
     }
 }

@@ -151,6 +151,17 @@ impl Vehicle for Quadrotor {
         state
     }
 
+    const MODEL_ARRAY: usize = 0;
+    fn models(c: &QuadConstants) -> &[DroneModel] {
+        &c.models
+    }
+    fn models_mut(c: &mut QuadConstants) -> &mut Vec<DroneModel> {
+        &mut c.models
+    }
+    fn write_start(init: &InitialState, m: &DroneModel, config: &SimConfig, id: u32, state: &mut QuadState, i: usize) {
+        state.set_drone(i, &hover_state(init, m, config, id));
+    }
+
     fn write_rotor_commands(c: &QuadConstants, state: &mut QuadState, thrusts: &[f32]) {
         for i in 0..state.pos[0].len() {
             let m = &c.models[i % c.models.len()];

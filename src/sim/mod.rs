@@ -9,6 +9,7 @@
 //! modules add their own builder methods (e.g. the quadrotor's LQR gains).
 
 mod builder;
+mod edit;
 mod vehicle;
 
 pub use builder::SimBuilder;

@@ -80,4 +80,22 @@ pub trait Vehicle: Backends {
     /// Writes rotor thrust commands (N, `thrusts[ROTORS * drone + rotor]`, finite)
     /// into the state's rotor-command components, clamped to each rotor's limits.
     fn write_rotor_commands(constants: &Self::Constants, state: &mut Self::State, thrusts: &[f32]);
+    /// Index of the models among the constant arrays (what
+    /// [`Sim::set_drone_params`](super::Sim::set_drone_params) marks as changed).
+    const MODEL_ARRAY: usize;
+    /// The per-drone models of a batch's constants (1 shared or one per drone).
+    fn models(constants: &Self::Constants) -> &[Self::Model];
+    /// [`Vehicle::models`], to replace one.
+    fn models_mut(constants: &mut Self::Constants) -> &mut Vec<Self::Model>;
+    /// Writes drone `i`'s start from `initial` into `state`: rotors at hover (clamped to
+    /// their limits) under `model`, error integral zero, the gust process's stationary
+    /// draw for random-stream id `id` under `config`.
+    fn write_start(
+        initial: &Self::Initial,
+        model: &Self::Model,
+        config: &SimConfig,
+        id: u32,
+        state: &mut Self::State,
+        i: usize,
+    );
 }

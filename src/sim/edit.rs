@@ -1,0 +1,72 @@
+//! Changing one drone of a batch between calls, as a learning loop does, for every
+//! vehicle: new physical parameters (domain randomization at reset), a restart from a
+//! given state (a reset), and holding a drone where it is. Each marks only what it
+//! changed, so the GPU backend uploads only that and the CPU backend lays out only the
+//! constant arrays that moved.
+
+use super::{Sim, Vehicle};
+use crate::batch::Validate;
+use crate::error::{Error, Result};
+
+impl<V: Vehicle> Sim<V> {
+    /// Checks that `i` names a drone of the batch.
+    fn check_drone(&self, i: usize) -> Result<()> {
+        let n = self.batch.drones;
+        if i >= n {
+            return Err(Error::invalid("drone", i, format!("an index below {n}")));
+        }
+        Ok(())
+    }
+
+    /// Gives drone `i` new physical parameters and constant disturbance (e.g. drawn at a
+    /// reset for domain randomization), validated like the builder's (errors name
+    /// `params[i]`). A shared model array becomes per drone. The drone's state is left as
+    /// it is; a quadrotor's LQR gains are not redesigned. On the GPU backend the models
+    /// are uploaded again before the next step.
+    pub fn set_drone_params(&mut self, i: usize, params: &V::Params, disturbance: &V::Disturbance) -> Result<()> {
+        self.check_drone(i)?;
+        let n = self.batch.drones;
+        let model = V::model(params, disturbance, self.batch.config.dt, &format!("params[{i}]"))?;
+        let models = V::models_mut(&mut self.batch.constants);
+        if models.len() != n {
+            let shared = models[0];
+            models.resize(n, shared);
+        }
+        models[i] = model;
+        self.batch.touch_constants(V::MODEL_ARRAY);
+        Ok(())
+    }
+
+    /// Restarts drone `i` from `initial` (rotors at hover, error integral zero, the gust
+    /// process restarted from its stationary draw; a quadrotor's attitude normalized),
+    /// with status [`Running`](crate::Status::Running) and its metrics zeroed; the other
+    /// drones are untouched. On the GPU backend the host copy is brought up to date
+    /// first, and the batch's data is uploaded again before the next step.
+    pub fn reset_drone(&mut self, i: usize, initial: &V::Initial) -> Result<()> {
+        self.check_drone(i)?;
+        initial.validate(&format!("initial[{i}]"))?;
+        self.sync()?;
+        let b = &mut self.batch;
+        let models = V::models(&b.constants);
+        let model = models[i % models.len()];
+        V::write_start(initial, &model, &b.config, b.id_offset.wrapping_add(i as u32), &mut b.state, i);
+        let _ = b.metrics.map_mut(|v| v[i] = 0.0);
+        b.status[i] = crate::Status::Running as u32;
+        b.touch_data();
+        Ok(())
+    }
+
+    /// Holds drone `i` where it is (status [`Done`](crate::Status::Done)): the step leaves
+    /// it untouched until [`Sim::reset_drone`]. A drone that already failed keeps its
+    /// status.
+    pub fn hold_drone(&mut self, i: usize) -> Result<()> {
+        self.check_drone(i)?;
+        self.sync()?;
+        let b = &mut self.batch;
+        if b.status[i] == crate::Status::Running as u32 {
+            b.status[i] = crate::Status::Done as u32;
+            b.touch_data();
+        }
+        Ok(())
+    }
+}
