@@ -61,7 +61,10 @@ pub struct BenchArgs {
     randomize: f32,
     /// With `--env`: action mode (rotor-thrusts, ctbr, attitude, velocity, position).
     #[arg(long, default_value = "ctbr", value_parser = super::bench_env::parse_action)]
-    action: quadbatch::env::ActionMode,
+    action: String,
+    /// With `--env`: the vehicle (quadrotor, planar).
+    #[arg(long, default_value = "quadrotor", value_parser = super::bench_env::parse_vehicle)]
+    vehicle: super::bench_env::EnvVehicleKind,
 }
 
 #[derive(Serialize)]
@@ -240,16 +243,17 @@ fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()>
     for &backend in &args.backend {
         for &integrator in &args.integrator {
             for &n in &args.drones {
-                let r = super::bench_env::measure_env(
+                let case = super::bench_env::EnvCase {
                     backend,
                     integrator,
                     task,
-                    args.action,
-                    args.decimation.max(1),
-                    args.randomize,
-                    n,
-                    args.min_time,
-                )?;
+                    action: &args.action,
+                    decimation: args.decimation.max(1),
+                    randomize: args.randomize,
+                    drones: n,
+                    min_time: args.min_time,
+                };
+                let r = super::bench_env::measure_env(args.vehicle, &case)?;
                 if args.json {
                     println!("{}", serde_json::to_string(&r)?);
                     continue;
@@ -290,9 +294,10 @@ fn bench_env(task: quadbatch::env::Task, args: &BenchArgs) -> anyhow::Result<()>
         ];
         println!("{}", super::table::render(&header, &table));
         println!(
-            "task {}, action {}, decimation {} (physics steps per env step), randomization ±{}; plain batch: the same controller, {} steps per call; device: {device}",
+            "{}, task {}, action {}, decimation {} (physics steps per env step), randomization ±{}; plain batch: the same controller, {} steps per call; device: {device}",
+            args.vehicle.name(),
             task.name(),
-            args.action.name(),
+            args.action,
             args.decimation,
             args.randomize,
             args.decimation

@@ -1,15 +1,12 @@
-//! [`EnvConfig`]: everything a [`VecEnv`](super::VecEnv) is built from — task, action
-//! mode, autoreset mode, decimation, episode length, observation layout and noise,
-//! reward weights, termination limits, reset distribution and domain randomization. A
-//! plain serde struct, so it reads from TOML (`EnvConfig::from_toml`) or, in the Python
-//! package, from keyword arguments; every field has a default.
+//! The config tables every vehicle's environment shares — task, autoreset mode,
+//! observation noise, reward weights, domain randomization — and [`Common`], the
+//! settings the episode machinery reads out of a vehicle's config, with their
+//! validation (errors name the field, e.g. `env.decimation`).
 
+use super::distribution::ScaleDistribution;
 use crate::error::{check_finite, check_non_negative, check_positive, Error, Result};
-use crate::model::presets::Preset;
-use crate::model::{Integrator, QuadParams};
-use crate::scenario::TrajectorySpec;
+use crate::model::Integrator;
 use crate::sim::BackendKind;
-use crate::Gains;
 use serde::{Deserialize, Serialize};
 
 /// What the drones are asked to do.
@@ -23,7 +20,7 @@ pub enum Task {
     /// Fly to a per-drone waypoint: start and target drawn independently in the box
     /// `reset.target` ± `reset.target_range`.
     Waypoint,
-    /// Track [`EnvConfig::trajectory`], sampled at the episode's own time, starting
+    /// Track the config's `trajectory`, sampled at the episode's own time, starting
     /// `reset.position` away from its start.
     Track,
 }
@@ -35,59 +32,6 @@ impl Task {
             Task::Hover => "hover",
             Task::Waypoint => "waypoint",
             Task::Track => "track",
-        }
-    }
-}
-
-/// What an action means. Every action component is in `[-1, 1]` (values outside are
-/// clipped) and is mapped to a physical command per drone, with that drone's own
-/// (possibly randomized) parameters.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ActionMode {
-    /// 4 rotor thrusts, `T_i = T_min + (a_i + 1)/2 · (T_max − T_min)` (N), held by the
-    /// rotors (with their lag) over the env step; no controller.
-    RotorThrusts,
-    /// Collective thrust + body rates (4): `c = (a_0 + 1)/2 · c_max` with
-    /// `c_max = 4 T_max / m` (m/s², mass-normalized), `ω_d = a_{1..3} ∘ limits.rates`
-    /// (rad/s, body frame), tracked by a body-rate loop at the physics rate.
-    #[default]
-    Ctbr,
-    /// Collective thrust + attitude (4): `c` as for CTBR, roll `a_1 · limits.tilt`, pitch
-    /// `a_2 · limits.tilt` (rad, Z-Y-X Euler angles, giving the thrust direction) and yaw
-    /// `a_3 · π`, tracked by the cascaded controller's attitude loop.
-    Attitude,
-    /// Velocity setpoint (3): `v_d = a ∘ limits.velocity` (m/s, world frame), yaw 0,
-    /// through the cascaded controller with its position gains off.
-    Velocity,
-    /// Position setpoint (3): `p_d = p_target + a · limits.position` (m, world frame),
-    /// yaw 0, through the cascaded controller.
-    Position,
-}
-
-impl ActionMode {
-    /// Name as in config files.
-    pub fn name(self) -> &'static str {
-        match self {
-            ActionMode::RotorThrusts => "rotor-thrusts",
-            ActionMode::Ctbr => "ctbr",
-            ActionMode::Attitude => "attitude",
-            ActionMode::Velocity => "velocity",
-            ActionMode::Position => "position",
-        }
-    }
-
-    /// Parses [`ActionMode::name`].
-    pub fn from_name(s: &str) -> Option<Self> {
-        use ActionMode::*;
-        [RotorThrusts, Ctbr, Attitude, Velocity, Position].into_iter().find(|m| m.name() == s)
-    }
-
-    /// Action components per drone.
-    pub fn dim(self) -> usize {
-        match self {
-            ActionMode::RotorThrusts | ActionMode::Ctbr | ActionMode::Attitude => 4,
-            ActionMode::Velocity | ActionMode::Position => 3,
         }
     }
 }
@@ -123,52 +67,6 @@ impl AutoReset {
     }
 }
 
-/// How the attitude enters the observation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum AttitudeObs {
-    /// Rotation matrix body → world, row-major (9).
-    #[default]
-    Matrix,
-    /// Unit quaternion `[x, y, z, w]` body → world with `w ≥ 0` (4).
-    Quaternion,
-}
-
-/// The observation layout (version [`OBS_LAYOUT_VERSION`]) and its noise.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObsConfig {
-    /// Attitude as a rotation matrix or a quaternion.
-    pub attitude: AttitudeObs,
-    /// Append the previous action (the one the last step applied; zero after a reset).
-    pub previous_action: bool,
-    /// Append the four rotor speeds divided by their maximum `sqrt(T_max / k_f)`.
-    pub rotor_speeds: bool,
-    /// Track task: append this many look-ahead targets, each `p_target(t + j Δ) − p`
-    /// (m, world), `j = 1 ..= lookahead`.
-    pub lookahead: u32,
-    /// Spacing `Δ` of the look-ahead targets (s).
-    pub lookahead_dt: f32,
-    /// Gaussian noise standard deviations added to the observation (0 = none).
-    pub noise: ObsNoise,
-}
-
-/// Version of the observation layout written in `docs/env.md`; bumped when it changes.
-pub const OBS_LAYOUT_VERSION: u32 = 1;
-
-impl Default for ObsConfig {
-    fn default() -> Self {
-        ObsConfig {
-            attitude: AttitudeObs::Matrix,
-            previous_action: true,
-            rotor_speeds: false,
-            lookahead: 0,
-            lookahead_dt: 0.1,
-            noise: ObsNoise::default(),
-        }
-    }
-}
-
 /// Standard deviations of the observation noise, per group, drawn from the
 /// counter-based generator keyed by (seed, drone, env step).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -178,7 +76,8 @@ pub struct ObsNoise {
     pub position: f32,
     /// Velocity (m/s).
     pub velocity: f32,
-    /// Each attitude component (rotation-matrix entry or quaternion component).
+    /// Each attitude column (rotation-matrix entry, quaternion component, or the planar
+    /// drone's sine and cosine).
     pub attitude: f32,
     /// Body rates (rad/s).
     pub rates: f32,
@@ -221,205 +120,106 @@ impl Default for RewardConfig {
     }
 }
 
-/// When an episode terminates (besides a crash into the ground or a divergence of the
-/// physics, which always do).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TerminationConfig {
-    /// Terminate when the position leaves `reset.target ± bounds` on any axis (m).
-    pub bounds: [f32; 3],
-    /// Terminate when the body z axis tilts more than this from the vertical (rad);
-    /// π or more disables the check.
-    pub max_tilt: f32,
-    /// Ground height (m): below it a drone has crashed; `None` disables.
-    pub ground_z: Option<f32>,
-}
-
-impl Default for TerminationConfig {
-    fn default() -> Self {
-        TerminationConfig { bounds: [3.0, 3.0, 2.0], max_tilt: 1.4, ground_z: Some(0.0) }
-    }
-}
-
-/// The reset distribution: each value is drawn uniformly in `centre ± range`, keyed by
-/// (seed, drone, episode).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ResetConfig {
-    /// Centre of the targets (hover, waypoint) and of the termination box (m).
-    pub target: [f32; 3],
-    /// Half-widths of the target box (m).
-    pub target_range: [f32; 3],
-    /// Half-widths of the start position about the target (hover) or the trajectory's
-    /// start (track) (m).
-    pub position: [f32; 3],
-    /// Half-widths of the start velocity (m/s).
-    pub velocity: [f32; 3],
-    /// Half-widths of the start roll, pitch and yaw (rad).
-    pub attitude: [f32; 3],
-    /// Half-widths of the start body rates (rad/s).
-    pub rates: [f32; 3],
-}
-
-impl Default for ResetConfig {
-    fn default() -> Self {
-        ResetConfig {
-            target: [0.0, 0.0, 1.0],
-            target_range: [0.5, 0.5, 0.3],
-            position: [0.3, 0.3, 0.2],
-            velocity: [0.2; 3],
-            attitude: [0.2, 0.2, 0.5],
-            rates: [0.5; 3],
-        }
-    }
-}
-
-/// Domain randomization at each reset: every value is the nominal parameter times
-/// `1 + u`, `u` uniform in `±` the given relative half-width (0 = off), drawn per drone
-/// and per episode.
+/// Domain randomization at each reset: every parameter is its nominal value times a
+/// factor drawn per drone and per episode from its [`ScaleDistribution`] (a bare number
+/// `f`: uniform in `[1 − f, 1 + f)`; 0 = off).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Randomization {
     /// Mass.
-    pub mass: f32,
-    /// Each principal moment of inertia (drawn per axis).
-    pub inertia: f32,
-    /// Thrust coefficient `k_f`.
-    pub thrust_coeff: f32,
-    /// Torque ratio `k_τ`.
-    pub torque_ratio: f32,
+    pub mass: ScaleDistribution,
+    /// Each principal moment of inertia (drawn per axis; the planar drone has one).
+    pub inertia: ScaleDistribution,
+    /// Thrust coefficient `k_f`, with the rotor thrust limits scaled alike (the planar
+    /// drone, which has no `k_f`: its rotor thrust limits).
+    pub thrust_coeff: ScaleDistribution,
+    /// Torque ratio `k_τ` (the quadrotor only).
+    pub torque_ratio: ScaleDistribution,
     /// Rotor time constants (spin-up and spin-down by the same factor).
-    pub rotor_tau: f32,
+    pub rotor_tau: ScaleDistribution,
     /// Each linear drag coefficient (drawn per axis).
-    pub drag: f32,
+    pub drag: ScaleDistribution,
 }
 
 impl Randomization {
     /// True if any parameter is randomized.
     pub fn any(&self) -> bool {
-        [self.mass, self.inertia, self.thrust_coeff, self.torque_ratio, self.rotor_tau, self.drag]
-            .iter()
-            .any(|&x| x > 0.0)
+        self.fields().iter().any(|(_, d)| d.is_on())
+    }
+
+    /// Every field with its name.
+    pub fn fields(&self) -> [(&'static str, ScaleDistribution); 6] {
+        [
+            ("mass", self.mass),
+            ("inertia", self.inertia),
+            ("thrust_coeff", self.thrust_coeff),
+            ("torque_ratio", self.torque_ratio),
+            ("rotor_tau", self.rotor_tau),
+            ("drag", self.drag),
+        ]
+    }
+
+    /// Checks every distribution (errors name `env.randomize.<field>…`).
+    pub fn validate(&self) -> Result<()> {
+        for (name, d) in self.fields() {
+            d.validate(&format!("env.randomize.{name}"))?;
+        }
+        Ok(())
     }
 }
 
-/// Scales of the actions (see [`ActionMode`]).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ActionLimits {
-    /// Body rates at `|a| = 1`, roll, pitch, yaw (rad/s).
-    pub rates: [f32; 3],
-    /// Roll and pitch at `|a| = 1` (rad).
-    pub tilt: f32,
-    /// Velocity at `|a| = 1`, per world axis (m/s).
-    pub velocity: [f32; 3],
-    /// Position offset from the target at `|a| = 1` (m).
-    pub position: f32,
-}
-
-impl Default for ActionLimits {
-    fn default() -> Self {
-        ActionLimits { rates: [6.0, 6.0, 3.0], tilt: 0.6, velocity: [2.0; 3], position: 1.0 }
-    }
-}
-
-/// Everything a [`VecEnv`](super::VecEnv) is built from.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EnvConfig {
+/// The settings every vehicle's environment reads the same way, taken out of its config
+/// ([`EnvVehicle::common`](super::EnvVehicle::common)). Vectors have the vehicle's
+/// position axes first (`dims` of them: 3, or 2 in the plane) and zeros after.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Common {
     /// The task.
     pub task: Task,
-    /// What an action means.
-    pub action: ActionMode,
     /// When ended episodes restart.
     pub autoreset: AutoReset,
-    /// Physics steps per env step (e.g. 10: 500 Hz physics, 50 Hz policy).
+    /// Physics steps per env step.
     pub decimation: u32,
     /// Env steps after which an episode is truncated.
     pub max_episode_steps: u32,
     /// Seed of the reset, randomization and observation-noise streams.
     pub seed: u64,
-    /// Random-stream id of drone 0 (drone `i` draws as `drone_id_offset + i`), so a
-    /// population split over several envs draws what one env would.
+    /// Random-stream id of drone 0.
     pub drone_id_offset: u32,
     /// Physics time step (s).
     pub dt: f32,
     /// Integrator.
     pub integrator: Integrator,
-    /// Nominal airframe.
-    pub preset: Preset,
-    /// Nominal parameters replacing the preset's, if given.
-    pub params: Option<QuadParams>,
-    /// Controller gains of the attitude, velocity and position modes and rate gains
-    /// (`kd_att`) of CTBR; the preset's if not given.
-    pub gains: Option<Gains>,
     /// Which backend steps the physics.
     pub backend: BackendKind,
-    /// Observation layout and noise.
-    pub observation: ObsConfig,
     /// Reward weights.
     pub reward: RewardConfig,
-    /// Termination limits.
-    pub termination: TerminationConfig,
-    /// Reset distribution.
-    pub reset: ResetConfig,
+    /// Observation noise.
+    pub noise: ObsNoise,
+    /// Look-ahead targets in the observation (track task).
+    pub lookahead: u32,
+    /// Their spacing (s).
+    pub lookahead_dt: f32,
+    /// Position axes (3, or 2 for the planar drone).
+    pub dims: usize,
+    /// Centre of the targets and of the termination box (m).
+    pub target: [f32; 3],
+    /// Half-widths of the termination box (m).
+    pub bounds: [f32; 3],
+    /// Tilt limit (rad; π or more: off).
+    pub max_tilt: f32,
+    /// Ground height along the vertical axis (m), if any.
+    pub ground_z: Option<f32>,
     /// Domain randomization at reset.
     pub randomize: Randomization,
-    /// Action scales.
-    pub limits: ActionLimits,
-    /// The track task's trajectory (a figure-8 about `reset.target` if not given).
-    pub trajectory: Option<TrajectorySpec>,
 }
 
-impl Default for EnvConfig {
-    fn default() -> Self {
-        EnvConfig {
-            task: Task::Hover,
-            action: ActionMode::Ctbr,
-            autoreset: AutoReset::NextStep,
-            decimation: 10,
-            max_episode_steps: 500,
-            seed: 0,
-            drone_id_offset: 0,
-            dt: 0.002,
-            integrator: Integrator::Rk4,
-            preset: Preset::Crazyflie,
-            params: None,
-            gains: None,
-            backend: BackendKind::Cpu,
-            observation: ObsConfig::default(),
-            reward: RewardConfig::default(),
-            termination: TerminationConfig::default(),
-            reset: ResetConfig::default(),
-            randomize: Randomization::default(),
-            limits: ActionLimits::default(),
-            trajectory: None,
-        }
-    }
-}
-
-impl EnvConfig {
-    /// Reads a config from TOML (unknown keys are errors naming the key).
-    pub fn from_toml(text: &str) -> Result<Self> {
-        let config: EnvConfig = toml::from_str(text).map_err(|e| Error::Config {
-            path: "<env config>".into(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        config.validate()?;
-        Ok(config)
+impl Common {
+    /// Duration of one env step (s).
+    pub fn env_dt(&self) -> f32 {
+        self.dt * self.decimation as f32
     }
 
-    /// The nominal parameters.
-    pub fn nominal_params(&self) -> QuadParams {
-        self.params.unwrap_or_else(|| self.preset.params())
-    }
-
-    /// The gains.
-    pub fn nominal_gains(&self) -> Gains {
-        self.gains.unwrap_or_else(|| self.preset.gains())
-    }
-
-    /// Checks every field; errors name it (e.g. `env.reset.position[2]`).
+    /// Checks every shared field; errors name it (e.g. `env.termination.bounds[1]`).
     pub fn validate(&self) -> Result<()> {
         if self.decimation == 0 {
             return Err(Error::invalid("env.decimation", 0, "an integer >= 1 (physics steps per env step)"));
@@ -431,16 +231,13 @@ impl EnvConfig {
         if self.dt > 0.1 {
             return Err(Error::invalid("env.dt", self.dt, "at most 0.1 s"));
         }
-        self.nominal_params().validate("env.params")?;
-        self.nominal_gains().validate("env.gains")?;
-        let o = &self.observation;
-        if o.lookahead > 64 {
-            return Err(Error::invalid("env.observation.lookahead", o.lookahead, "at most 64 targets"));
+        if self.lookahead > 64 {
+            return Err(Error::invalid("env.observation.lookahead", self.lookahead, "at most 64 targets"));
         }
-        if o.lookahead > 0 {
-            check_positive("env.observation.lookahead_dt", o.lookahead_dt)?;
+        if self.lookahead > 0 {
+            check_positive("env.observation.lookahead_dt", self.lookahead_dt)?;
         }
-        let n = &o.noise;
+        let n = &self.noise;
         for (name, v) in
             [("position", n.position), ("velocity", n.velocity), ("attitude", n.attitude), ("rates", n.rates)]
         {
@@ -458,57 +255,200 @@ impl EnvConfig {
         ] {
             check_finite(format_args!("env.reward.{name}"), v)?;
         }
-        let t = &self.termination;
-        for (k, &b) in t.bounds.iter().enumerate() {
-            check_positive(format_args!("env.termination.bounds[{k}]"), b)?;
+        for k in 0..self.dims {
+            check_positive(format_args!("env.termination.bounds[{k}]"), self.bounds[k])?;
+            check_finite(format_args!("env.reset.target[{k}]"), self.target[k])?;
         }
-        check_positive("env.termination.max_tilt", t.max_tilt)?;
-        if let Some(z) = t.ground_z {
+        check_positive("env.termination.max_tilt", self.max_tilt)?;
+        if let Some(z) = self.ground_z {
             check_finite("env.termination.ground_z", z)?;
         }
-        let s = &self.reset;
-        let groups: [(&str, &[f32; 3]); 6] = [
-            ("target", &s.target),
-            ("target_range", &s.target_range),
-            ("position", &s.position),
-            ("velocity", &s.velocity),
-            ("attitude", &s.attitude),
-            ("rates", &s.rates),
-        ];
-        for (name, values) in groups {
-            for (k, &v) in values.iter().enumerate() {
-                check_finite(format_args!("env.reset.{name}[{k}]"), v)?;
-                if name != "target" {
-                    check_non_negative(format_args!("env.reset.{name}[{k}]"), v)?;
+        self.randomize.validate()
+    }
+}
+
+/// Checks that every half-width of `values` is finite and non-negative; errors name
+/// `{field}[k]`.
+pub(crate) fn check_half_widths(field: &str, values: &[f32]) -> Result<()> {
+    for (k, &v) in values.iter().enumerate() {
+        check_non_negative(format_args!("{field}[{k}]"), v)?;
+    }
+    Ok(())
+}
+
+/// Checks that every component of `values` is finite and positive; errors name
+/// `{field}[k]`.
+pub(crate) fn check_positive_all(field: &str, values: &[f32]) -> Result<()> {
+    for (k, &v) in values.iter().enumerate() {
+        check_positive(format_args!("{field}[{k}]"), v)?;
+    }
+    Ok(())
+}
+
+/// Checks a tilt limit of an action (finite, in `(0, π/2)`).
+pub(crate) fn check_tilt_limit(field: &str, tilt: f32) -> Result<()> {
+    check_positive(field, tilt)?;
+    if tilt >= std::f32::consts::FRAC_PI_2 {
+        return Err(Error::invalid(field, tilt, "below π/2 rad"));
+    }
+    Ok(())
+}
+
+/// Reads a config from TOML (unknown keys are errors naming the key).
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
+    toml::from_str(text)
+        .map_err(|e| Error::Config { path: "<env config>".into(), message: e.to_string().trim_end().to_string() })
+}
+
+/// `[v0, v1, …]` padded with zeros to three components.
+pub(crate) fn pad<const D: usize>(v: [f32; D]) -> [f32; 3] {
+    std::array::from_fn(|k| if k < D { v[k] } else { 0.0 })
+}
+
+/// Declares a vehicle's env config: a flat serde struct (unknown keys rejected, every
+/// field defaulted) with the same fields for every vehicle, in this order — the task,
+/// the vehicle's action mode, the autoreset mode, decimation, episode length, seed,
+/// drone ids, time step, integrator, the vehicle's preset, parameters and gains, the
+/// backend, the vehicle's observation, termination, reset and limits tables, reward,
+/// randomization and trajectory — with its `Default`, `from_toml`, `nominal_params`,
+/// `nominal_gains` and `common` (the reset target and termination box have the
+/// vehicle's axes; the observation table has `noise`, `lookahead`, `lookahead_dt`; the
+/// termination table `max_tilt`, `ground_z`).
+macro_rules! env_config {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident {
+            action: $action:ty,
+            preset: $preset:ty = $preset_default:expr,
+            params: $params:ty,
+            gains: $gains:ty,
+            observation: $obs:ty,
+            termination: $term:ty,
+            reset: $reset:ty,
+            limits: $limits:ty $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct $name {
+            /// The task.
+            pub task: $crate::env::Task,
+            /// What an action means.
+            pub action: $action,
+            /// When ended episodes restart.
+            pub autoreset: $crate::env::AutoReset,
+            /// Physics steps per env step (e.g. 10: 500 Hz physics, 50 Hz policy).
+            pub decimation: u32,
+            /// Env steps after which an episode is truncated.
+            pub max_episode_steps: u32,
+            /// Seed of the reset, randomization and observation-noise streams.
+            pub seed: u64,
+            /// Random-stream id of drone 0 (drone `i` draws as `drone_id_offset + i`), so a
+            /// population split over several envs draws what one env would.
+            pub drone_id_offset: u32,
+            /// Physics time step (s).
+            pub dt: f32,
+            /// Integrator.
+            pub integrator: $crate::model::Integrator,
+            /// Nominal airframe.
+            pub preset: $preset,
+            /// Nominal parameters replacing the preset's, if given.
+            pub params: Option<$params>,
+            /// Controller gains of the attitude, velocity and position modes and the rate
+            /// gains (`kd_att`) of CTBR; the preset's if not given.
+            pub gains: Option<$gains>,
+            /// Which backend steps the physics.
+            pub backend: $crate::sim::BackendKind,
+            /// Observation layout and noise.
+            pub observation: $obs,
+            /// Reward weights.
+            pub reward: $crate::env::RewardConfig,
+            /// Termination limits.
+            pub termination: $term,
+            /// Reset distribution.
+            pub reset: $reset,
+            /// Domain randomization at reset.
+            pub randomize: $crate::env::Randomization,
+            /// Action scales.
+            pub limits: $limits,
+            /// The track task's trajectory (a figure-8 about `reset.target` if not given).
+            pub trajectory: Option<$crate::scenario::TrajectorySpec>,
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                $name {
+                    task: $crate::env::Task::Hover,
+                    action: <$action>::default(),
+                    autoreset: $crate::env::AutoReset::NextStep,
+                    decimation: 10,
+                    max_episode_steps: 500,
+                    seed: 0,
+                    drone_id_offset: 0,
+                    dt: 0.002,
+                    integrator: $crate::model::Integrator::Rk4,
+                    preset: $preset_default,
+                    params: None,
+                    gains: None,
+                    backend: $crate::sim::BackendKind::Cpu,
+                    observation: <$obs>::default(),
+                    reward: $crate::env::RewardConfig::default(),
+                    termination: <$term>::default(),
+                    reset: <$reset>::default(),
+                    randomize: $crate::env::Randomization::default(),
+                    limits: <$limits>::default(),
+                    trajectory: None,
                 }
             }
         }
-        let d = &self.randomize;
-        for (name, v) in [
-            ("mass", d.mass),
-            ("inertia", d.inertia),
-            ("thrust_coeff", d.thrust_coeff),
-            ("torque_ratio", d.torque_ratio),
-            ("rotor_tau", d.rotor_tau),
-            ("drag", d.drag),
-        ] {
-            check_non_negative(format_args!("env.randomize.{name}"), v)?;
-            if v >= 1.0 {
-                return Err(Error::invalid(format!("env.randomize.{name}"), v, "a relative half-width below 1"));
+
+        impl $name {
+            /// Reads a config from TOML (unknown keys are errors naming the key) and
+            /// validates it.
+            pub fn from_toml(text: &str) -> $crate::error::Result<Self> {
+                let config: $name = $crate::env::config::parse_toml(text)?;
+                config.validate()?;
+                Ok(config)
+            }
+
+            /// The nominal parameters.
+            pub fn nominal_params(&self) -> $params {
+                self.params.unwrap_or_else(|| self.preset.params())
+            }
+
+            /// The gains.
+            pub fn nominal_gains(&self) -> $gains {
+                self.gains.unwrap_or_else(|| self.preset.gains())
+            }
+
+            /// The settings the episode machinery reads (vectors on the vehicle's axes,
+            /// zeros after).
+            pub fn common(&self) -> $crate::env::Common {
+                use $crate::env::config::pad;
+                $crate::env::Common {
+                    task: self.task,
+                    autoreset: self.autoreset,
+                    decimation: self.decimation,
+                    max_episode_steps: self.max_episode_steps,
+                    seed: self.seed,
+                    drone_id_offset: self.drone_id_offset,
+                    dt: self.dt,
+                    integrator: self.integrator,
+                    backend: self.backend,
+                    reward: self.reward,
+                    noise: self.observation.noise,
+                    lookahead: self.observation.lookahead,
+                    lookahead_dt: self.observation.lookahead_dt,
+                    dims: self.reset.target.len(),
+                    target: pad(self.reset.target),
+                    bounds: pad(self.termination.bounds),
+                    max_tilt: self.termination.max_tilt,
+                    ground_z: self.termination.ground_z,
+                    randomize: self.randomize,
+                }
             }
         }
-        let l = &self.limits;
-        for (k, &v) in l.rates.iter().enumerate() {
-            check_positive(format_args!("env.limits.rates[{k}]"), v)?;
-        }
-        for (k, &v) in l.velocity.iter().enumerate() {
-            check_positive(format_args!("env.limits.velocity[{k}]"), v)?;
-        }
-        check_positive("env.limits.tilt", l.tilt)?;
-        if l.tilt >= std::f32::consts::FRAC_PI_2 {
-            return Err(Error::invalid("env.limits.tilt", l.tilt, "below π/2 rad"));
-        }
-        check_positive("env.limits.position", l.position)?;
-        Ok(())
-    }
+    };
 }
+pub(crate) use env_config;

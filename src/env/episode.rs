@@ -1,15 +1,18 @@
 //! The start of an episode: target, initial state and (with domain randomization) the
-//! drone's parameters, each drawn uniformly from the counter-based generator keyed by
-//! `(seed, drone id, episode, stream)`. Nothing depends on the order drones are reset
-//! in, the thread count, the batch split or the backend.
+//! drone's parameters, each drawn from the counter-based generator keyed by
+//! `(seed, drone id, episode, stream)` ([`Draws`]; every vehicle draws on the same
+//! streams). Nothing depends on the order drones are reset in, the thread count, the
+//! batch split or the backend.
 
-use super::config::{EnvConfig, Randomization, Task};
-use crate::batch::InitialState;
-use crate::model::QuadParams;
+use super::config::Task;
+use super::distribution::ScaleDistribution;
 use crate::rng;
+use crate::sim::Vehicle;
 
 /// The random streams of an episode start (the episode number is the generator's step
-/// counter). Each stream is one uniform draw.
+/// counter). Each stream is one uniform draw; the planar drone draws its one attitude
+/// angle and rate on the first attitude and rate streams, its two drag factors on the
+/// first two drag streams.
 pub mod streams {
     /// Target position, 3 axes.
     pub const TARGET: u32 = 0;
@@ -33,76 +36,72 @@ pub mod streams {
     pub const ROTOR_TAU: u32 = 21;
     /// Drag factors, 3 axes.
     pub const DRAG: u32 = 22;
+    /// Normal draws of a parameter factor on stream `s` use
+    /// [`rng::normal`](crate::rng::normal) on stream `s + NORMAL_OFFSET`.
+    pub const NORMAL_OFFSET: u32 = crate::env::distribution::NORMAL_STREAM_OFFSET;
     /// First stream of the observation noise (one per observation column); its step
     /// counter is the env step, not the episode.
     pub const OBS_NOISE: u32 = 64;
 }
 
 /// What one episode of one drone starts from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EpisodeStart {
-    /// Target position (hover, waypoint; the track task's is its trajectory) (m).
+#[derive(Clone, Copy, Debug)]
+pub struct EpisodeStart<V: Vehicle> {
+    /// Target position (hover, waypoint; the track task's is its trajectory) (m; the
+    /// planar drone's `[x, y, 0]`).
     pub target: [f32; 3],
     /// Initial state.
-    pub initial: InitialState,
+    pub initial: V::Initial,
     /// Randomized parameters, if randomization is on.
-    pub params: Option<QuadParams>,
+    pub params: Option<V::Params>,
 }
 
-/// A uniform draw in `[-1, 1)` for drone `id`, episode `episode`, stream `stream`.
-fn signed(seed: u64, id: u32, episode: u32, stream: u32) -> f32 {
-    2.0 * rng::uniform(seed, id, episode, stream) - 1.0
+/// The draws of one episode start: drone `id`'s episode `episode` under `seed`.
+#[derive(Clone, Copy, Debug)]
+pub struct Draws {
+    /// Seed of the streams.
+    pub seed: u64,
+    /// Random-stream id of the drone.
+    pub id: u32,
+    /// The episode number (the generator's step counter).
+    pub episode: u32,
 }
 
-/// The start of episode `episode` of drone `id`; `track_start` is the track task's
-/// trajectory position at time 0.
-pub fn draw(
-    config: &EnvConfig,
-    nominal: &QuadParams,
-    track_start: [f32; 3],
-    seed: u64,
-    id: u32,
-    episode: u32,
-) -> EpisodeStart {
-    let u = |stream: u32| signed(seed, id, episode, stream);
-    let r = &config.reset;
-    let around = |centre: [f32; 3], half: [f32; 3], stream: u32| -> [f32; 3] {
-        std::array::from_fn(|k| centre[k] + half[k] * u(stream + k as u32))
-    };
-    let box_point = around(r.target, r.target_range, streams::TARGET);
-    let (target, position) = match config.task {
-        Task::Hover => (box_point, around(box_point, r.position, streams::POSITION)),
-        // The start is a second point of the same box.
-        Task::Waypoint => (box_point, around(r.target, r.target_range, streams::POSITION)),
-        Task::Track => (track_start, around(track_start, r.position, streams::POSITION)),
-    };
-    let velocity = around([0.0; 3], r.velocity, streams::VELOCITY);
-    let [roll, pitch, yaw] = around([0.0; 3], r.attitude, streams::ATTITUDE);
-    let omega = around([0.0; 3], r.rates, streams::RATES);
-    let initial = InitialState { position, velocity, attitude: quat_from_euler(roll, pitch, yaw), omega };
-    let params = config.randomize.any().then(|| randomize(nominal, &config.randomize, &u));
-    EpisodeStart { target, initial, params }
-}
-
-/// `nominal` with every randomized parameter scaled by `1 + half · u`.
-fn randomize(nominal: &QuadParams, d: &Randomization, u: &impl Fn(u32) -> f32) -> QuadParams {
-    let f = |half: f32, stream: u32| 1.0 + half * u(stream);
-    let mut p = *nominal;
-    p.mass *= f(d.mass, streams::MASS);
-    for k in 0..3 {
-        p.inertia[k] *= f(d.inertia, streams::INERTIA + k as u32);
-        p.drag[k] *= f(d.drag, streams::DRAG + k as u32);
+impl Draws {
+    /// A uniform draw in `[-1, 1)` on `stream`.
+    pub fn signed(&self, stream: u32) -> f32 {
+        2.0 * rng::uniform(self.seed, self.id, self.episode, stream) - 1.0
     }
-    // T = k_f n²: the thrust limits are the rotor's, so they scale with k_f too.
-    let kf = f(d.thrust_coeff, streams::THRUST_COEFF);
-    p.thrust_coeff *= kf;
-    p.thrust_min *= kf;
-    p.thrust_max *= kf;
-    p.torque_ratio *= f(d.torque_ratio, streams::TORQUE_RATIO);
-    let tau = f(d.rotor_tau, streams::ROTOR_TAU);
-    p.tau_up *= tau;
-    p.tau_down *= tau;
-    p
+
+    /// `centre + half ∘ u`, `u` uniform in `[-1, 1)` per axis, on streams
+    /// `stream, stream + 1, …`.
+    pub fn around<const D: usize>(&self, centre: [f32; D], half: [f32; D], stream: u32) -> [f32; D] {
+        std::array::from_fn(|k| centre[k] + half[k] * self.signed(stream + k as u32))
+    }
+
+    /// The factor of `dist` on `stream` ([`ScaleDistribution::factor`]).
+    pub fn factor(&self, dist: &ScaleDistribution, stream: u32) -> f32 {
+        dist.factor(self.seed, self.id, self.episode, stream)
+    }
+
+    /// The target and start position of the episode: hover starts `position` about a
+    /// target drawn in `centre ± range`; a waypoint's start is a second point of that
+    /// box; the track starts `position` about the trajectory's start `track_start`.
+    pub fn target_and_start<const D: usize>(
+        &self,
+        task: Task,
+        centre: [f32; D],
+        range: [f32; D],
+        position: [f32; D],
+        track_start: [f32; D],
+    ) -> ([f32; D], [f32; D]) {
+        let box_point = self.around(centre, range, streams::TARGET);
+        match task {
+            Task::Hover => (box_point, self.around(box_point, position, streams::POSITION)),
+            Task::Waypoint => (box_point, self.around(centre, range, streams::POSITION)),
+            Task::Track => (track_start, self.around(track_start, position, streams::POSITION)),
+        }
+    }
 }
 
 /// The unit quaternion `[x, y, z, w]` of Z-Y-X Euler angles: `R = R_z(yaw) R_y(pitch)

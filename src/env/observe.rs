@@ -1,10 +1,12 @@
-//! The observation layout (version [`OBS_LAYOUT_VERSION`](super::config::OBS_LAYOUT_VERSION)),
-//! one drone's observation row, its reward terms and its termination checks — all read
-//! from the host copy of the state, the way `docs/env.md` writes them.
+//! What every vehicle's observation row is made of and how it is written
+//! ([`ObsLayout`], [`DroneView`], [`write_row`]), the reward terms and the termination
+//! checks — all read from the host copy of the state, the way `docs/env.md` writes them.
+//! The vehicle says which columns it has (its [`ObsSpec`]) and fills a [`DroneView`].
 
-use super::config::{AttitudeObs, EnvConfig, ObsConfig, RewardConfig};
+use super::config::{Common, ObsNoise, RewardConfig};
 use super::episode::streams;
 use crate::rng;
+use std::ops::Range;
 
 /// Why an episode ended (`reason` in [`StepResult`](super::StepResult)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,101 +49,115 @@ impl EndReason {
     }
 }
 
+/// The columns a vehicle's observation has, from which [`ObsLayout::new`] lays them out:
+/// position error and velocity per axis, the attitude columns, the rates, then the
+/// optional groups.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObsSpec {
+    /// The position axes (`["x", "y", "z"]`, or `["x", "y"]` in the plane).
+    pub axes: &'static [&'static str],
+    /// Names of the attitude columns.
+    pub attitude: Vec<String>,
+    /// Names of the rate columns.
+    pub rates: &'static [&'static str],
+    /// Action components (the previous action's columns), if it is observed.
+    pub previous_action: Option<usize>,
+    /// Rotors (the rotor speeds' columns), if they are observed.
+    pub rotor_speeds: Option<usize>,
+    /// Look-ahead targets.
+    pub lookahead: u32,
+}
+
 /// Where each group of observation columns sits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObsLayout {
     /// Columns per drone.
     pub dim: usize,
-    /// Attitude columns (9 or 4), starting at column 6.
-    pub attitude: usize,
-    /// First body-rate column.
-    pub rates: usize,
-    /// First previous-action column, if present.
-    pub previous_action: Option<usize>,
-    /// Action components per drone.
-    pub action_dim: usize,
-    /// First rotor-speed column, if present.
-    pub rotor_speeds: Option<usize>,
-    /// First look-ahead column and the number of targets.
+    /// Position axes: the position error is columns `0..dims`, the velocity
+    /// `dims..2 dims`.
+    pub dims: usize,
+    /// The attitude columns.
+    pub attitude: Range<usize>,
+    /// The rate columns.
+    pub rates: Range<usize>,
+    /// The previous action's columns, if present.
+    pub previous_action: Option<Range<usize>>,
+    /// The rotor speeds' columns, if present.
+    pub rotor_speeds: Option<Range<usize>>,
+    /// First look-ahead column and the number of targets (`dims` columns each).
     pub lookahead: (usize, usize),
     /// One name per column.
     pub names: Vec<String>,
 }
 
 impl ObsLayout {
-    /// The layout of `o` with `action_dim` action components.
-    pub fn new(o: &ObsConfig, action_dim: usize) -> Self {
-        let mut names: Vec<String> = ["ex", "ey", "ez", "vx", "vy", "vz"].iter().map(|s| s.to_string()).collect();
-        let attitude = match o.attitude {
-            AttitudeObs::Matrix => {
-                names.extend((0..9).map(|k| format!("R{}{}", k / 3, k % 3)));
-                9
-            }
-            AttitudeObs::Quaternion => {
-                names.extend(["qx", "qy", "qz", "qw"].iter().map(|s| s.to_string()));
-                4
-            }
+    /// The layout of `spec`.
+    pub fn new(spec: &ObsSpec) -> Self {
+        let mut names: Vec<String> = Vec::new();
+        let group = |names: &mut Vec<String>, new: &mut dyn Iterator<Item = String>| -> Range<usize> {
+            let at = names.len();
+            names.extend(new);
+            at..names.len()
         };
-        let rates = names.len();
-        names.extend(["wx", "wy", "wz"].iter().map(|s| s.to_string()));
-        let previous_action = o.previous_action.then(|| {
-            let at = names.len();
-            names.extend((0..action_dim).map(|k| format!("a{k}")));
-            at
-        });
-        let rotor_speeds = o.rotor_speeds.then(|| {
-            let at = names.len();
-            names.extend((0..4).map(|k| format!("n{k}")));
-            at
-        });
+        group(&mut names, &mut spec.axes.iter().map(|a| format!("e{a}")));
+        group(&mut names, &mut spec.axes.iter().map(|a| format!("v{a}")));
+        let attitude = group(&mut names, &mut spec.attitude.iter().cloned());
+        let rates = group(&mut names, &mut spec.rates.iter().map(|s| s.to_string()));
+        let previous_action = spec.previous_action.map(|a| group(&mut names, &mut (0..a).map(|k| format!("a{k}"))));
+        let rotor_speeds = spec.rotor_speeds.map(|r| group(&mut names, &mut (0..r).map(|k| format!("n{k}"))));
         let look_at = names.len();
-        for j in 1..=o.lookahead {
-            names.extend(["x", "y", "z"].iter().map(|a| format!("look{j}_{a}")));
+        for j in 1..=spec.lookahead {
+            names.extend(spec.axes.iter().map(|a| format!("look{j}_{a}")));
         }
         ObsLayout {
             dim: names.len(),
+            dims: spec.axes.len(),
             attitude,
             rates,
             previous_action,
-            action_dim,
             rotor_speeds,
-            lookahead: (look_at, o.lookahead as usize),
+            lookahead: (look_at, spec.lookahead as usize),
             names,
         }
     }
 
-    /// Lower and upper bound of every column: attitude, previous action and rotor speeds
-    /// are bounded (while their noise is off), the rest unbounded.
-    pub fn bounds(&self, o: &ObsConfig) -> (Vec<f32>, Vec<f32>) {
+    /// Lower and upper bound of every column: attitude (while its noise is off),
+    /// previous action and rotor speeds are bounded, the rest unbounded.
+    pub fn bounds(&self, noise: &ObsNoise) -> (Vec<f32>, Vec<f32>) {
         let mut lo = vec![f32::NEG_INFINITY; self.dim];
         let mut hi = vec![f32::INFINITY; self.dim];
-        if o.noise.attitude == 0.0 {
-            lo[6..6 + self.attitude].fill(-1.0);
-            hi[6..6 + self.attitude].fill(1.0);
+        let mut bound = |r: &Range<usize>, a: f32, b: f32| {
+            lo[r.clone()].fill(a);
+            hi[r.clone()].fill(b);
+        };
+        if noise.attitude == 0.0 {
+            bound(&self.attitude, -1.0, 1.0);
         }
-        if let Some(at) = self.previous_action {
-            lo[at..at + self.action_dim].fill(-1.0);
-            hi[at..at + self.action_dim].fill(1.0);
+        if let Some(r) = &self.previous_action {
+            bound(r, -1.0, 1.0);
         }
-        if let Some(at) = self.rotor_speeds {
-            lo[at..at + 4].fill(0.0);
-            hi[at..at + 4].fill(1.0);
+        if let Some(r) = &self.rotor_speeds {
+            bound(r, 0.0, 1.0);
         }
         (lo, hi)
     }
 }
 
-/// What one drone's row is computed from (host state at the end of the step).
+/// What one drone's row is computed from (host state at the end of the step). Vectors
+/// hold the vehicle's axes first and zeros after (the planar drone: `x, y`, and its
+/// pitch rate as the one rate).
 #[derive(Clone, Copy, Debug)]
 pub struct DroneView<'a> {
     /// Position (m).
     pub pos: [f32; 3],
     /// Velocity (m/s).
     pub vel: [f32; 3],
-    /// Quaternion `[x, y, z, w]`.
-    pub quat: [f32; 4],
+    /// The attitude columns (the layout's count of them), each in `[−1, 1]`.
+    pub attitude: [f32; 9],
     /// Body rates (rad/s).
-    pub omega: [f32; 3],
+    pub rates: [f32; 3],
+    /// Cosine of the tilt of the thrust axis from the vertical.
+    pub cos_tilt: f32,
     /// Rotor speeds over their maximum.
     pub rotor_speeds: [f32; 4],
     /// The action applied in the last step (zero after a reset).
@@ -154,7 +170,7 @@ pub struct DroneView<'a> {
 pub fn write_row(
     row: &mut [f32],
     layout: &ObsLayout,
-    o: &ObsConfig,
+    noise: &ObsNoise,
     d: &DroneView<'_>,
     target: [f32; 3],
     look: impl Iterator<Item = [f32; 3]>,
@@ -162,49 +178,42 @@ pub fn write_row(
     id: u32,
     env_step: u32,
 ) {
-    for k in 0..3 {
+    let dims = layout.dims;
+    for k in 0..dims {
         row[k] = d.pos[k] - target[k];
-        row[3 + k] = d.vel[k];
-        row[layout.rates + k] = d.omega[k];
+        row[dims + k] = d.vel[k];
     }
-    let [x, y, z, w] = d.quat;
-    match o.attitude {
-        AttitudeObs::Matrix => {
-            let m = crate::math::Quat::new(x, y, z, w).to_matrix();
-            for (k, v) in m.iter().flatten().enumerate() {
-                row[6 + k] = v.clamp(-1.0, 1.0);
-            }
-        }
-        AttitudeObs::Quaternion => {
-            // q and −q are the same attitude: w ≥ 0 makes the observation unique.
-            let s = if w < 0.0 { -1.0 } else { 1.0 };
-            for (k, v) in [x, y, z, w].iter().enumerate() {
-                row[6 + k] = (s * v).clamp(-1.0, 1.0);
-            }
-        }
+    for (k, c) in layout.attitude.clone().enumerate() {
+        row[c] = d.attitude[k];
     }
-    if let Some(at) = layout.previous_action {
-        row[at..at + d.previous_action.len()].copy_from_slice(d.previous_action);
+    for (k, c) in layout.rates.clone().enumerate() {
+        row[c] = d.rates[k];
     }
-    if let Some(at) = layout.rotor_speeds {
-        for k in 0..4 {
-            row[at + k] = d.rotor_speeds[k].clamp(0.0, 1.0);
+    if let Some(r) = &layout.previous_action {
+        row[r.clone()].copy_from_slice(d.previous_action);
+    }
+    if let Some(r) = &layout.rotor_speeds {
+        for (k, c) in r.clone().enumerate() {
+            row[c] = d.rotor_speeds[k].clamp(0.0, 1.0);
         }
     }
     let (at, count) = layout.lookahead;
     for (j, p) in look.take(count).enumerate() {
-        for k in 0..3 {
-            row[at + 3 * j + k] = p[k] - d.pos[k];
+        for k in 0..dims {
+            row[at + dims * j + k] = p[k] - d.pos[k];
         }
     }
-    let n = &o.noise;
-    if n.position > 0.0 || n.velocity > 0.0 || n.attitude > 0.0 || n.rates > 0.0 {
-        let groups =
-            [(0, 3, n.position), (3, 3, n.velocity), (6, layout.attitude, n.attitude), (layout.rates, 3, n.rates)];
-        for (start, len, sigma) in groups {
+    if noise.position > 0.0 || noise.velocity > 0.0 || noise.attitude > 0.0 || noise.rates > 0.0 {
+        let groups = [
+            (0..dims, noise.position),
+            (dims..2 * dims, noise.velocity),
+            (layout.attitude.clone(), noise.attitude),
+            (layout.rates.clone(), noise.rates),
+        ];
+        for (columns, sigma) in groups {
             if sigma > 0.0 {
-                for (c, x) in row.iter_mut().enumerate().skip(start).take(len) {
-                    *x += sigma * rng::normal(seed, id, env_step, streams::OBS_NOISE + c as u32);
+                for c in columns {
+                    row[c] += sigma * rng::normal(seed, id, env_step, streams::OBS_NOISE + c as u32);
                 }
             }
         }
@@ -235,16 +244,13 @@ pub fn reward(
         - if terminated { w.crash } else { 0.0 }
 }
 
-/// The termination checks on the host state: out of the box about `reset.target`, or
-/// tilted beyond the limit (`cos θ = (R e3)_z = 1 − 2 (x² + y²)`).
-pub fn check_limits(config: &EnvConfig, pos: [f32; 3], quat: [f32; 4]) -> EndReason {
-    let t = &config.termination;
-    let c = config.reset.target;
-    if (0..3).any(|k| (pos[k] - c[k]).abs() > t.bounds[k]) {
+/// The termination checks on the host state: out of the box about `reset.target` on any
+/// of the vehicle's axes, or tilted beyond the limit.
+pub fn check_limits(c: &Common, pos: [f32; 3], cos_tilt: f32) -> EndReason {
+    if (0..c.dims).any(|k| (pos[k] - c.target[k]).abs() > c.bounds[k]) {
         return EndReason::OutOfBounds;
     }
-    let cos_tilt = 1.0 - 2.0 * (quat[0] * quat[0] + quat[1] * quat[1]);
-    if t.max_tilt < std::f32::consts::PI && cos_tilt < t.max_tilt.cos() {
+    if c.max_tilt < std::f32::consts::PI && cos_tilt < c.max_tilt.cos() {
         return EndReason::Tilted;
     }
     EndReason::None

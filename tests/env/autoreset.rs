@@ -1,8 +1,12 @@
 //! Gymnasium's autoreset modes over a scripted episode: the step at which each flag
 //! rises, what the next step returns, and the kept final observation, at N = 1 and
-//! N = 4.
+//! N = 4, for the quadrotor and the planar drone (one table, one generic test).
 
-use quadbatch::env::{hover_collective_action, ActionMode, AutoReset, EndReason, EnvConfig, VecEnv};
+use quadbatch::env::{
+    hover_collective_action, planar_hover_collective_action, ActionMode, AutoReset, EndReason, Env, EnvConfig,
+    EnvVehicle, PlanarEnvConfig, PlanarVecEnv, VecEnv,
+};
+use quadbatch::{Planar, Quadrotor};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Expect {
@@ -29,13 +33,36 @@ const TIMELINES: [(AutoReset, [Expect; 7]); 3] = [
     (AutoReset::Disabled, [Run, Run, End, Held, Held, MaskThenRun, Run]),
 ];
 
-fn config(mode: AutoReset) -> EnvConfig {
-    EnvConfig { autoreset: mode, max_episode_steps: 3, seed: 3, ..EnvConfig::default() }
+/// One vehicle's env for the timelines: its config with the autoreset mode, episodes of
+/// 3 steps and seed 3, and its hover action.
+trait Timeline: EnvVehicle {
+    fn config(mode: AutoReset) -> Self::Config;
+    fn hover(env: &Env<Self>) -> Vec<f32>;
+}
+
+impl Timeline for Quadrotor {
+    fn config(mode: AutoReset) -> EnvConfig {
+        EnvConfig { autoreset: mode, max_episode_steps: 3, seed: 3, ..EnvConfig::default() }
+    }
+    fn hover(env: &VecEnv) -> Vec<f32> {
+        let c = hover_collective_action(&env.sim().batch().models()[0]);
+        (0..env.num_envs()).flat_map(|_| [c, 0.0, 0.0, 0.0]).collect()
+    }
+}
+
+impl Timeline for Planar {
+    fn config(mode: AutoReset) -> PlanarEnvConfig {
+        PlanarEnvConfig { autoreset: mode, max_episode_steps: 3, seed: 3, ..PlanarEnvConfig::default() }
+    }
+    fn hover(env: &PlanarVecEnv) -> Vec<f32> {
+        let c = planar_hover_collective_action(&env.sim().models()[0]);
+        (0..env.num_envs()).flat_map(|_| [c, 0.0]).collect()
+    }
 }
 
 /// The first observation of episode `k` for every drone, from a twin env.
-fn reset_obs(n: usize, mode: AutoReset, k: u32) -> Vec<f32> {
-    let mut twin = VecEnv::new(n, config(mode)).expect("twin");
+fn reset_obs<V: Timeline>(n: usize, mode: AutoReset, k: u32) -> Vec<f32> {
+    let mut twin = Env::<V>::new(n, V::config(mode)).expect("twin");
     let mut obs = twin.reset(Some(3), None).expect("reset");
     for _ in 0..k {
         obs = twin.reset(None, None).expect("reset");
@@ -43,27 +70,27 @@ fn reset_obs(n: usize, mode: AutoReset, k: u32) -> Vec<f32> {
     obs
 }
 
-fn hover_actions(env: &VecEnv) -> Vec<f32> {
-    let c = hover_collective_action(&env.sim().batch().models()[0]);
-    (0..env.num_envs()).flat_map(|_| [c, 0.0, 0.0, 0.0]).collect()
-}
-
 #[test]
 fn autoreset_timelines_match_gymnasium() {
+    timelines::<Quadrotor>("quadrotor");
+    timelines::<Planar>("planar");
+}
+
+fn timelines<V: Timeline>(vehicle: &str) {
     for n in [1, 4] {
         for (mode, timeline) in TIMELINES {
-            let mut env = VecEnv::new(n, config(mode)).expect("env");
+            let mut env = Env::<V>::new(n, V::config(mode)).expect("env");
             let d = env.obs_dim();
             let mut last_obs = env.reset(Some(3), None).expect("reset");
             let mut returns = vec![0.0f32; n];
             for (s, &expect) in timeline.iter().enumerate() {
-                let what = format!("N = {n}, {mode:?}, step {}: {expect:?}", s + 1);
+                let what = format!("{vehicle}, N = {n}, {mode:?}, step {}: {expect:?}", s + 1);
                 if expect == MaskThenRun {
                     let obs = env.reset(None, Some(&vec![true; n])).expect("masked reset");
-                    assert_eq!(obs, reset_obs(n, mode, 1), "{what}: masked reset");
+                    assert_eq!(obs, reset_obs::<V>(n, mode, 1), "{what}: masked reset");
                     returns.fill(0.0);
                 }
-                let r = env.step(&hover_actions(&env)).expect("step");
+                let r = env.step(&V::hover(&env)).expect("step");
                 for i in 0..n {
                     let row = &r.obs[i * d..(i + 1) * d];
                     let last = &last_obs[i * d..(i + 1) * d];
@@ -102,10 +129,10 @@ fn autoreset_timelines_match_gymnasium() {
                     }
                 }
                 if let Reset(k) | EndReset(k) = expect {
-                    assert_eq!(r.obs, reset_obs(n, mode, k), "{what}: not episode {k}'s first observation");
+                    assert_eq!(r.obs, reset_obs::<V>(n, mode, k), "{what}: not episode {k}'s first observation");
                 }
                 if expect == End {
-                    assert_ne!(r.obs, reset_obs(n, mode, 1), "{what}: reset too early");
+                    assert_ne!(r.obs, reset_obs::<V>(n, mode, 1), "{what}: reset too early");
                 }
                 last_obs = r.obs;
             }

@@ -1,11 +1,14 @@
 //! The vectorized environment (`quadbatch::env`): autoreset semantics, resets and
 //! their determinism, observations and rewards against hand computations, closed loops
-//! through the API, and bad input.
+//! through the API, randomization distributions, and bad input — for the quadrotor and
+//! (`planar.rs`) the planar drone.
 
 mod autoreset;
 mod control;
+mod distribution;
 mod errors;
 mod observe;
+mod planar;
 mod reset;
 
 use quadbatch::env::{EnvConfig, StepResult, VecEnv};
@@ -26,11 +29,11 @@ pub fn rollout(env: &mut VecEnv, steps: usize, mut policy: impl FnMut(usize, &[f
 /// random switched on.
 pub fn busy_config() -> EnvConfig {
     let mut c = EnvConfig { max_episode_steps: 12, seed: 99, ..EnvConfig::default() };
-    c.randomize.mass = 0.2;
-    c.randomize.inertia = 0.1;
-    c.randomize.thrust_coeff = 0.1;
-    c.randomize.rotor_tau = 0.3;
-    c.randomize.drag = 0.5;
+    c.randomize.mass = 0.2.into();
+    c.randomize.inertia = 0.1.into();
+    c.randomize.thrust_coeff = 0.1.into();
+    c.randomize.rotor_tau = 0.3.into();
+    c.randomize.drag = 0.5.into();
     c.observation.noise.position = 0.01;
     c.observation.noise.rates = 0.05;
     c.observation.rotor_speeds = true;

@@ -3,7 +3,7 @@
 //! domain randomization stay inside their ranges and cover them.
 
 use super::{busy_config, random_action, rollout};
-use quadbatch::env::{StepResult, Task, VecEnv};
+use quadbatch::env::{ScaleDistribution, StepResult, Task, VecEnv};
 
 fn actions(n: usize, a: usize, s: usize, offset: usize) -> Vec<f32> {
     (0..n * a).map(|k| random_action(offset + k / a, s, k % a)).collect()
@@ -112,20 +112,24 @@ fn randomized_parameters_and_starts_cover_their_ranges() {
         let se = half / 3f64.sqrt() / (values.len() as f64).sqrt();
         assert!((mean - centre).abs() < 5.0 * se, "{name}: mean {mean}, centre {centre}");
     };
+    let half = |d: ScaleDistribution| match d {
+        ScaleDistribution::Fraction(f) => f as f64,
+        other => panic!("busy_config randomizes by half-widths, not {other:?}"),
+    };
     let r = config.randomize;
     check(
         "mass",
         models.iter().map(|m| m.mass as f64).collect(),
         nominal.mass as f64,
-        r.mass as f64 * nominal.mass as f64,
+        half(r.mass) * nominal.mass as f64,
     );
     for k in 0..3 {
         let (j, c) = (nominal.inertia[k] as f64, nominal.drag[k] as f64);
-        check("inertia", models.iter().map(|m| m.inertia[k] as f64).collect(), j, r.inertia as f64 * j);
-        check("drag", models.iter().map(|m| m.drag[k] as f64).collect(), c, r.drag as f64 * c);
+        check("inertia", models.iter().map(|m| m.inertia[k] as f64).collect(), j, half(r.inertia) * j);
+        check("drag", models.iter().map(|m| m.drag[k] as f64).collect(), c, half(r.drag) * c);
     }
     let kf = nominal.thrust_coeff as f64;
-    check("k_f", models.iter().map(|m| m.k_f as f64).collect(), kf, r.thrust_coeff as f64 * kf);
+    check("k_f", models.iter().map(|m| m.k_f as f64).collect(), kf, half(r.thrust_coeff) * kf);
     // Targets and starts.
     let s = env.sim().state();
     let rc = config.reset;

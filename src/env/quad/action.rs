@@ -2,9 +2,9 @@
 //! maps are written out on [`ActionMode`]).
 
 use super::config::{ActionLimits, ActionMode};
-use super::episode::quat_from_euler;
 use crate::batch::{ControllerKind, FeedForward};
 use crate::control::{Gains, Reference, Setpoint};
+use crate::env::episode::quat_from_euler;
 use crate::model::{DroneModel, GRAVITY};
 
 /// The controller that runs an action mode.

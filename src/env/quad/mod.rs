@@ -1,0 +1,160 @@
+//! The quadrotor's environment ([`VecEnv`](crate::env::VecEnv)): its config
+//! ([`EnvConfig`]), action maps, observation columns (attitude as a rotation matrix or a
+//! quaternion, three body rates, four rotor speeds), reset sampling and randomized
+//! parameters.
+
+pub mod action;
+pub mod config;
+
+use self::config::{AttitudeObs, EnvConfig};
+use super::config::Common;
+use super::episode::{quat_from_euler, streams, Draws, EpisodeStart};
+use super::observe::{DroneView, ObsSpec};
+use super::vehicle::EnvVehicle;
+use crate::batch::{InitialState, SimConfig};
+use crate::control::{Reference, Setpoint};
+use crate::error::Result;
+use crate::model::{DroneModel, QuadParams, GRAVITY};
+use crate::scenario::TrajectorySpec;
+use crate::{Quadrotor, Sim, SimBuilder};
+
+/// Names of the rotation-matrix columns, row-major.
+const MATRIX: [&str; 9] = ["R00", "R01", "R02", "R10", "R11", "R12", "R20", "R21", "R22"];
+
+impl EnvVehicle for Quadrotor {
+    type Config = EnvConfig;
+    type Command = Reference;
+
+    fn common(config: &EnvConfig) -> Common {
+        config.common()
+    }
+    fn validate(config: &EnvConfig) -> Result<()> {
+        config.validate()
+    }
+    fn trajectory(config: &EnvConfig) -> Option<&TrajectorySpec> {
+        config.trajectory.as_ref()
+    }
+    fn action_dim(config: &EnvConfig) -> usize {
+        config.action.dim()
+    }
+    fn rotor_actions(config: &EnvConfig) -> bool {
+        config.action == config::ActionMode::RotorThrusts
+    }
+    fn nominal(config: &EnvConfig) -> QuadParams {
+        config.nominal_params()
+    }
+
+    fn builder(config: &EnvConfig, num_envs: usize) -> SimBuilder {
+        let sim_config = SimConfig {
+            dt: config.dt,
+            integrator: config.integrator,
+            controller: action::controller(config.action),
+            ground_z: config.termination.ground_z,
+            feedforward: action::FEEDFORWARD,
+            ..SimConfig::default()
+        };
+        Sim::builder(num_envs)
+            .params(config.nominal_params())
+            .gains(action::gains(config.action, config.nominal_gains()))
+            .setpoints(Setpoint::at(config.reset.target, 0.0))
+            .config(sim_config)
+    }
+
+    fn obs_spec(config: &EnvConfig) -> ObsSpec {
+        let o = &config.observation;
+        let attitude = match o.attitude {
+            AttitudeObs::Matrix => MATRIX.iter().map(|s| s.to_string()).collect(),
+            AttitudeObs::Quaternion => ["qx", "qy", "qz", "qw"].iter().map(|s| s.to_string()).collect(),
+        };
+        ObsSpec {
+            axes: &["x", "y", "z"],
+            attitude,
+            rates: &["wx", "wy", "wz"],
+            previous_action: o.previous_action.then_some(config.action.dim()),
+            rotor_speeds: o.rotor_speeds.then_some(4),
+            lookahead: o.lookahead,
+        }
+    }
+
+    fn idle_command(target: [f32; 3]) -> Reference {
+        Setpoint::at(target, 0.0).reference()
+    }
+    fn rotor_thrust(a: f32, model: &DroneModel) -> f32 {
+        action::rotor_thrust(a, model)
+    }
+    fn hover_thrust(model: &DroneModel) -> f32 {
+        model.mass * GRAVITY as f32 / 4.0
+    }
+    fn command(config: &EnvConfig, a: &[f32], model: &DroneModel, target: [f32; 3]) -> Reference {
+        action::reference(config.action, a, model, &config.limits, target)
+    }
+    fn set_commands(sim: &mut Sim, commands: &[Reference]) -> Result<()> {
+        sim.set_references(commands)
+    }
+
+    fn view<'a>(config: &EnvConfig, sim: &Sim, i: usize, previous_action: &'a [f32]) -> DroneView<'a> {
+        let s = sim.state();
+        let models = sim.batch().models();
+        let m = &models[i % models.len()];
+        let n_max = (m.thrust_max / m.k_f).sqrt();
+        let [x, y, z, w] = std::array::from_fn(|k| s.quat[k][i]);
+        let mut attitude = [0.0; 9];
+        match config.observation.attitude {
+            AttitudeObs::Matrix => {
+                let r = crate::math::Quat::new(x, y, z, w).to_matrix();
+                for (dst, v) in attitude.iter_mut().zip(r.iter().flatten()) {
+                    *dst = v.clamp(-1.0, 1.0);
+                }
+            }
+            AttitudeObs::Quaternion => {
+                // q and −q are the same attitude: w ≥ 0 makes the observation unique.
+                let sign = if w < 0.0 { -1.0 } else { 1.0 };
+                for (dst, v) in attitude.iter_mut().zip([x, y, z, w]) {
+                    *dst = (sign * v).clamp(-1.0, 1.0);
+                }
+            }
+        }
+        DroneView {
+            pos: std::array::from_fn(|k| s.pos[k][i]),
+            vel: std::array::from_fn(|k| s.vel[k][i]),
+            attitude,
+            rates: std::array::from_fn(|k| s.omega[k][i]),
+            // (R e3)_z = 1 − 2 (x² + y²).
+            cos_tilt: 1.0 - 2.0 * (x * x + y * y),
+            rotor_speeds: std::array::from_fn(|k| s.rotor_speed[k][i] / n_max),
+            previous_action,
+        }
+    }
+
+    fn draw(config: &EnvConfig, nominal: &QuadParams, track_start: [f32; 3], d: &Draws) -> EpisodeStart<Quadrotor> {
+        let r = &config.reset;
+        let (target, position) = d.target_and_start(config.task, r.target, r.target_range, r.position, track_start);
+        let velocity = d.around([0.0; 3], r.velocity, streams::VELOCITY);
+        let [roll, pitch, yaw] = d.around([0.0; 3], r.attitude, streams::ATTITUDE);
+        let omega = d.around([0.0; 3], r.rates, streams::RATES);
+        let initial = InitialState { position, velocity, attitude: quat_from_euler(roll, pitch, yaw), omega };
+        let params = config.randomize.any().then(|| randomize(nominal, config, d));
+        EpisodeStart { target, initial, params }
+    }
+}
+
+/// `nominal` with every randomized parameter scaled by its factor.
+fn randomize(nominal: &QuadParams, config: &EnvConfig, d: &Draws) -> QuadParams {
+    let r = &config.randomize;
+    let mut p = *nominal;
+    p.mass *= d.factor(&r.mass, streams::MASS);
+    for k in 0..3 {
+        p.inertia[k] *= d.factor(&r.inertia, streams::INERTIA + k as u32);
+        p.drag[k] *= d.factor(&r.drag, streams::DRAG + k as u32);
+    }
+    // T = k_f n²: the thrust limits are the rotor's, so they scale with k_f too.
+    let kf = d.factor(&r.thrust_coeff, streams::THRUST_COEFF);
+    p.thrust_coeff *= kf;
+    p.thrust_min *= kf;
+    p.thrust_max *= kf;
+    p.torque_ratio *= d.factor(&r.torque_ratio, streams::TORQUE_RATIO);
+    let tau = d.factor(&r.rotor_tau, streams::ROTOR_TAU);
+    p.tau_up *= tau;
+    p.tau_down *= tau;
+    p
+}
