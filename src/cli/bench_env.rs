@@ -7,7 +7,7 @@ use quadbatch::env::{
     hover_collective_action, planar_hover_collective_action, ActionMode, Env, EnvConfig, EnvVehicle, PlanarActionMode,
     PlanarEnvConfig, PlanarVecEnv, StepResult, Task, VecEnv,
 };
-use quadbatch::{BackendKind, Integrator, PerDrone, Planar, PlanarSim, Quadrotor, Sim};
+use quadbatch::{BackendKind, Integrator, Planar, PlanarSim, Quadrotor, Sim};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -168,7 +168,7 @@ impl BenchEnv for Planar {
 
     fn plain_batch(like: &PlanarSim, c: &EnvCase<'_>) -> quadbatch::Result<f64> {
         let mut sim = PlanarSim::builder(c.drones).config(*like.config()).backend(like.backend()).build()?;
-        sim.set_setpoints(PerDrone::from(like.batch().references().to_vec()))?;
+        sim.set_references(like.batch().references())?;
         time_batch(|steps| sim.step(steps), c)
     }
 }

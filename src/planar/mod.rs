@@ -25,6 +25,7 @@ mod angle;
 mod control;
 mod cpu;
 mod dynamics;
+mod edit;
 mod flatness;
 #[cfg(feature = "gpu")]
 mod gpu;

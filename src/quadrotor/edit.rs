@@ -5,7 +5,7 @@
 
 use super::Sim;
 use crate::control::Reference;
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 impl Sim {
     /// Replaces the references every drone's controller reads: 1 (shared) or one per
@@ -14,17 +14,7 @@ impl Sim {
     /// [`Reference::rate_command`]. Every component must be finite. Ignored while flying
     /// trajectories. On the GPU backend only the references are uploaded again.
     pub fn set_references(&mut self, references: &[Reference]) -> Result<()> {
-        let n = self.batch().drones;
-        if references.len() != 1 && references.len() != n {
-            return Err(Error::Length { field: "references".into(), got: references.len(), expected: n });
-        }
-        for (i, r) in references.iter().enumerate() {
-            let words = reference_words(r);
-            if let Some(k) = words.iter().position(|x| !x.is_finite()) {
-                let (name, _, _) = Reference::FIELDS.iter().rev().find(|f| f.1 <= k).copied().unwrap_or(("?", 0, 0));
-                return Err(Error::invalid(format!("references[{i}].{name}"), words[k], "a finite value"));
-            }
-        }
+        crate::sim::edit::check_references(references, self.batch().drones, reference_words, Reference::FIELDS)?;
         let refs = &mut self.batch_mut().constants.refs;
         refs.clear();
         refs.extend_from_slice(references);

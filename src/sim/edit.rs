@@ -8,6 +8,32 @@ use super::{Sim, Vehicle};
 use crate::batch::Validate;
 use crate::error::{Error, Result};
 
+/// Checks a replacement of a batch's references, as a learning loop sends every step: 1
+/// or `drones` of them, every word finite. `words` gives a reference's `f32`s in field
+/// order, `fields` its `FIELDS` table (name, byte offset, byte size); the error names the
+/// first non-finite word, e.g. `references[3].vel[1]`. No string is built unless one is
+/// bad.
+pub(crate) fn check_references<T, const W: usize>(
+    references: &[T],
+    drones: usize,
+    words: impl Fn(&T) -> [f32; W],
+    fields: &[(&'static str, usize, usize)],
+) -> Result<()> {
+    if references.len() != 1 && references.len() != drones {
+        return Err(Error::Length { field: "references".into(), got: references.len(), expected: drones });
+    }
+    for (i, r) in references.iter().enumerate() {
+        let w = words(r);
+        if let Some(k) = w.iter().position(|x| !x.is_finite()) {
+            let byte = 4 * k;
+            let (name, offset, size) = fields.iter().rev().find(|f| f.1 <= byte).copied().unwrap_or(("?", 0, 4));
+            let name = if size > 4 { format!("{name}[{}]", (byte - offset) / 4) } else { name.to_string() };
+            return Err(Error::invalid(format!("references[{i}].{name}"), w[k], "a finite value"));
+        }
+    }
+    Ok(())
+}
+
 impl<V: Vehicle> Sim<V> {
     /// Checks that `i` names a drone of the batch.
     fn check_drone(&self, i: usize) -> Result<()> {

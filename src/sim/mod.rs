@@ -9,7 +9,7 @@
 //! modules add their own builder methods (e.g. the quadrotor's LQR gains).
 
 mod builder;
-mod edit;
+pub(crate) mod edit;
 mod vehicle;
 
 pub use builder::SimBuilder;

@@ -406,6 +406,20 @@ fn bad_planar_input_gets_a_typed_error_naming_the_field() {
     let mut env = PlanarVecEnv::new(3, PlanarEnvConfig::default()).expect("env");
     let r = env.step(&[0.0, 0.0, f32::NAN, 0.0, 0.1, 0.1]).expect("a NaN action is not an error");
     assert_eq!(r.reason, [0, EndReason::InvalidAction as u8, 0]);
+    // A non-finite reference is refused, naming the drone and the component; a finite
+    // one replaces the batch's.
+    let mut sim = PlanarSim::builder(2).build().expect("sim");
+    let mut refs = [PlanarReference::at([0.0, 1.0]), PlanarReference::rate_command([0.5, 1.0], 9.0, 0.3)];
+    sim.set_references(&refs).expect("finite references");
+    assert_eq!(sim.batch().references(), refs);
+    refs[1].vel[1] = f32::NAN;
+    let e = sim.set_references(&refs).expect_err("NaN reference");
+    assert!(e.to_string().contains("references[1].vel[1]"), "{e}");
+    let mut quad = quadbatch::Sim::builder(1).build().expect("sim");
+    let mut r = quadbatch::Setpoint::at([0.0, 0.0, 1.0], 0.0).reference();
+    r.acc[2] = f32::INFINITY;
+    let e = quad.set_references(&[r]).expect_err("infinite reference");
+    assert!(e.to_string().contains("references[0].acc[2]"), "{e}");
     // The quadrotor's env keeps its layout: 22 columns by default.
     assert_eq!(VecEnv::new(1, Default::default()).expect("quadrotor env").obs_dim(), 22);
 }

@@ -12,7 +12,7 @@ use super::config::Common;
 use super::episode::{streams, Draws, EpisodeStart};
 use super::observe::{DroneView, ObsSpec};
 use super::vehicle::EnvVehicle;
-use crate::batch::{PerDrone, SimConfig};
+use crate::batch::SimConfig;
 use crate::error::Result;
 use crate::model::GRAVITY;
 use crate::planar::{
@@ -84,7 +84,7 @@ impl EnvVehicle for Planar {
         action::planar_reference(config.action, a, model, &config.limits, [x, y])
     }
     fn set_commands(sim: &mut PlanarSim, commands: &[PlanarReference]) -> Result<()> {
-        sim.set_setpoints(PerDrone::from(commands.to_vec()))
+        sim.set_references(commands)
     }
 
     fn view<'a>(_: &PlanarEnvConfig, sim: &PlanarSim, i: usize, previous_action: &'a [f32]) -> DroneView<'a> {
