@@ -7,7 +7,8 @@
 
 use super::random_action;
 use quadbatch::env::{
-    EndReason, PlanarActionMode, PlanarEnvConfig, PlanarVecEnv, RewardConfig, StepResult, Task, VecEnv,
+    planar_hover_collective_action, EndReason, PlanarActionMode, PlanarEnvConfig, PlanarVecEnv, RewardConfig,
+    StepResult, Task, VecEnv,
 };
 use quadbatch::planar::{PlanarInitialState, PlanarReference};
 use quadbatch::{ControllerKind, Error, PlanarSim, SimConfig};
@@ -241,6 +242,48 @@ fn the_planar_position_mode_flies_to_the_target() {
     }
     let worst = worst_error(&obs, d);
     assert!(start > 0.1 && worst < 0.01, "from {start} m to {worst} m after 4 s");
+}
+
+/// The attitude mode holds the commanded pitch `θ_d = a_1 · limits.tilt` (the thrust
+/// tilts toward −x for θ > 0, so the drone accelerates that way); the velocity mode
+/// settles at `v_d = a ∘ limits.velocity` less what the drag takes.
+#[test]
+fn the_planar_attitude_and_velocity_modes_track_their_commands() {
+    let config =
+        PlanarEnvConfig { action: PlanarActionMode::Attitude, max_episode_steps: 10_000, ..PlanarEnvConfig::default() };
+    let tilt = config.limits.tilt;
+    let mut env = PlanarVecEnv::new(8, config).expect("env");
+    let a0 = planar_hover_collective_action(&env.sim().models()[0]);
+    for _ in 0..25 {
+        env.step(&[a0, 0.5].repeat(8)).expect("step");
+    }
+    let s = env.sim().state();
+    for i in 0..8 {
+        let theta = s.theta[0][i];
+        assert!((theta - 0.5 * tilt).abs() < 0.02, "drone {i}: θ = {theta}, commanded {}", 0.5 * tilt);
+        assert!(s.vel[0][i] < -0.5, "drone {i}: tilted by +{theta} rad but v_x = {}", s.vel[0][i]);
+    }
+
+    let config =
+        PlanarEnvConfig { action: PlanarActionMode::Velocity, max_episode_steps: 10_000, ..PlanarEnvConfig::default() };
+    let (v, kd) = (config.limits.velocity, config.nominal_gains().kd_pos);
+    let p = config.nominal_params();
+    let mut env = PlanarVecEnv::new(8, config).expect("env");
+    for _ in 0..100 {
+        env.step(&[0.25, -0.1].repeat(8)).expect("step");
+    }
+    // A proportional velocity loop against linear drag settles where
+    // k_d (v_d − v) = (c / m) v: v = k_d v_d / (k_d + c / m) (the body axes are the
+    // world's to within the ~0.01 rad the drag needs).
+    let want: [f32; 2] = std::array::from_fn(|k| {
+        let v_d = [0.25, -0.1][k] * v[k];
+        kd[k] * v_d / (kd[k] + p.drag[k] / p.mass)
+    });
+    let s = env.sim().state();
+    for i in 0..8 {
+        let got = [s.vel[0][i], s.vel[1][i]];
+        assert!((got[0] - want[0]).abs() < 2e-3 && (got[1] - want[1]).abs() < 2e-3, "drone {i}: {got:?} vs {want:?}");
+    }
 }
 
 /// After one control step from pitch rate `ω_0`, the rotor commands are
