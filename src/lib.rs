@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod batch;
+pub mod config_file;
 pub mod control;
 pub mod cpu;
 pub mod env;

@@ -31,8 +31,7 @@ fn spec_text(spec: Option<&Bound<'_, PyAny>>) -> PyResult<(String, String)> {
         }
     };
     let path = path.unwrap_or_default();
-    let text =
-        std::fs::read_to_string(&path).map_err(|source| to_py(quadbatch::Error::Io { path: path.clone(), source }))?;
+    let text = quadbatch::config_file::read_text(&path).py()?;
     Ok((text, path.display().to_string()))
 }
 

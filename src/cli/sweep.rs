@@ -78,10 +78,7 @@ struct Job {
 
 fn fresh_job(args: &SweepArgs) -> anyhow::Result<Job> {
     let (spec_toml, name) = match &args.spec {
-        Some(path) => (
-            std::fs::read_to_string(path).map_err(|source| quadbatch::Error::Io { path: path.clone(), source })?,
-            path.display().to_string(),
-        ),
+        Some(path) => (quadbatch::config_file::read_text(path)?, path.display().to_string()),
         None => (sweep::BUILTIN_SPEC.to_string(), "<built-in>".to_string()),
     };
     let mut spec = SweepSpec::from_toml(&spec_toml, Path::new(&name))?;

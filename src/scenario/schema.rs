@@ -2,7 +2,7 @@
 
 use crate::batch::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 use crate::control::Setpoint;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::presets::Preset;
 use crate::model::{Integrator, RotorLayout};
 use crate::sim::BackendKind;
@@ -314,17 +314,13 @@ impl Default for Scenario {
 }
 
 impl Scenario {
-    /// Parses a scenario from TOML text; `path` is only used in errors.
+    /// Parses a scenario from TOML text and validates it; `path` is only used in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let s: Scenario = toml::from_str(text)
-            .map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
-        s.validate(path)?;
-        Ok(s)
+        crate::config_file::parse(text, path, Self::validate)
     }
 
-    /// Reads and parses a scenario file.
+    /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        Self::from_toml(&text, path)
+        crate::config_file::load(path, Self::validate)
     }
 }

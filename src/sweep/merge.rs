@@ -14,7 +14,7 @@ fn config_error(path: &Path, message: String) -> Error {
 /// Reads one shard's `summary.json`.
 pub fn read_summary(dir: &Path) -> Result<SummaryFile> {
     let path = dir.join(SUMMARY_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|source| Error::Io { path: path.clone(), source })?;
+    let text = crate::config_file::read_text(&path)?;
     serde_json::from_str(&text).map_err(|e| config_error(&path, format!("not a sweep summary: {e}")))
 }
 

@@ -120,8 +120,7 @@ pub fn csv_text(names: &[GainName], rows: &[GainSetResult]) -> String {
 /// Reads a CSV written by [`csv_text`] back into rows (the costs recomputed from the
 /// statistics under `spec`).
 pub fn read_csv(path: &Path, spec: &SweepSpec) -> Result<Vec<GainSetResult>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-    parse_csv(&text, path, spec)
+    parse_csv(&crate::config_file::read_text(path)?, path, spec)
 }
 
 /// Parses the text of a CSV written by [`csv_text`] (`path` is only used in errors).

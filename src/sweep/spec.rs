@@ -380,16 +380,12 @@ impl Dimension {
 impl SweepSpec {
     /// Parses and validates a spec from TOML text; `path` is only used in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let spec: SweepSpec = toml::from_str(text)
-            .map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
-        spec.validate(path)?;
-        Ok(spec)
+        crate::config_file::parse(text, path, Self::validate)
     }
 
     /// Reads, parses and validates a spec file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        Self::from_toml(&text, path)
+        crate::config_file::load(path, Self::validate)
     }
 
     /// The built-in spec ([`BUILTIN_SPEC`]).
