@@ -2,13 +2,18 @@
 //! and a typed [`Error::OutOfMemory`] instead of an allocation abort when it does not fit.
 //!
 //! The sizes come from the real types (`std::mem::size_of` of one drone's state,
-//! metrics, status and per-drone constants), so they follow the types when those change.
+//! metrics, status and per-drone constants), so they follow the types when those change;
+//! each vehicle module states its own ([`Footprint::new`] adds what every vehicle has).
 //! What is available is read from `/proc/meminfo` (`MemAvailable`) on Linux; elsewhere it
 //! is unknown and the host check passes.
 //!
 //! ```
 //! use quadbatch::memory::{check_host, Footprint};
-//! let need = Footprint::quadrotor(true, false);
+//! // 200 bytes of state and 1 KiB of constants per drone (each vehicle module has a
+//! // `footprint` function giving its own sizes).
+//! let need = Footprint::new(200, 1024, true);
+//! assert_eq!(need.constants, 1024);
+//! assert_eq!(Footprint::new(200, 1024, false).constants, 0);
 //! // A thousand drones fit anywhere quadbatch runs.
 //! check_host("1000 drones", 1000, &need)?;
 //! // 10^11 drones do not: an error naming the need and what is available.
@@ -18,12 +23,8 @@
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 
-use crate::batch::{InitialState, Metrics, QuadState};
-use crate::control::lqr::LqrGain;
-use crate::control::{Gains, Reference, Setpoint};
+use crate::batch::Metrics;
 use crate::error::{Error, Result};
-use crate::model::{Disturbance, DroneModel, QuadParams};
-use crate::planar::{PlanarDisturbance, PlanarGains, PlanarModel, PlanarParams, PlanarReference, PlanarState};
 use std::mem::size_of;
 
 /// Bytes per drone of a batch, by part (what the builder holds and what the batch
@@ -38,33 +39,15 @@ pub struct Footprint {
 }
 
 impl Footprint {
-    /// A quadrotor batch: `per_drone` when the constants are given per drone (the worst
-    /// case, and what sweeps and scenarios with a start spread do), `lqr` when it carries
-    /// one LQR gain per drone.
-    pub fn quadrotor(per_drone: bool, lqr: bool) -> Footprint {
-        let state = size_of::<QuadState<f32>>() + size_of::<Metrics<f32>>() + size_of::<u32>();
-        let constants = size_of::<QuadParams>()
-            + size_of::<Disturbance>()
-            + size_of::<DroneModel>()
-            + 2 * size_of::<Gains>()
-            + size_of::<Setpoint>()
-            + size_of::<Reference>()
-            + size_of::<InitialState>()
-            + if lqr { 2 * size_of::<LqrGain>() } else { 0 };
-        Footprint { state: state as u64, constants: if per_drone { constants as u64 } else { 0 } }
-    }
-
-    /// A planar batch (constants per drone if `per_drone`). An initial state is counted
-    /// at the size of a full state, which bounds it.
-    pub fn planar(per_drone: bool) -> Footprint {
-        let state = size_of::<PlanarState<f32>>() + size_of::<Metrics<f32>>() + size_of::<u32>();
-        let constants = size_of::<PlanarParams>()
-            + size_of::<PlanarDisturbance>()
-            + size_of::<PlanarModel>()
-            + 2 * size_of::<PlanarGains>()
-            + 2 * size_of::<PlanarReference>()
-            + size_of::<PlanarState<f32>>();
-        Footprint { state: state as u64, constants: if per_drone { constants as u64 } else { 0 } }
+    /// The footprint of a vehicle's batch from what one drone of it takes:
+    /// `state_bytes` of SoA state and `constant_bytes` of per-drone constants (counted
+    /// when `per_drone`, the constants being given per drone; 0 when they are shared).
+    /// The metrics and the status word, the same for every vehicle, are added here.
+    /// Each vehicle supplies its own sizes ([`quadrotor::footprint`](crate::quadrotor::footprint),
+    /// [`planar::footprint`](crate::planar::footprint)).
+    pub const fn new(state_bytes: usize, constant_bytes: usize, per_drone: bool) -> Footprint {
+        let state = state_bytes + size_of::<Metrics<f32>>() + size_of::<u32>();
+        Footprint { state: state as u64, constants: if per_drone { constant_bytes as u64 } else { 0 } }
     }
 
     /// Bytes per drone.
@@ -199,8 +182,11 @@ mod tests {
         let text = "MemTotal:       24000000 kB\nMemFree: 1 kB\nMemAvailable:   20000000 kB\n";
         assert_eq!(parse_meminfo(text), Some(20_000_000 * 1024));
         assert_eq!(parse_meminfo("MemTotal: 5 kB\n"), None);
-        let f = Footprint::quadrotor(true, true);
-        assert!(f.per_drone() > Footprint::quadrotor(false, false).per_drone());
+        let f = Footprint::new(100, 1000, true);
+        // The metrics' floats and the status word.
+        let common = 4 * (crate::batch::METRIC_FLOATS as u64 + 1);
+        assert_eq!((f.state, f.constants, f.per_drone()), (100 + common, 1000, 1100 + common));
+        assert_eq!(Footprint::new(100, 1000, false).per_drone(), 100 + common);
         assert_eq!(f.bytes(u64::MAX), u64::MAX);
         let err = check_against("x", 1000, &f, Some(999 * f.per_drone())).unwrap_err();
         assert!(err.to_string().contains("at most 999 drones fit"), "{err}");

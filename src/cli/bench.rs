@@ -97,7 +97,7 @@ pub fn bench(args: BenchArgs) -> anyhow::Result<()> {
             for &integrator in &args.integrator {
                 for &n in &args.drones {
                     // A size that does not fit in the memory there is is skipped, with why.
-                    let footprint = quadbatch::memory::Footprint::quadrotor(false, controller == ControllerKind::Lqr);
+                    let footprint = quadbatch::quadrotor::footprint(false, controller == ControllerKind::Lqr);
                     let request = format!("bench {} N = {n}", backend.name());
                     if let Err(e) = quadbatch::memory::check_host(&request, n as u64, &footprint) {
                         eprintln!("  skipping: {e}");

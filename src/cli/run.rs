@@ -48,17 +48,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     scenario.validate(&name)?;
     // Before anything is allocated: a batch that does not fit is an error that says
     // how much it needs and how much there is, not an allocation abort.
-    let footprint = match scenario.vehicle_kind() {
-        quadbatch::scenario::VehicleKind::Planar => quadbatch::memory::Footprint::planar(true),
-        quadbatch::scenario::VehicleKind::Quadrotor => {
-            quadbatch::memory::Footprint::quadrotor(true, scenario.lqr.is_some())
-        }
-    };
-    quadbatch::memory::check_host(
-        &format!("{}: drones = {}", name.display(), scenario.drones),
-        scenario.drones as u64,
-        &footprint,
-    )?;
+    scenario.check_memory(&name)?;
     let show_progress = !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     let summary = run_scenario(&scenario, name, 250, |done, total| {
         if show_progress {

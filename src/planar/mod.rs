@@ -47,6 +47,8 @@ pub use flatness::{
 };
 pub use model::{actuation_inverse, actuation_matrix, PlanarModel, PLANAR_MODEL_FLOATS};
 pub use params::{PlanarDisturbance, PlanarParams, PlanarPreset};
-pub use sim::{planar_trajectory_reference, Planar, PlanarConstants, PlanarInitialState, PlanarSim, PlanarSimBuilder};
+pub use sim::{
+    footprint, planar_trajectory_reference, Planar, PlanarConstants, PlanarInitialState, PlanarSim, PlanarSimBuilder,
+};
 pub use state::{PlanarState, PLANAR_STATE_FLOATS};
 pub use step::{apply_planar_feedforward, planar_step, PlanarController};

@@ -9,9 +9,25 @@ use super::{PlanarDisturbance, PlanarGains, PlanarModel, PlanarParams, PlanarPre
 use crate::batch::{gust_start, impl_validate, Batch, BatchVehicle, ControllerKind, PerDrone, SimConfig};
 use crate::error::{check_finite, Error, Result};
 use crate::math::Real;
+use crate::memory::Footprint;
 use crate::sim::Vehicle;
 use crate::trajectory::TrajSample;
 use serde::{Deserialize, Serialize};
+
+/// Host bytes per drone of a planar batch ([`Footprint`]; constants per drone if
+/// `per_drone`): the builder's parameters, disturbances, gains, setpoints and initial
+/// states, and the batch's models, gains and references laid out from them. An initial
+/// state is counted at the size of a full state, which bounds it.
+pub fn footprint(per_drone: bool) -> Footprint {
+    use std::mem::size_of;
+    let constants = size_of::<PlanarParams>()
+        + size_of::<PlanarDisturbance>()
+        + size_of::<PlanarModel>()
+        + 2 * size_of::<PlanarGains>()
+        + 2 * size_of::<PlanarReference>()
+        + size_of::<PlanarState<f32>>();
+    Footprint::new(size_of::<PlanarState<f32>>(), constants, per_drone)
+}
 
 /// Initial state of one planar drone. Both rotors start commanded to, and producing, the
 /// hover thrust `m g / 2` (clamped to the rotor's limits).
@@ -158,8 +174,8 @@ impl Vehicle for Planar {
     type Model = PlanarModel;
     type Extra = ();
     const NOTE: &'static str = ", planar drone";
-    fn footprint(_builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> crate::memory::Footprint {
-        crate::memory::Footprint::planar(per_drone)
+    fn footprint(_builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> Footprint {
+        footprint(per_drone)
     }
 
     fn default_params() -> PlanarParams {

@@ -20,9 +20,29 @@ use crate::batch::{
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference, Setpoint};
 use crate::error::Result;
+use crate::memory::Footprint;
 use crate::model::presets::Preset;
 use crate::model::{speed_from_thrust, Disturbance, DroneModel, QuadParams};
 use crate::sim::Vehicle;
+
+/// Host bytes per drone of a quadrotor batch ([`Footprint`]): `per_drone` when the
+/// constants are given per drone (the worst case, and what sweeps and scenarios with a
+/// start spread do), `lqr` when it carries one LQR gain per drone. The constants are
+/// what the builder holds (parameters, disturbances, gains, setpoints, initial states,
+/// LQR gains) and what the batch lays out from them (models, gains, references, LQR
+/// gains): both are alive while a batch is built.
+pub fn footprint(per_drone: bool, lqr: bool) -> Footprint {
+    use std::mem::size_of;
+    let constants = size_of::<QuadParams>()
+        + size_of::<Disturbance>()
+        + size_of::<DroneModel>()
+        + 2 * size_of::<Gains>()
+        + size_of::<Setpoint>()
+        + size_of::<Reference>()
+        + size_of::<InitialState>()
+        + if lqr { 2 * size_of::<LqrGain>() } else { 0 };
+    Footprint::new(size_of::<QuadState<f32>>(), constants, per_drone)
+}
 
 /// The quadrotor (4 rotors, 3-D rigid body, quaternion attitude).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -97,9 +117,8 @@ impl Vehicle for Quadrotor {
     /// LQR gains, if given ([`SimBuilder::lqr_gains`]).
     type Extra = Option<PerDrone<LqrGain>>;
     const NOTE: &'static str = "";
-    fn footprint(builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> crate::memory::Footprint {
-        let lqr = builder.extra.is_some() || builder.config.controller == crate::batch::ControllerKind::Lqr;
-        crate::memory::Footprint::quadrotor(per_drone, lqr)
+    fn footprint(builder: &crate::sim::SimBuilder<Self>, per_drone: bool) -> Footprint {
+        footprint(per_drone, builder.extra.is_some() || builder.config.controller == ControllerKind::Lqr)
     }
 
     fn default_params() -> QuadParams {

@@ -1,11 +1,10 @@
-//! The [`RunSummary`] of a finished scenario run: one summary built from what both
-//! vehicles have (metrics, status and final position error per drone), behind a thin
-//! front per vehicle.
+//! The [`RunSummary`] of a finished scenario run: one summary, generic over the vehicle,
+//! built from what every vehicle has (metrics, status and final position error per
+//! drone).
 
 use crate::batch::stats::percentile;
-use crate::batch::{Metrics, SimConfig, Status};
-use crate::planar::PlanarSim;
-use crate::Sim;
+use crate::batch::Status;
+use crate::sim::{Sim, Vehicle};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::PathBuf;
 
@@ -77,67 +76,31 @@ fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// What a summary reads about a finished run of either vehicle.
-struct RunFacts<'a> {
-    backend: String,
-    drones: usize,
-    steps: u64,
-    sim_time_s: f64,
-    config: &'a SimConfig,
-    metrics: &'a Metrics,
-}
-
-/// The [`RunFacts`] of a [`Sim`] or a [`PlanarSim`] (both answer these calls alike).
-macro_rules! run_facts {
-    ($sim:expr) => {
-        RunFacts {
-            backend: $sim.backend_note().to_string(),
-            drones: $sim.drones(),
-            steps: $sim.steps_taken(),
-            sim_time_s: $sim.time(),
-            config: $sim.config(),
-            metrics: $sim.metrics(),
-        }
-    };
-}
-
-/// Euclidean distance between drone `i`'s position in the SoA `pos` and `target`.
-fn distance(pos: &[Vec<f32>], target: &[f32], i: usize) -> f64 {
-    pos.iter().zip(target).map(|(p, &t)| (p[i] as f64 - t as f64).powi(2)).sum::<f64>().sqrt()
+/// Euclidean distance between drone `i`'s position and `target` (in the vehicle's
+/// position dimensions).
+fn distance<V: Vehicle>(state: &V::State, target: &[f32; 3], i: usize) -> f64 {
+    (0..V::DIMS).map(|axis| (V::position(state, axis)[i] as f64 - target[axis] as f64).powi(2)).sum::<f64>().sqrt()
 }
 
 impl RunSummary {
-    /// Summarizes a finished run (errors against each drone's setpoint or trajectory).
-    pub fn new(scenario: PathBuf, sim: &Sim, wall_s: f64) -> Self {
-        let pos = &sim.state().pos;
-        let drone = |i| (sim.status(i), distance(pos, &sim.target_position(i), i));
-        Self::summarize(scenario, run_facts!(sim), drone, wall_s)
-    }
-
-    /// Summarizes a finished planar run (errors in the plane against each drone's
-    /// setpoint or trajectory x–y).
-    pub fn new_planar(scenario: PathBuf, sim: &PlanarSim, wall_s: f64) -> Self {
-        let pos = &sim.state().pos;
-        let drone = |i| (sim.status(i), distance(pos, &sim.target_position(i), i));
-        Self::summarize(scenario, run_facts!(sim), drone, wall_s)
-    }
-
-    /// The summary of either vehicle: `drone(i)` is drone `i`'s status and final
-    /// position error.
-    fn summarize(scenario: PathBuf, run: RunFacts<'_>, drone: impl Fn(usize) -> (Status, f64), wall_s: f64) -> Self {
-        let n = run.drones;
-        let metrics = run.metrics;
-        let band = run.config.settle_band as f64;
+    /// Summarizes a finished run of either vehicle (a [`Sim`](crate::Sim) or a
+    /// [`PlanarSim`](crate::PlanarSim)): errors against each drone's setpoint or
+    /// trajectory, in the plane for the planar drone.
+    pub fn new<V: Vehicle>(scenario: PathBuf, sim: &Sim<V>, wall_s: f64) -> Self {
+        let n = sim.drones();
+        let metrics = sim.metrics();
+        let config = sim.config();
+        let band = config.settle_band as f64;
         let mut rms = Vec::with_capacity(n);
         let mut fin = Vec::with_capacity(n);
         let mut settle = Vec::with_capacity(n);
         let (mut converged, mut diverged, mut crashed) = (0, 0, 0);
         for i in 0..n {
-            let (status, e) = drone(i);
-            match status {
+            match sim.status(i) {
                 Status::Diverged => diverged += 1,
                 Status::Crashed => crashed += 1,
                 _ => {
+                    let e = distance::<V>(sim.state(), &sim.batch().target_position(i), i);
                     if e < band {
                         converged += 1;
                     }
@@ -148,14 +111,14 @@ impl RunSummary {
             }
         }
         let mean = if rms.is_empty() { f64::NAN } else { rms.iter().sum::<f64>() / rms.len() as f64 };
-        let steps = run.steps;
+        let steps = sim.steps_taken();
         RunSummary {
             scenario,
-            backend: run.backend,
+            backend: sim.backend_note().to_string(),
             drones: n,
             steps,
-            sim_time_s: run.sim_time_s,
-            integrator: run.config.integrator.name().to_string(),
+            sim_time_s: sim.time(),
+            integrator: config.integrator.name().to_string(),
             converged,
             diverged,
             crashed,

@@ -3,7 +3,8 @@
 use super::report::RunSummary;
 use super::schema::{Scenario, VehicleKind};
 use crate::error::Result;
-use std::path::PathBuf;
+use crate::sim::{SimBuilder, Vehicle};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Runs a scenario to its end, stepping in calls of at most `chunk` steps (the callback
@@ -17,31 +18,41 @@ pub fn run_scenario(
     chunk: u32,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<RunSummary> {
-    // Before anything per drone is allocated (the initial states come first): a batch
-    // that cannot fit is an error naming the need and what is available.
-    let footprint = match scenario.vehicle_kind() {
-        VehicleKind::Planar => crate::memory::Footprint::planar(true),
-        VehicleKind::Quadrotor => crate::memory::Footprint::quadrotor(true, scenario.lqr.is_some()),
-    };
-    crate::memory::check_host(
-        &format!("{}: drones = {}", name.display(), scenario.drones),
-        scenario.drones as u64,
-        &footprint,
-    )?;
+    // Before anything per drone is allocated (the initial states come first).
+    scenario.check_memory(&name)?;
     let trajectory = scenario.trajectory()?;
     let total = scenario.steps_with(trajectory.as_ref());
     match scenario.vehicle_kind() {
-        VehicleKind::Quadrotor => {
-            let mut sim = scenario.builder_with(trajectory)?.build()?;
-            let wall = step_to_end(total, chunk, &mut progress, |k| sim.step(k))?;
-            Ok(RunSummary::new(name, &sim, wall))
-        }
-        VehicleKind::Planar => {
-            let mut sim = scenario.planar_builder_with(trajectory)?.build()?;
-            let wall = step_to_end(total, chunk, &mut progress, |k| sim.step(k))?;
-            Ok(RunSummary::new_planar(name, &sim, wall))
-        }
+        VehicleKind::Quadrotor => fly(scenario.builder_with(trajectory)?, name, total, chunk, &mut progress),
+        VehicleKind::Planar => fly(scenario.planar_builder_with(trajectory)?, name, total, chunk, &mut progress),
     }
+}
+
+impl Scenario {
+    /// Checks that the scenario's batch fits in the host memory available now (its
+    /// constants counted per drone); `name` names the scenario in the
+    /// [`Error::OutOfMemory`](crate::Error::OutOfMemory) that says what it needs and what
+    /// there is. [`run_scenario`] calls it before anything per drone is allocated.
+    pub fn check_memory(&self, name: &Path) -> Result<()> {
+        crate::memory::check_host(
+            &format!("{}: drones = {}", name.display(), self.drones),
+            self.drones as u64,
+            &self.vehicle_kind().footprint(self.lqr.is_some()),
+        )
+    }
+}
+
+/// Builds the batch, flies it `total` steps (see [`step_to_end`]) and summarizes it.
+fn fly<V: Vehicle>(
+    builder: SimBuilder<V>,
+    name: PathBuf,
+    total: u64,
+    chunk: u32,
+    progress: &mut impl FnMut(u64, u64),
+) -> Result<RunSummary> {
+    let mut sim = builder.build()?;
+    let wall = step_to_end(total, chunk, progress, |k| sim.step(k))?;
+    Ok(RunSummary::new(name, &sim, wall))
 }
 
 /// Takes `total` steps with `step`, at most `chunk` per call, reporting the progress

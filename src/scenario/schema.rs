@@ -175,6 +175,15 @@ impl VehicleKind {
             VehicleKind::Planar => "planar",
         }
     }
+
+    /// Host bytes per drone of a batch of this vehicle with its constants given per drone
+    /// (what scenarios and sweeps build); `lqr` when the quadrotors carry LQR gains.
+    pub fn footprint(self, lqr: bool) -> crate::memory::Footprint {
+        match self {
+            VehicleKind::Quadrotor => crate::quadrotor::footprint(true, lqr),
+            VehicleKind::Planar => crate::planar::footprint(true),
+        }
+    }
 }
 
 /// Vehicle preset and overrides of its physical parameters.

@@ -14,7 +14,7 @@ use super::spec::SweepSpec;
 use super::spread::Spread;
 use super::stats::GainSetStats;
 use crate::error::{Error, Result};
-use crate::memory::{self, Footprint};
+use crate::memory;
 use crate::planar::PlanarPreset;
 use crate::scenario::VehicleKind;
 use crate::sim::BackendKind;
@@ -245,10 +245,7 @@ pub fn run_resumable(
     }
     let backend = opts.backend.unwrap_or(spec.backend);
     let vehicle = spec.vehicle_kind();
-    let footprint = match vehicle {
-        VehicleKind::Planar => Footprint::planar(true),
-        VehicleKind::Quadrotor => Footprint::quadrotor(true, spec.family() == super::GainFamily::Lqr),
-    };
+    let footprint = vehicle.footprint(spec.family() == super::GainFamily::Lqr);
     let mut notes = Vec::new();
     let mut max_batch = opts.max_batch;
     if let Some(avail) = memory::available_bytes() {

@@ -344,8 +344,8 @@ fn mutated_example_files_give_typed_errors_or_valid_runs() {
 
 #[test]
 fn huge_drone_counts_are_a_memory_error_not_an_abort() {
-    use quadbatch::memory::{check_against, check_host, Footprint};
-    let f = Footprint::quadrotor(true, false);
+    use quadbatch::memory::{check_against, check_host};
+    let f = quadbatch::quadrotor::footprint(true, false);
     // What the scenario front checks before building: 10^11 drones need terabytes.
     let e = check_against("drones = 100000000000", 100_000_000_000, &f, Some(24 << 30)).unwrap_err();
     assert!(matches!(e, Error::OutOfMemory { need_bytes, .. } if need_bytes == 100_000_000_000 * f.per_drone()));
@@ -355,6 +355,19 @@ fn huge_drone_counts_are_a_memory_error_not_an_abort() {
         assert!(check_host("x", 100_000_000_000, &f).is_err());
         assert!(check_host("x", 1000, &f).is_ok());
     }
-    // The per-drone sizes follow the types: the state alone is its 27 components.
-    assert!(f.state >= 4 * 27 && f.per_drone() > f.state);
+    // The per-drone sizes follow the types: the state is its 27 components (14 for the
+    // planar drone), the 6 metrics and the status word; LQR adds two 4 × 12 gains; shared
+    // constants count nothing per drone.
+    assert_eq!(f.state, 4 * (27 + 6 + 1));
+    assert!(f.per_drone() > f.state);
+    let lqr = quadbatch::quadrotor::footprint(true, true);
+    assert_eq!((lqr.state, lqr.constants - f.constants), (f.state, 2 * 4 * 48));
+    assert_eq!(quadbatch::quadrotor::footprint(false, true).per_drone(), f.state);
+    let planar = quadbatch::planar::footprint(true);
+    assert_eq!(planar.state, 4 * (14 + 6 + 1));
+    assert!(planar.constants > 0 && quadbatch::planar::footprint(false).constants == 0);
+    // Scenarios and sweeps count their constants per drone.
+    use quadbatch::scenario::VehicleKind;
+    assert_eq!(VehicleKind::Quadrotor.footprint(true), lqr);
+    assert_eq!(VehicleKind::Planar.footprint(false), planar);
 }

@@ -106,7 +106,7 @@ fn edge_parameters_are_refused_or_flagged_never_nan() {
                             assert!(sim.status(i) != Status::Running || finite, "drone {i} runs non-finite");
                             flagged += (sim.status(i) != Status::Running) as usize;
                         }
-                        check_summary(&RunSummary::new_planar(PathBuf::from("edge"), &sim, 1.0));
+                        check_summary(&RunSummary::new(PathBuf::from("edge"), &sim, 1.0));
                     }
                 }
             });
