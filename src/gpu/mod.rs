@@ -12,8 +12,9 @@
 //!   state, metrics and status back with one wait per sync.
 //! - [`layout`]: the `#[repr(C)]` host ↔ WGSL types and the constants both sides share
 //!   (the slab bindings, `StepUniforms`, the quadrotor's state and constant layouts).
-//! - [`shader`]: the WGSL sources of the quadrotor and reduction programs, and the
-//!   `program!` macro a vehicle declares its own with.
+//! - [`shader`]: the shared WGSL files every vehicle program starts with, the
+//!   `vehicle_program!` macro a vehicle declares its own program with (in its own
+//!   module), and the reduction program.
 //!
 //! Buffer layout (see `shaders/README.md` for the binding table): state and metrics are
 //! structure-of-arrays, component `c` of drone `i` at `[c * n + i]` within a sub-batch of

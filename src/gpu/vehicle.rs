@@ -1,6 +1,6 @@
 //! What the GPU backend needs to know about a vehicle ([`GpuVehicle`]): its WGSL
-//! program ([`GpuProgram`]: source, entry point, the bindings of its per-drone constant
-//! arrays), the controllers that program has, its constant arrays as bytes, and its
+//! program ([`GpuProgram`]: its files and their concatenation, entry point, the bindings
+//! of its per-drone constant arrays), the controllers that program has, its constant arrays as bytes, and its
 //! state's component map ([`SoaComponents`]). The slab split, uploads, dispatches and
 //! readbacks of `backend/` are written once, generic over it.
 
@@ -12,8 +12,12 @@ use crate::batch::{BatchVehicle, ControllerKind, Metrics};
 pub struct GpuProgram {
     /// In words (the key of its compiled module in a context, and in messages).
     pub name: &'static str,
-    /// The whole WGSL source.
+    /// The whole WGSL source: [`GpuProgram::sources`] concatenated.
     pub source: &'static str,
+    /// Its files, `(file name in shaders/, source)`, in the order they are concatenated
+    /// (declared with [`vehicle_program!`](super::shader::vehicle_program): the shared
+    /// [`SLAB_SOURCES`](super::shader::SLAB_SOURCES), then the vehicle's own).
+    pub sources: &'static [(&'static str, &'static str)],
     /// The compute entry point.
     pub entry_point: &'static str,
     /// The bindings of the per-drone constant arrays, in [`GpuVehicle::constant_arrays`]

@@ -1,5 +1,6 @@
-//! The planar drone on the GPU backend: its WGSL program
-//! ([`PLANAR_PROGRAM`](crate::gpu::shader::PLANAR_PROGRAM)), three constant arrays
+//! The planar drone on the GPU backend: its WGSL program (the shared files of
+//! [`SLAB_SOURCES`](crate::gpu::shader::SLAB_SOURCES), then `shaders/planar_*.wgsl`:
+//! [`PLANAR_SOURCES`]), three constant arrays
 //! (models, gains, references), the cascaded and direct controllers, and its 14 state
 //! components ([`PLANAR_STATE_INDEX`], the gust last).
 
@@ -11,10 +12,28 @@ use crate::gpu::{impl_soa_components, ConstantArray, GpuProgram, GpuVehicle, Soa
 
 impl_soa_components!(PlanarState, PLANAR_STATE_INDEX, PLANAR_STATE_COMPONENTS);
 
+crate::gpu::shader::vehicle_program!(
+    /// Every file of the planar program, `(file name in shaders/, source)`, in the order
+    /// they are concatenated: the shared files (for `StepConstants`, `Metrics`, the
+    /// status, integrator and controller codes, `rotor_lag`, the generator, the
+    /// trajectory sampling and the slab plumbing), then the planar twins.
+    PLANAR_SOURCES,
+    /// The whole planar WGSL program: [`PLANAR_SOURCES`] concatenated.
+    PLANAR_PROGRAM:
+    "planar_angle.wgsl",
+    "planar_model.wgsl",
+    "planar_dynamics.wgsl",
+    "planar_flatness.wgsl",
+    "planar_control.wgsl",
+    "planar_step.wgsl",
+    "planar_main.wgsl"
+);
+
 impl GpuVehicle for Planar {
     const PROGRAM: GpuProgram = GpuProgram {
         name: "planar drone",
-        source: crate::gpu::shader::PLANAR_PROGRAM,
+        source: PLANAR_PROGRAM,
+        sources: PLANAR_SOURCES,
         entry_point: PLANAR_ENTRY_POINT,
         constant_bindings: &PLANAR_CONSTANT_BINDINGS,
     };

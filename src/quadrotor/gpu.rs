@@ -1,6 +1,7 @@
-//! The quadrotor on the GPU backend: its WGSL program (`shaders/main.wgsl` and the files
-//! it requires), the bindings and bytes of its four constant arrays, its controller
-//! codes and its state's component map ([`STATE_INDEX`]).
+//! The quadrotor on the GPU backend: its WGSL program (the shared files of
+//! [`SLAB_SOURCES`](crate::gpu::shader::SLAB_SOURCES), then `shaders/main.wgsl`), the
+//! bindings and bytes of its four constant arrays, its controller codes and its state's
+//! component map ([`STATE_INDEX`]).
 
 use super::{QuadConstants, Quadrotor};
 use crate::batch::{ControllerKind, QuadState};
@@ -9,10 +10,20 @@ use crate::gpu::{impl_soa_components, ConstantArray, GpuProgram, GpuVehicle};
 
 impl_soa_components!(QuadState, STATE_INDEX, STATE_COMPONENTS);
 
+crate::gpu::shader::vehicle_program!(
+    /// Every file of the quadrotor program, `(file name in shaders/, source)`, in the
+    /// order they are concatenated: the shared files, then its entry point.
+    QUAD_SOURCES,
+    /// The whole quadrotor WGSL program: [`QUAD_SOURCES`] concatenated.
+    QUAD_PROGRAM:
+    "main.wgsl"
+);
+
 impl GpuVehicle for Quadrotor {
     const PROGRAM: GpuProgram = GpuProgram {
         name: "quadrotor",
-        source: crate::gpu::shader::PROGRAM,
+        source: QUAD_PROGRAM,
+        sources: QUAD_SOURCES,
         entry_point: ENTRY_POINT,
         constant_bindings: &CONSTANT_BINDINGS,
     };

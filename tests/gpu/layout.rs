@@ -3,32 +3,37 @@
 //! with the Rust definitions. No adapter needed.
 
 use super::wgsl::{
-    assert_bindings, assert_builds_for_every_pipeline, assert_slab_constants_match, assert_step_uniforms_match,
-    assert_struct_matches, constant, constant_u32, parse, rust_layout, shader_dir, validate,
+    all_sources, assert_bindings, assert_builds_for_every_pipeline, assert_slab_constants_match,
+    assert_step_uniforms_match, assert_struct_matches, constant, constant_u32, parse, rust_layout, shader_dir,
+    validate,
 };
 use quadbatch::batch::ControllerKind;
 use quadbatch::control::lqr::LqrGain;
 use quadbatch::control::{Gains, Reference};
 use quadbatch::gpu::layout::{self, BindingKind, BINDINGS};
-use quadbatch::gpu::shader::{requires, PROGRAM, SOURCES};
+use quadbatch::gpu::shader::{requires, SLAB_SOURCES};
 use quadbatch::gpu::wgpu::naga;
+use quadbatch::gpu::GpuVehicle;
 use quadbatch::model::DroneModel;
 use quadbatch::trajectory::{TrajHeader, TrajSegment, TRAJ_COEFFS};
 use std::collections::BTreeSet;
 use std::mem::size_of;
 
-/// The file and, recursively, everything it requires, in `SOURCES` order.
-fn with_requirements(name: &str) -> String {
+/// The quadrotor's whole program.
+const PROGRAM: &str = <quadbatch::Quadrotor as GpuVehicle>::PROGRAM.source;
+
+/// The file and, recursively, everything it requires, in [`all_sources`] order.
+fn with_requirements(sources: &[(&str, &str)], name: &str) -> String {
     let mut needed = BTreeSet::new();
     let mut todo = vec![name.to_string()];
     while let Some(f) = todo.pop() {
         if needed.insert(f.clone()) {
             let (_, src) =
-                SOURCES.iter().find(|(n, _)| *n == f).unwrap_or_else(|| panic!("`{f}` is required but not in SOURCES"));
+                sources.iter().find(|(n, _)| *n == f).unwrap_or_else(|| panic!("`{f}` is required but in no program"));
             todo.extend(requires(src).into_iter().map(String::from));
         }
     }
-    SOURCES.iter().filter(|(n, _)| needed.contains(*n)).map(|(_, s)| *s).collect::<Vec<_>>().join("\n")
+    sources.iter().filter(|(n, _)| needed.contains(*n)).map(|(_, s)| *s).collect::<Vec<_>>().join("\n")
 }
 
 #[test]
@@ -40,15 +45,43 @@ fn every_shader_file_parses_and_validates_with_its_requirements() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     assert!(!on_disk.is_empty(), "no .wgsl files found in shaders/");
-    let compiled: BTreeSet<String> = SOURCES.iter().map(|(n, _)| n.to_string()).collect();
-    assert_eq!(on_disk, compiled, "every file in shaders/ must be part of the program (gpu::shader::SOURCES)");
-    for (name, source) in SOURCES {
+    let sources = all_sources();
+    let compiled: BTreeSet<String> = sources.iter().map(|(n, _)| n.to_string()).collect();
+    assert_eq!(on_disk, compiled, "every file in shaders/ must be part of a program (a vehicle's or the reduction's)");
+    for (name, source) in &sources {
         let disk = std::fs::read_to_string(shader_dir().join(name)).expect("read");
         assert_eq!(&disk, source, "{name}: stale copy compiled into the library");
         assert!(source.starts_with("// requires:"), "{name}: first line must say `// requires: …`");
-        let unit = with_requirements(name);
+        let unit = with_requirements(&sources, name);
         let module = parse(name, &unit);
         validate(name, &module);
+    }
+}
+
+/// Each vehicle's program is the shared files, then its own (each file once, with every
+/// file it requires), and its source is exactly its files concatenated.
+#[test]
+fn vehicle_programs_are_the_shared_files_then_their_own() {
+    let programs = [<quadbatch::Quadrotor as GpuVehicle>::PROGRAM, <quadbatch::Planar as GpuVehicle>::PROGRAM];
+    let mut own_files = BTreeSet::new();
+    for program in programs {
+        let names: Vec<&str> = program.sources.iter().map(|s| s.0).collect();
+        let shared: Vec<&str> = SLAB_SOURCES.iter().map(|s| s.0).collect();
+        assert_eq!(&names[..shared.len()], &shared[..], "{}", program.name);
+        assert_eq!(names.iter().collect::<BTreeSet<_>>().len(), names.len(), "{}: a file twice", program.name);
+        // Whatever a file requires is in the program (WGSL declarations may come in any
+        // order: `flatness.wgsl` and `cascaded.wgsl` require each other).
+        for (name, src) in program.sources {
+            for r in requires(src) {
+                assert!(names.contains(&r), "{}: {name} requires {r}, which is not in it", program.name);
+            }
+        }
+        for name in &names[shared.len()..] {
+            assert!(own_files.insert(*name), "{name} is in two vehicles' own files");
+        }
+        let joined: String = program.sources.iter().map(|(_, s)| format!("{s}\n")).collect();
+        assert!(program.source == joined, "{}: the source is not its files concatenated", program.name);
+        assert!(program.source.contains(&format!("fn {}(", program.entry_point)), "{}", program.name);
     }
 }
 
@@ -205,7 +238,7 @@ fn bindings_match_the_host_and_the_readme() {
 /// arrays, and the slab bindings are where the host binds its buffers.
 #[test]
 fn the_shared_slab_file_matches_rust() {
-    let unit = with_requirements("slab.wgsl");
+    let unit = with_requirements(&all_sources(), "slab.wgsl");
     let module = parse("slab.wgsl", &unit);
     validate("slab.wgsl", &module);
     assert_step_uniforms_match(&module);

@@ -6,13 +6,13 @@ use super::wgsl::{
     assert_struct_matches, constant_u32, parse, rust_layout, validate,
 };
 use quadbatch::batch::ControllerKind;
-use quadbatch::gpu::shader::PLANAR_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
+use quadbatch::gpu::GpuVehicle;
 use quadbatch::planar::layout;
 use quadbatch::planar::{PlanarGains, PlanarModel, PlanarReference};
 
 fn parse_planar() -> (naga::Module, naga::valid::ModuleInfo) {
-    let module = parse("the planar program", PLANAR_PROGRAM);
+    let module = parse("the planar program", <quadbatch::Planar as GpuVehicle>::PROGRAM.source);
     let info = validate("the planar program", &module);
     (module, info)
 }

@@ -6,7 +6,6 @@
 //! `rng_uniform_range` to rounding. The test shader is validated with naga first (no
 //! adapter needed); the GPU part skips without an adapter (see `gpu/mod.rs`).
 
-use quadbatch::gpu::shader::SOURCES;
 use quadbatch::gpu::wgpu::{self, naga};
 use quadbatch::rng;
 
@@ -49,7 +48,10 @@ fn rng_test(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 /// rng.wgsl (as compiled into the library) followed by the test entry point.
 fn test_program() -> String {
-    let (_, rng_wgsl) = SOURCES.iter().find(|(n, _)| *n == "rng.wgsl").expect("rng.wgsl is in gpu::shader::SOURCES");
+    let (_, rng_wgsl) = quadbatch::gpu::shader::SLAB_SOURCES
+        .iter()
+        .find(|(n, _)| *n == "rng.wgsl")
+        .expect("rng.wgsl is one of the shared files, gpu::shader::SLAB_SOURCES");
     format!("{rng_wgsl}\n{ENTRY}")
 }
 

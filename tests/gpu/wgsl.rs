@@ -5,8 +5,10 @@
 
 use quadbatch::batch::ControllerKind;
 use quadbatch::gpu::layout::{self, Binding, BindingKind, StepUniforms};
+use quadbatch::gpu::shader::REDUCE_PROGRAM;
 use quadbatch::gpu::wgpu::naga;
-use quadbatch::Integrator;
+use quadbatch::gpu::GpuVehicle;
+use quadbatch::{Integrator, Planar, Quadrotor};
 use std::collections::BTreeSet;
 use std::mem::{offset_of, size_of};
 
@@ -22,6 +24,22 @@ pub fn validate(what: &str, module: &naga::Module) -> naga::valid::ModuleInfo {
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
         .validate(module)
         .unwrap_or_else(|e| panic!("{what} does not validate: {e:?}"))
+}
+
+/// Every WGSL file compiled into the library once, `(file name, source)`: the files of
+/// each vehicle's program in its concatenation order (the shared files first, with the
+/// quadrotor's), then `reduce.wgsl`.
+pub fn all_sources() -> Vec<(&'static str, &'static str)> {
+    let mut all: Vec<(&'static str, &'static str)> = Vec::new();
+    for program in [<Quadrotor as GpuVehicle>::PROGRAM, <Planar as GpuVehicle>::PROGRAM] {
+        for &(name, source) in program.sources {
+            if !all.iter().any(|&(n, _)| n == name) {
+                all.push((name, source));
+            }
+        }
+    }
+    all.push(("reduce.wgsl", REDUCE_PROGRAM));
+    all
 }
 
 /// The crate's `shaders/` folder.
