@@ -25,10 +25,8 @@ impl Sim {
             return Err(Error::Length { field: "references".into(), got: references.len(), expected: n });
         }
         for (i, r) in references.iter().enumerate() {
-            let words = reference_words(r);
-            if let Some(k) = words.iter().position(|x| !x.is_finite()) {
-                let (name, _, _) = Reference::FIELDS.iter().rev().find(|f| f.1 <= k).copied().unwrap_or(("?", 0, 0));
-                return Err(Error::invalid(format!("references[{i}].{name}"), words[k], "a finite value"));
+            if let Some((name, value)) = non_finite_component(r) {
+                return Err(Error::invalid(format!("references[{i}].{name}"), value, "a finite value"));
             }
         }
         let refs = &mut self.batch_mut().constants.refs;
@@ -101,17 +99,120 @@ impl Sim {
     }
 }
 
-/// The 19 words of a reference, in field order (the order of `Reference::FIELDS`).
-fn reference_words(r: &Reference) -> [f32; 19] {
-    let mut w = [0.0; 19];
-    w[0..3].copy_from_slice(&r.pos);
-    w[3..6].copy_from_slice(&r.vel);
-    w[6..9].copy_from_slice(&r.acc);
-    w[9] = r.yaw_cos_half;
-    w[10] = r.yaw_sin_half;
-    w[11..14].copy_from_slice(&r.jerk);
-    w[14..17].copy_from_slice(&r.snap);
-    w[17] = r.yaw_rate;
-    w[18] = r.yaw_acc;
-    w
+/// `f32` words in a [`Reference`].
+const REFERENCE_WORDS: usize = std::mem::size_of::<Reference>() / 4;
+
+// `Reference::FIELDS` (generated from the struct's one field list) tiles the struct:
+// every field starts where the previous one ended, spans whole `f32` words, and the last
+// ends at the struct's size. So the struct is its fields' words in order, with no
+// padding, which `reference_words` relies on.
+const _: () = {
+    let fields = Reference::FIELDS;
+    let mut end = 0;
+    let mut k = 0;
+    while k < fields.len() {
+        assert!(fields[k].1 == end && fields[k].2 % 4 == 0);
+        end += fields[k].2;
+        k += 1;
+    }
+    assert!(end == std::mem::size_of::<Reference>() && std::mem::align_of::<Reference>() == 4);
+};
+
+/// The words of a reference, in field order (the order of `Reference::FIELDS`, which is
+/// the WGSL struct's).
+fn reference_words(r: &Reference) -> &[f32; REFERENCE_WORDS] {
+    // SAFETY: `Reference<f32>` is `#[repr(C)]`, 4-aligned and exactly its fields' `f32`
+    // words with no padding (asserted above from `FIELDS`), so it has the size, the
+    // alignment and the initialized bytes of `[f32; REFERENCE_WORDS]`, every bit pattern
+    // of which is valid; the borrow keeps `r` alive and unchanged.
+    unsafe { &*(r as *const Reference).cast::<[f32; REFERENCE_WORDS]>() }
+}
+
+/// The first component of `r` that is not finite, as its field name (with the index in
+/// an array field, e.g. `vel[1]`) and value.
+fn non_finite_component(r: &Reference) -> Option<(String, f32)> {
+    let words = reference_words(r);
+    let k = words.iter().position(|x| !x.is_finite())?;
+    let byte = 4 * k;
+    let name = match Reference::FIELDS.iter().find(|&&(_, offset, size)| (offset..offset + size).contains(&byte)) {
+        Some(&(name, _, 4)) => name.to_string(),
+        Some(&(name, offset, _)) => format!("{name}[{}]", (byte - offset) / 4),
+        None => format!("word {k}"),
+    };
+    Some((name, words[k]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The members of the WGSL `struct Reference` (`cascaded.wgsl`), as (name, words), in
+    /// declaration order: the layout the GPU reads, parsed from the shader source.
+    fn wgsl_reference_members() -> Vec<(String, usize)> {
+        let source = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/cascaded.wgsl"));
+        let body = source.split("struct Reference {").nth(1).expect("cascaded.wgsl declares `struct Reference`");
+        let body = &body[..body.find('}').expect("the struct closes")];
+        body.lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with("//"))
+            .map(|l| {
+                let (name, ty) = l.trim_end_matches(',').split_once(':').expect("a `name: type` member");
+                let words = match ty.trim() {
+                    "f32" => 1,
+                    t => t
+                        .strip_prefix("array<f32,")
+                        .and_then(|n| n.trim().strip_suffix('>'))
+                        .and_then(|n| n.trim().parse().ok())
+                        .unwrap_or_else(|| panic!("unexpected member type `{t}`")),
+                };
+                (name.trim().to_string(), words)
+            })
+            .collect()
+    }
+
+    /// Sets component `k` of the field called `name` (a hand-written map, independent of
+    /// the layout).
+    fn set_component(r: &mut Reference, name: &str, k: usize, value: f32) {
+        match name {
+            "pos" => r.pos[k] = value,
+            "vel" => r.vel[k] = value,
+            "acc" => r.acc[k] = value,
+            "yaw_cos_half" => r.yaw_cos_half = value,
+            "yaw_sin_half" => r.yaw_sin_half = value,
+            "jerk" => r.jerk[k] = value,
+            "snap" => r.snap[k] = value,
+            "yaw_rate" => r.yaw_rate = value,
+            "yaw_acc" => r.yaw_acc = value,
+            other => panic!("the WGSL Reference has a member `{other}` this test does not know"),
+        }
+    }
+
+    #[test]
+    fn reference_words_follow_the_wgsl_struct_and_name_the_bad_component() {
+        let members = wgsl_reference_members();
+        assert_eq!(members.iter().map(|m| m.1).sum::<usize>(), REFERENCE_WORDS, "{members:?}");
+        let base = crate::Setpoint::at([1.0, 2.0, 3.0], 0.5).reference();
+        assert_eq!(non_finite_component(&base), None);
+        let mut word = 0;
+        for (name, words) in &members {
+            for k in 0..*words {
+                let mut r = base;
+                set_component(&mut r, name, k, 7.5);
+                assert_eq!(reference_words(&r)[word], 7.5, "{name}[{k}] is not word {word}");
+                set_component(&mut r, name, k, f32::NAN);
+                let expected = if *words == 1 { name.clone() } else { format!("{name}[{k}]") };
+                let (got, value) = non_finite_component(&r).expect("a NaN is found");
+                assert_eq!(got, expected);
+                assert!(value.is_nan());
+                set_component(&mut r, name, k, f32::INFINITY);
+                assert_eq!(non_finite_component(&r), Some((expected, f32::INFINITY)));
+                word += 1;
+            }
+        }
+        // The first bad component is the one named.
+        let mut r = base;
+        r.yaw_acc = f32::NAN;
+        r.vel[2] = f32::NEG_INFINITY;
+        assert_eq!(non_finite_component(&r), Some(("vel[2]".to_string(), f32::NEG_INFINITY)));
+    }
 }
