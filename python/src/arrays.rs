@@ -102,6 +102,20 @@ pub fn matrix<'py, T: numpy::Element>(
     }
 }
 
+/// Structure-of-arrays components (`(name, values)`, `n` values each) stacked into an
+/// `(n, components)` matrix, one row per drone and one column per component in order,
+/// handed to numpy without a further copy.
+pub fn stacked<'py>(py: Python<'py>, n: usize, components: &[(String, &Vec<f32>)]) -> Bound<'py, PyArray2<f32>> {
+    let d = components.len();
+    let mut data = vec![0.0f32; n * d];
+    for (k, (_, values)) in components.iter().enumerate() {
+        for (i, &x) in values.iter().take(n).enumerate() {
+            data[i * d + k] = x;
+        }
+    }
+    matrix(py, data, n, d)
+}
+
 /// A vector handed to numpy without a copy.
 pub fn vector<T: numpy::Element>(py: Python<'_>, data: Vec<T>) -> Bound<'_, PyArray1<T>> {
     PyArray1::from_vec(py, data)

@@ -1,6 +1,6 @@
 //! `quadbatch.Sim`: a batch of quadrotors ([`quadbatch::Sim`]) from Python.
 
-use crate::arrays::{f32_matrix, matrix, rows, scalars, vector};
+use crate::arrays::{f32_matrix, matrix, rows, scalars, stacked, vector};
 use crate::convert::{from_json, kwargs_json};
 use crate::errors::{detached, IntoPyResult};
 use numpy::{PyArray1, PyArray2};
@@ -211,16 +211,7 @@ impl PySim {
     /// The state stacked into one `(N, 27)` float32 array (a copy), columns in the
     /// order of `quadbatch.STATE_COLUMNS`.
     fn state_array<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let comps = self.sim.state().components();
-        let n = self.sim.drones();
-        let d = comps.len();
-        let mut data = vec![0.0f32; n * d];
-        for (k, (_, c)) in comps.iter().enumerate() {
-            for (i, &x) in c.iter().enumerate() {
-                data[i * d + k] = x;
-            }
-        }
-        matrix(py, data, n, d)
+        stacked(py, self.sim.drones(), &self.sim.state().components())
     }
 
     /// The per-drone metrics, `{name: (N,) float32}` for the names of
@@ -239,16 +230,7 @@ impl PySim {
     /// The metrics stacked into one `(N, 6)` float32 array (a copy), columns in the order
     /// of `quadbatch.METRIC_COLUMNS`.
     fn metrics_array<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let comps = self.sim.metrics().components();
-        let n = self.sim.drones();
-        let d = comps.len();
-        let mut data = vec![0.0f32; n * d];
-        for (k, (_, c)) in comps.iter().enumerate() {
-            for (i, &x) in c.iter().enumerate() {
-                data[i * d + k] = x;
-            }
-        }
-        matrix(py, data, n, d)
+        stacked(py, self.sim.drones(), &self.sim.metrics().components())
     }
 
     /// Status codes, `(N,)` uint32: 0 running, 1 diverged, 2 crashed, 3 done

@@ -3,14 +3,12 @@ autoreset modes, seeding, zero-copy safety and errors."""
 
 from __future__ import annotations
 
-import sys
-import threading
-import time
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from overlap import step_in_two_threads
 
 import quadbatch
 from quadbatch import _quadbatch
@@ -341,42 +339,9 @@ def test_two_threads_stepping_two_envs_overlap() -> None:
     a.reset(seed=0)
     b.reset(seed=0)
     actions_a, actions_b = zero_actions(a), zero_actions(b)
-    windows: list[tuple[float, float]] = []
-    b_times: list[float] = []
-    done = threading.Event()
-    go = threading.Event()
-
-    def run_a() -> None:
-        go.wait(5.0)
-        deadline = time.perf_counter() + 1.0
-        while time.perf_counter() < deadline:
-            start = time.perf_counter()
-            a.step(actions_a)
-            windows.append((start, time.perf_counter()))
-        done.set()
-
-    def run_b() -> None:
-        go.set()
-        while not done.is_set():
-            b.step(actions_b)
-            b_times.append(time.perf_counter())
-
-    # A short switch interval: with the GIL held, B could run at most this long (plus one
-    # of its own steps) after A read the clock and before A entered Rust.
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.0005)
-    try:
-        threads = [threading.Thread(target=run_a), threading.Thread(target=run_b)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(30.0)
-    finally:
-        sys.setswitchinterval(interval)
-    times = np.array(b_times)
-    inside = 0
-    for start, end in windows:
-        d = end - start
-        inside += int(np.count_nonzero((times > start + 0.25 * d) & (times < end - 0.25 * d)))
-    assert windows and b_times
-    assert inside >= 3, f"{inside} of B's {len(b_times)} steps fell inside A's {len(windows)} calls"
+    run = step_in_two_threads(lambda: a.step(actions_a), lambda: b.step(actions_b), long_for_s=1.0)
+    inside = run.inside()
+    assert run.windows and run.b_times
+    assert inside >= 3, (
+        f"{inside} of B's {len(run.b_times)} steps fell inside A's {len(run.windows)} calls"
+    )
