@@ -8,10 +8,10 @@
 //! (the step constants, metrics, status codes, rotor lag, random generator and trajectory
 //! sampling of `step.wgsl` and the files before it; functions a program does not call
 //! are dropped when its pipeline is built). Each vehicle module declares its own program
-//! with [`vehicle_program!`]: those files, then its own, ending in its entry point (the
-//! quadrotor's `main.wgsl`, the planar drone's `planar_*.wgsl`), and hands it to the
-//! backend as its [`GpuProgram`](super::GpuProgram); adding a vehicle touches only its
-//! module. [`REDUCE_PROGRAM`] is the sweep's per-gain-set reduction (`reduce.wgsl`,
+//! with `vehicle_program!` (crate-internal): those files, then its own, ending in its
+//! entry point (the quadrotor's `main.wgsl`, the planar drone's `planar_*.wgsl`), and
+//! hands it to the backend as its [`GpuProgram`](super::GpuProgram); adding a vehicle
+//! touches only its module. [`REDUCE_PROGRAM`] is the sweep's per-gain-set reduction (`reduce.wgsl`,
 //! self-contained).
 
 /// Declares a program: `$files`, a `&[(name, source)]` list of its files in

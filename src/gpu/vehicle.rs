@@ -15,7 +15,7 @@ pub struct GpuProgram {
     /// The whole WGSL source: [`GpuProgram::sources`] concatenated.
     pub source: &'static str,
     /// Its files, `(file name in shaders/, source)`, in the order they are concatenated
-    /// (declared with [`vehicle_program!`](super::shader::vehicle_program): the shared
+    /// (declared with the `shader` module's `vehicle_program!`: the shared
     /// [`SLAB_SOURCES`](super::shader::SLAB_SOURCES), then the vehicle's own).
     pub sources: &'static [(&'static str, &'static str)],
     /// The compute entry point.
