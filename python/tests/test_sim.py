@@ -54,6 +54,24 @@ def test_arrays_shapes_and_dtypes() -> None:
     assert sim.backend == "cpu"
 
 
+def test_stacked_arrays_hold_every_component_in_column_order() -> None:
+    n = 6
+    sim = Sim(n, initial_position=[0.3, -0.2, 0.1], setpoint=[0.0, 0.0, 1.0])
+    sim.step(50)
+    state = sim.state()
+    stacked = sim.state_array()
+    for k, column in enumerate(quadbatch.STATE_COLUMNS):
+        name, index = column.rstrip("]").split("[")
+        np.testing.assert_array_equal(stacked[:, k], state[name][int(index)], err_msg=column)
+    metrics = sim.metrics()
+    stacked = sim.metrics_array()
+    assert stacked.shape == (n, len(quadbatch.METRIC_COLUMNS))
+    for k, column in enumerate(quadbatch.METRIC_COLUMNS):
+        np.testing.assert_array_equal(stacked[:, k], metrics[column], err_msg=column)
+    # The flight has accumulated time and error: not a batch of zeros.
+    assert np.all(metrics["active_time"] > 0) and np.all(metrics["err_sq_int"] > 0)
+
+
 def test_state_is_a_copy() -> None:
     sim = Sim(4, initial_position=[0.0, 0.0, 0.5])
     before = sim.state()["pos"][2].copy()
