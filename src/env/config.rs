@@ -294,12 +294,6 @@ pub(crate) fn check_tilt_limit(field: &str, tilt: f32) -> Result<()> {
     Ok(())
 }
 
-/// Reads a config from TOML (unknown keys are errors naming the key).
-pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
-    toml::from_str(text)
-        .map_err(|e| Error::Config { path: "<env config>".into(), message: e.to_string().trim_end().to_string() })
-}
-
 /// `[v0, v1, …]` padded with zeros to three components.
 pub(crate) fn pad<const D: usize>(v: [f32; D]) -> [f32; 3] {
     std::array::from_fn(|k| if k < D { v[k] } else { 0.0 })
@@ -407,9 +401,7 @@ macro_rules! env_config {
             /// Reads a config from TOML (unknown keys are errors naming the key) and
             /// validates it.
             pub fn from_toml(text: &str) -> $crate::error::Result<Self> {
-                let config: $name = $crate::env::config::parse_toml(text)?;
-                config.validate()?;
-                Ok(config)
+                $crate::config_file::parse(text, std::path::Path::new("<env config>"), |c: &$name, _| c.validate())
             }
 
             /// The nominal parameters.

@@ -2,7 +2,7 @@
 
 use crate::batch::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 use crate::control::Setpoint;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::presets::Preset;
 use crate::model::{Integrator, RotorLayout};
 use crate::sim::BackendKind;
@@ -175,6 +175,15 @@ impl VehicleKind {
             VehicleKind::Planar => "planar",
         }
     }
+
+    /// Host bytes per drone of a batch of this vehicle with its constants given per drone
+    /// (what scenarios and sweeps build); `lqr` when the quadrotors carry LQR gains.
+    pub fn footprint(self, lqr: bool) -> crate::memory::Footprint {
+        match self {
+            VehicleKind::Quadrotor => crate::quadrotor::footprint(true, lqr),
+            VehicleKind::Planar => crate::planar::footprint(true),
+        }
+    }
 }
 
 /// Vehicle preset and overrides of its physical parameters.
@@ -314,17 +323,13 @@ impl Default for Scenario {
 }
 
 impl Scenario {
-    /// Parses a scenario from TOML text; `path` is only used in errors.
+    /// Parses a scenario from TOML text and validates it; `path` is only used in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let s: Scenario = toml::from_str(text)
-            .map_err(|e| Error::Config { path: path.to_path_buf(), message: e.to_string().trim_end().to_string() })?;
-        s.validate(path)?;
-        Ok(s)
+        crate::config_file::parse(text, path, Self::validate)
     }
 
-    /// Reads and parses a scenario file.
+    /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        Self::from_toml(&text, path)
+        crate::config_file::load(path, Self::validate)
     }
 }
