@@ -1,12 +1,14 @@
 """quadbatch: batched quadrotor simulation in Rust (CPU via rayon, GPU via WGSL), from Python.
 
 - `quadbatch.Sim`: a batch of quadrotors, numpy in and out.
-- `quadbatch.VecEnv`: a `gymnasium.vector.VectorEnv` over the Rust environment, also
-  registered as `quadbatch/Hover-v0`, `quadbatch/Waypoint-v0` and `quadbatch/Track-v0`
-  for `gymnasium.make_vec`.
+- `quadbatch.VecEnv`: a `gymnasium.vector.VectorEnv` over the Rust quadrotor environment,
+  also registered as `quadbatch/Hover-v0`, `quadbatch/Waypoint-v0` and
+  `quadbatch/Track-v0` for `gymnasium.make_vec`.
+- `quadbatch.PlanarVecEnv`: the same over the planar 2-D drone, registered as
+  `quadbatch/PlanarHover-v0`, `quadbatch/PlanarWaypoint-v0` and `quadbatch/PlanarTrack-v0`.
 - `quadbatch.sweep`: a Monte-Carlo gain sweep (or one shard of it), returning its summary.
-- `quadbatch.sb3.VecEnv`: the environment as a Stable-Baselines3 `VecEnv` (import it
-  explicitly; needs stable-baselines3).
+- `quadbatch.sb3.VecEnv`, `quadbatch.sb3.PlanarVecEnv`: the environments as
+  Stable-Baselines3 `VecEnv`s (import them explicitly; needs stable-baselines3).
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from quadbatch._quadbatch import (
     __version__,
     sweep,
 )
-from quadbatch.env import VecEnv, has_rust_env
+from quadbatch.env import DroneVecEnv, PlanarVecEnv, VecEnv, has_rust_env
 
 __all__ = [
     "METRIC_COLUMNS",
     "STATE_COLUMNS",
     "STATUS_NAMES",
+    "DroneVecEnv",
+    "PlanarVecEnv",
     "Sim",
     "VecEnv",
     "__version__",
@@ -39,6 +43,9 @@ ENV_IDS = {
     "quadbatch/Hover-v0": "quadbatch.env:make_hover",
     "quadbatch/Waypoint-v0": "quadbatch.env:make_waypoint",
     "quadbatch/Track-v0": "quadbatch.env:make_track",
+    "quadbatch/PlanarHover-v0": "quadbatch.env:make_planar_hover",
+    "quadbatch/PlanarWaypoint-v0": "quadbatch.env:make_planar_waypoint",
+    "quadbatch/PlanarTrack-v0": "quadbatch.env:make_planar_track",
 }
 
 

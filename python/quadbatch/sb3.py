@@ -1,4 +1,5 @@
-"""`quadbatch.sb3.VecEnv`: the Rust environment behind Stable-Baselines3's `VecEnv`.
+"""`quadbatch.sb3.VecEnv` and `quadbatch.sb3.PlanarVecEnv`: the Rust environments (the
+quadrotor's and the planar drone's) behind Stable-Baselines3's `VecEnv`.
 
 Importing this module needs `stable-baselines3` (`pip install "./python[sb3]"`); the rest
 of the package does not. SB3 resets finished environments in the same step, so the
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -31,17 +32,24 @@ except ImportError as e:  # pragma: no cover - exercised only without SB3
 
 import gymnasium as gym
 
+from quadbatch.env import DroneVecEnv as _GymDroneVecEnv
+from quadbatch.env import PlanarVecEnv as _GymPlanarVecEnv
 from quadbatch.env import VecEnv as _GymVecEnv
 
-__all__ = ["VecEnv"]
+__all__ = ["DroneVecEnv", "PlanarVecEnv", "VecEnv"]
 
 
-class VecEnv(_Sb3VecEnv):
-    """`num_envs` quadbatch environments as one SB3 `VecEnv`.
+class DroneVecEnv(_Sb3VecEnv):
+    """`num_envs` quadbatch environments of one vehicle as one SB3 `VecEnv`: what
+    `VecEnv` (quadrotors) and `PlanarVecEnv` (planar drones) share.
 
-    The keywords are those of `quadbatch.VecEnv` (the fields of the Rust `EnvConfig`);
-    `autoreset` may only be `"same-step"`, the mode SB3 needs (the default here).
+    The keywords are those of the gymnasium class `gym_class` (the fields of the
+    vehicle's Rust config); `autoreset` may only be `"same-step"`, the mode SB3 needs
+    (the default here).
     """
+
+    #: The gymnasium vector environment class this adapts.
+    gym_class: ClassVar[type[_GymDroneVecEnv]] = _GymDroneVecEnv
 
     def __init__(self, num_envs: int = 1, **config: Any) -> None:
         mode = config.pop("autoreset", "same-step")
@@ -50,7 +58,7 @@ class VecEnv(_Sb3VecEnv):
                 f"invalid value for `autoreset`: got {mode!r}; Stable-Baselines3 needs 'same-step'"
             )
         #: The gymnasium vector environment this adapts (same-step autoreset).
-        self.env = _GymVecEnv(num_envs, autoreset="same-step", **config)
+        self.env = self.gym_class(num_envs, autoreset="same-step", **config)
         super().__init__(
             self.env.num_envs, self.env.single_observation_space, self.env.single_action_space
         )
@@ -161,3 +169,17 @@ class VecEnv(_Sb3VecEnv):
     def get_images(self) -> Sequence[np.ndarray | None]:
         """No rendering: None for every environment."""
         return [None for _ in range(self.num_envs)]
+
+
+class VecEnv(DroneVecEnv):
+    """`num_envs` quadrotor environments as one SB3 `VecEnv` (the keywords of
+    `quadbatch.VecEnv`)."""
+
+    gym_class: ClassVar[type[_GymDroneVecEnv]] = _GymVecEnv
+
+
+class PlanarVecEnv(DroneVecEnv):
+    """`num_envs` planar-drone environments as one SB3 `VecEnv` (the keywords of
+    `quadbatch.PlanarVecEnv`)."""
+
+    gym_class: ClassVar[type[_GymDroneVecEnv]] = _GymPlanarVecEnv

@@ -23,6 +23,7 @@ fn _quadbatch(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PySim>()?;
     m.add("REASON_NAMES", env::reason_names())?;
     m.add_class::<env::PyVecEnv>()?;
+    m.add_class::<env::PyPlanarVecEnv>()?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     Ok(())
 }

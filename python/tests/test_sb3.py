@@ -380,3 +380,49 @@ def test_ppo_trains_saves_and_loads(tmp_path: Any) -> None:
     np.testing.assert_array_equal(actions, model.predict(obs, deterministic=True)[0])
     with pytest.raises(ValueError, match="Observation spaces do not match"):
         PPO.load(path, env=VecEnv(16, observation={"attitude": "quaternion"}))
+
+
+# -- the planar drone ------------------------------------------------------------------
+
+
+def test_planar_adapter_is_the_planar_gymnasium_env_in_same_step_mode() -> None:
+    """quadbatch.sb3.PlanarVecEnv: the planar env's spaces, its same-step episodes with
+    the last observation as terminal_observation, TimeLimit.truncated for time-limit
+    ends only, and VecNormalize on top."""
+    from quadbatch.sb3 import DroneVecEnv, PlanarVecEnv
+
+    n, limit = 8, 30
+    venv = PlanarVecEnv(n, max_episode_steps=limit, seed=3)
+    twin = quadbatch.PlanarVecEnv(n, autoreset="disabled", max_episode_steps=limit, seed=3)
+    assert isinstance(venv, DroneVecEnv) and isinstance(venv, Sb3VecEnv)
+    assert not isinstance(venv, VecEnv)
+    check_for_correct_spaces(venv, twin.single_observation_space, twin.single_action_space)
+    assert venv.observation_space.shape == (9,)
+    assert venv.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    obs = venv.reset()
+    twin_obs, _ = twin.reset()
+    np.testing.assert_array_equal(obs, twin_obs)
+    p = twin.nominal_params
+    actions = np.zeros((n, 2), dtype=np.float32)
+    actions[0::2, 0] = -1.0  # rotors off: a crash
+    actions[1::2, 0] = 9.80665 * p["mass"] / p["thrust_max"] - 1.0  # hover to the limit
+    seen = {"crashed": 0, "time-limit": 0}
+    for _ in range(2 * limit):
+        obs, rewards, dones, infos = venv.step(actions)
+        twin_obs, twin_rewards, term, trunc, twin_infos = twin.step(actions)
+        np.testing.assert_array_equal(rewards, twin_rewards)
+        np.testing.assert_array_equal(dones, term | trunc)
+        for i in np.flatnonzero(dones):
+            reason = _quadbatch.REASON_NAMES[twin_infos["reason"][i]]
+            seen[reason] += 1
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], twin_obs[i])
+            assert infos[i]["TimeLimit.truncated"] is (reason == "time-limit")
+        if dones.any():
+            twin_obs, _ = twin.reset(options={"reset_mask": dones})
+        np.testing.assert_array_equal(obs, twin_obs)
+    assert seen["crashed"] >= n // 2 and seen["time-limit"] >= n // 2, seen
+    norm = VecNormalize(PlanarVecEnv(n, max_episode_steps=limit))
+    assert norm.reset().shape == (n, 9)
+    norm.step(actions)
+    with pytest.raises(ValueError, match="autoreset"):
+        PlanarVecEnv(2, autoreset="next-step")
