@@ -5,12 +5,14 @@
 mod config;
 mod per_drone;
 pub mod reduce;
+mod rows;
 mod state;
 pub(crate) mod stats;
 mod vehicle;
 
 pub use config::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 pub use per_drone::PerDrone;
+pub use rows::{RowEdit, RowEdits};
 pub use state::{InitialState, Metrics, QuadState, Status, METRIC_FLOATS, STATE_BYTES_PER_DRONE};
 pub use vehicle::{gust_start, Batch, BatchVehicle, TrajTables, Versions};
 

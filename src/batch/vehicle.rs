@@ -128,6 +128,9 @@ pub struct Batch<V: BatchVehicle> {
     /// Id of drone 0 in the random streams (drone `i` draws with id `id_offset + i`).
     pub(crate) id_offset: u32,
     pub(crate) versions: Versions,
+    /// Drones whose row the host changed one at a time since the last upload (see
+    /// [`RowEdits`](super::RowEdits)); only a device backend reads it.
+    pub(crate) rows: super::RowEdits,
 }
 
 impl<V: BatchVehicle> Batch<V> {
@@ -151,6 +154,7 @@ impl<V: BatchVehicle> Batch<V> {
             step: 0,
             id_offset,
             versions: Versions::new(V::CONSTANT_ARRAYS, V::STATE_COMPONENTS),
+            rows: super::RowEdits::default(),
         }
     }
 
@@ -193,6 +197,10 @@ impl<V: BatchVehicle> Batch<V> {
     /// The change counters.
     pub fn versions(&self) -> &Versions {
         &self.versions
+    }
+    /// The per-drone row edits waiting for an upload to the device.
+    pub fn row_edits(&self) -> &super::RowEdits {
+        &self.rows
     }
     /// Simulated time (s).
     pub fn time(&self) -> f64 {

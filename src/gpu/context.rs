@@ -33,6 +33,9 @@ struct Shared {
     pipelines: Mutex<Vec<(PipelineKey, wgpu::ComputePipeline)>>,
     /// The sweep's reduction program, built on first use.
     reduce: OnceLock<ReduceProgram>,
+    /// The self-contained auxiliary programs (row scatter, env evaluation) built so
+    /// far, by name.
+    aux: Mutex<Vec<(&'static str, ReduceProgram)>>,
 }
 
 /// The reduction program's pipeline and bind group layout (`shaders/reduce.wgsl`).
@@ -154,6 +157,7 @@ impl GpuContext {
             programs: Mutex::new(Vec::new()),
             pipelines: Mutex::new(Vec::new()),
             reduce: OnceLock::new(),
+            aux: Mutex::new(Vec::new()),
         };
         GpuContext { shared: Arc::new(shared), options: GpuOptions::default() }
     }
@@ -316,6 +320,53 @@ impl GpuContext {
             )));
         }
         Ok(self.shared.reduce.get_or_init(|| ReduceProgram { pipeline, layout: bind_group_layout }).clone())
+    }
+
+    /// A self-contained program's pipeline and bind group layout (one group, `bindings`,
+    /// the uniform `uniform_bytes` long), compiled on first use and cached by `name`.
+    pub(crate) fn aux_program(
+        &self,
+        name: &'static str,
+        source: &str,
+        entry_point: &str,
+        bindings: &[layout::Binding],
+        uniform_bytes: usize,
+    ) -> Result<ReduceProgram> {
+        let mut cache = self.shared.aux.lock().map_err(|_| gpu_error("program cache poisoned by a panic"))?;
+        if let Some((_, p)) = cache.iter().find(|(n, _)| *n == name) {
+            return Ok(p.clone());
+        }
+        let device = &self.shared.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(name),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let entries = layout_entries(bindings, uniform_bytes);
+        let bind_group_layout =
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(name), entries: &entries });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(name),
+            bind_group_layouts: &[Some(&bind_group_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(name),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some(entry_point),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(gpu_error(format!(
+                "the {name} WGSL program does not build on `{}`: {e}",
+                self.shared.info.name
+            )));
+        }
+        let program = ReduceProgram { pipeline, layout: bind_group_layout };
+        cache.push((name, program.clone()));
+        Ok(program)
     }
 
     /// The compute pipeline of `program` for `key` (whose controller code is

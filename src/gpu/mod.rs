@@ -25,6 +25,7 @@
 mod backend;
 mod context;
 pub mod layout;
+pub mod passes;
 pub mod shader;
 mod vehicle;
 

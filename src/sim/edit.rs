@@ -5,7 +5,7 @@
 //! constant arrays that moved.
 
 use super::{Sim, Vehicle};
-use crate::batch::Validate;
+use crate::batch::{RowEdit, Validate};
 use crate::error::{Error, Result};
 
 /// Checks a replacement of a batch's references, as a learning loop sends every step: 1
@@ -66,32 +66,50 @@ impl<V: Vehicle> Sim<V> {
     /// Restarts drone `i` from `initial` (rotors at hover, error integral zero, the gust
     /// process restarted from its stationary draw; a quadrotor's attitude normalized),
     /// with status [`Running`](crate::Status::Running) and its metrics zeroed; the other
-    /// drones are untouched. On the GPU backend the host copy is brought up to date
-    /// first, and the batch's data is uploaded again before the next step.
+    /// drones are untouched. On the GPU backend nothing is read back: the host writes the
+    /// drone's row (state, metrics, status) into its copy and only that row is uploaded
+    /// before the next step or sync (the other host rows stay as stale as they were until
+    /// a [`Sim::sync`]).
     pub fn reset_drone(&mut self, i: usize, initial: &V::Initial) -> Result<()> {
         self.check_drone(i)?;
         initial.validate(&format!("initial[{i}]"))?;
-        self.sync()?;
+        let on_device = self.on_device();
         let b = &mut self.batch;
         let models = V::models(&b.constants);
         let model = models[i % models.len()];
         V::write_start(initial, &model, &b.config, b.id_offset.wrapping_add(i as u32), &mut b.state, i);
         let _ = b.metrics.map_mut(|v| v[i] = 0.0);
         b.status[i] = crate::Status::Running as u32;
-        b.touch_data();
+        if on_device {
+            b.rows.set(i, b.drones, RowEdit::Row);
+        } else {
+            b.touch_data();
+        }
         Ok(())
     }
 
     /// Holds drone `i` where it is (status [`Done`](crate::Status::Done)): the step leaves
     /// it untouched until [`Sim::reset_drone`]. A drone that already failed keeps its
-    /// status.
+    /// status. On the GPU backend nothing is read back: the hold is applied on the device
+    /// to the device's own status before the next step (the host status of the drone is
+    /// then stale until a [`Sim::sync`]), or on the host row if the host holds a current
+    /// one (a drone reset since the last upload, or a synced batch).
     pub fn hold_drone(&mut self, i: usize) -> Result<()> {
         self.check_drone(i)?;
-        self.sync()?;
+        let on_device = self.on_device();
+        let host_row_current = !on_device || self.host_current() || self.batch.rows.get(i) == Some(RowEdit::Row);
         let b = &mut self.batch;
+        if !host_row_current {
+            b.rows.set(i, b.drones, RowEdit::Hold);
+            return Ok(());
+        }
         if b.status[i] == crate::Status::Running as u32 {
             b.status[i] = crate::Status::Done as u32;
-            b.touch_data();
+            if on_device {
+                b.rows.set(i, b.drones, RowEdit::Row);
+            } else {
+                b.touch_data();
+            }
         }
         Ok(())
     }

@@ -210,7 +210,8 @@ impl<V: Vehicle> Sim<V> {
         if let Some(k) = thrusts.iter().position(|t| !t.is_finite()) {
             return Err(Error::invalid(format!("rotor thrusts[{k}]"), thrusts[k], "a finite thrust (N)"));
         }
-        self.sync()?;
+        // Every drone's commands are replaced, so the host's components are current even
+        // while the rest of the host state is stale: no readback.
         V::write_rotor_commands(&self.batch.constants, &mut self.batch.state, thrusts);
         self.batch.touch_state(V::ROTOR_COMMAND_COMPONENTS);
         Ok(())
@@ -247,6 +248,32 @@ impl<V: Vehicle> Sim<V> {
             Engine::Cpu(_) => None,
             #[cfg(feature = "gpu")]
             Engine::Gpu(gpu) => Some(gpu.slab_count()),
+        }
+    }
+
+    /// Bytes read back from the device so far (state syncs, device reductions, env
+    /// evaluations); `None` on the CPU backend. A learning loop can check what one env
+    /// step costs in transfers with it.
+    pub fn gpu_bytes_read_back(&self) -> Option<u64> {
+        match &self.engine {
+            Engine::Cpu(_) => None,
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => Some(gpu.bytes_read_back()),
+        }
+    }
+
+    /// True on the GPU backend.
+    pub(crate) fn on_device(&self) -> bool {
+        !matches!(self.engine, Engine::Cpu(_))
+    }
+
+    /// True when the host copy of state, metrics and status is current (always on the
+    /// CPU backend; on the GPU after a sync, until the next step).
+    pub(crate) fn host_current(&self) -> bool {
+        match &self.engine {
+            Engine::Cpu(_) => true,
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(gpu) => gpu.host_current(),
         }
     }
 

@@ -13,6 +13,7 @@ mod parity;
 mod planar;
 mod planar_layout;
 mod rng;
+mod rows;
 mod scenario;
 mod split;
 mod status;

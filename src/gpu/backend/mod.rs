@@ -19,6 +19,7 @@ use std::sync::Arc;
 
 mod dispatch;
 mod reduce;
+mod rows;
 mod slabs;
 mod transfer;
 
@@ -84,8 +85,23 @@ impl GpuBackend {
         self.engine.advance(batch, steps, readback)
     }
 
+    /// True when the host copy of the state, metrics and status is current (no step ran
+    /// on the device since the last readback or full upload). While it is false, the
+    /// host rows are stale except those the host wrote itself since (reset drones:
+    /// [`Batch::row_edits`]) and whole components it replaced (rotor commands).
+    pub fn host_current(&self) -> bool {
+        !self.engine.host_stale
+    }
+
+    /// Bytes copied from the device to the host so far, by every readback of this
+    /// backend (state syncs, reductions, env evaluations).
+    pub fn bytes_read_back(&self) -> u64 {
+        self.engine.bytes_read
+    }
+
     /// Copies device state, metrics and status into `batch` (one submission, one wait for
-    /// all slabs). Does nothing if the host is already current.
+    /// all slabs), after uploading what the host changed since the last upload. Does
+    /// nothing if the host is already current.
     pub fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
         self.engine.read_back(batch)
     }
@@ -124,6 +140,8 @@ struct SlabEngine {
     host_stale: bool,
     /// The step count the host state belongs to.
     host_step: u64,
+    /// Bytes copied from the device to the host so far (every readback).
+    bytes_read: u64,
 }
 
 impl std::fmt::Debug for SlabEngine {
@@ -202,6 +220,7 @@ impl SlabEngine {
             uploaded: None,
             host_stale: false,
             host_step: batch.step,
+            bytes_read: 0,
         };
         engine.build_slabs(batch)?;
         engine.upload(batch)?;
@@ -270,6 +289,7 @@ impl SlabEngine {
         if self.uploaded.as_ref() != Some(&batch.versions) {
             self.upload(batch)?;
         }
+        self.upload_rows(batch)?;
         if steps > 0 {
             self.dispatch(batch, steps)?;
             batch.step += steps as u64;
@@ -281,9 +301,11 @@ impl SlabEngine {
         Ok(())
     }
 
-    /// See [`GpuBackend::read_back`].
+    /// See [`GpuBackend::read_back`]: what the host changed since the last upload goes
+    /// to the device first (so that the readback cannot overwrite it), then the device's
+    /// state comes back.
     fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
-        let result = self.read_back_inner(batch);
+        let result = self.advance_inner(batch, 0, true);
         if result.is_err() {
             self.uploaded = None;
             self.host_stale = false;

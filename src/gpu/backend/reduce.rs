@@ -123,6 +123,7 @@ impl SlabEngine {
         })?;
         let buffers: Vec<&wgpu::Buffer> = staging.iter().map(|(b, _)| b).collect();
         map_all(&context, &buffers, "reading the reduced gain sets back")?;
+        self.bytes_read += buffers.iter().map(|b| b.size()).sum::<u64>();
         let mut stats = Vec::with_capacity(self.drones / reps);
         let mut failure = None;
         for (buffer, sets) in &staging {

@@ -14,9 +14,10 @@ use crate::gpu::vehicle::{ConstantArray, GpuVehicle, SoaComponents};
 impl SlabEngine {
     /// Uploads what the host changed since the last upload (everything after a rebuild
     /// or an error): each per-drone constant array and the trajectory tables whose
-    /// version moved; and, unless the device is ahead of the host (then it keeps its own,
-    /// newer state), the whole state, metrics and status if the data as a whole changed,
-    /// else only the state components that did (e.g. the rotor commands).
+    /// version moved; the whole state, metrics and status if the data as a whole changed
+    /// and the device is not ahead of the host (then it keeps its own, newer state);
+    /// else the state components that changed (e.g. the rotor commands, which the host
+    /// replaces for every drone). Rows edited one at a time go up in `upload_rows`.
     pub(super) fn upload<V: GpuVehicle>(&mut self, batch: &Batch<V>) -> Result<()> {
         let upload_state = !self.host_stale;
         let last = self.uploaded.take();
@@ -53,7 +54,10 @@ impl SlabEngine {
                         0,
                         bytemuck::cast_slice(&batch.status[slab.start..slab.start + slab.drones]),
                     );
-                } else if upload_state {
+                } else {
+                    // A component the host changed is one it replaced for every drone
+                    // (the rotor commands), so it is current even while the rest of the
+                    // host state is stale.
                     write_components(queue, &slab.state, slab, &batch.state, &state_changed);
                 }
             }
@@ -127,6 +131,7 @@ impl SlabEngine {
         }
         drop(views);
         staged.iter().for_each(|b| b.unmap());
+        self.bytes_read += self.slabs.iter().map(|s| per_drone * s.drones as u64).sum::<u64>();
         self.host_stale = false;
         self.host_step = batch.step;
         Ok(())
