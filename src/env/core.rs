@@ -68,30 +68,33 @@ impl StepResult {
 /// [`PlanarVecEnv`](super::PlanarVecEnv) for planar drones.
 #[derive(Debug)]
 pub struct Env<V: EnvVehicle> {
-    sim: Sim<V>,
+    pub(super) sim: Sim<V>,
     config: V::Config,
-    common: Common,
+    pub(super) common: Common,
     layout: ObsLayout,
-    trajectory: Option<Trajectory>,
+    pub(super) trajectory: Option<Trajectory>,
     track_start: [f32; 3],
     nominal: V::Params,
-    seed: u64,
+    pub(super) seed: u64,
     /// Per drone: the target (hover, waypoint), episodes started, steps and return of
     /// the current episode, whether it ended and waits for a reset, and why.
-    targets: Vec<[f32; 3]>,
+    pub(super) targets: Vec<[f32; 3]>,
     episode: Vec<u32>,
-    ep_steps: Vec<u32>,
+    pub(super) ep_steps: Vec<u32>,
     ep_return: Vec<f32>,
-    ended: Vec<bool>,
+    pub(super) ended: Vec<bool>,
     last_reason: Vec<EndReason>,
     /// The actions applied in the last step (clipped), and the ones before, `N × A`.
-    actions: Vec<f32>,
-    previous: Vec<f32>,
-    env_step: u64,
+    pub(super) actions: Vec<f32>,
+    pub(super) previous: Vec<f32>,
+    pub(super) env_step: u64,
     /// Scratch: commands or rotor thrusts of this step, and each drone's outcome.
     commands: Vec<V::Command>,
     thrusts: Vec<f32>,
-    outcomes: Vec<(f32, EndReason)>,
+    pub(super) outcomes: Vec<(f32, EndReason)>,
+    /// The device evaluation (GPU backend), if the env uses it.
+    #[cfg(feature = "gpu")]
+    pub(super) device: Option<super::device::DeviceEval>,
 }
 
 impl<V: EnvVehicle> Env<V> {
@@ -151,7 +154,13 @@ impl<V: EnvVehicle> Env<V> {
             outcomes: vec![(0.0, EndReason::None); num_envs],
             config,
             common,
+            #[cfg(feature = "gpu")]
+            device: None,
         };
+        #[cfg(feature = "gpu")]
+        {
+            env.device = super::device::DeviceEval::new(&env);
+        }
         env.reset(Some(common.seed), None)?;
         Ok(env)
     }
@@ -184,7 +193,10 @@ impl<V: EnvVehicle> Env<V> {
     pub fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
         self.layout.bounds(&self.common.noise)
     }
-    /// The physics batch (state, per-drone models, status) as of the last call.
+    /// The physics batch (state, per-drone models, status) as of the last call. On the
+    /// GPU backend, where observations, rewards and end reasons are computed on the
+    /// device, its host state is as of the last sync: [`Env::synced_sim`] brings it up
+    /// to date.
     pub fn sim(&self) -> &Sim<V> {
         &self.sim
     }
@@ -239,9 +251,14 @@ impl<V: EnvVehicle> Env<V> {
                 self.start_episode(i)?;
             }
         }
+        // On the device path the rows of drones that were not reset come from the
+        // device (their host rows are stale); a reset drone's host row is its own.
+        let from_device = mask.is_some() && self.device_step(0, obs, true)?;
         let d = self.obs_dim();
         for (i, row) in obs.chunks_mut(d).enumerate() {
-            self.write_row(i, self.ep_steps[i], row);
+            if !from_device || mask.is_some_and(|m| m[i]) {
+                self.write_row(i, self.ep_steps[i], row);
+            }
         }
         Ok(())
     }
@@ -270,8 +287,10 @@ impl<V: EnvVehicle> Env<V> {
         self.env_step += 1;
         std::mem::swap(&mut self.actions, &mut self.previous);
         self.apply_actions(actions)?;
-        self.sim.step(self.common.decimation)?;
-        self.evaluate(out);
+        if !self.device_step(self.common.decimation, &mut out.obs, false)? {
+            self.sim.step(self.common.decimation)?;
+            self.evaluate(out);
+        }
         self.finish(out)
     }
 
@@ -368,6 +387,7 @@ impl<V: EnvVehicle> Env<V> {
     /// Flags, episode statistics and the resets of the autoreset mode.
     fn finish(&mut self, out: &mut StepResult) -> Result<()> {
         let d = self.obs_dim();
+        let on_device = self.evaluates_on_device();
         for i in 0..self.num_envs() {
             out.has_final_obs[i] = false;
             out.episode_return[i] = 0.0;
@@ -379,7 +399,10 @@ impl<V: EnvVehicle> Env<V> {
                 if reset {
                     self.start_episode(i)?;
                 }
-                self.write_row(i, self.ep_steps[i], &mut out.obs[i * d..(i + 1) * d]);
+                // A held drone's row came from the device when it evaluates there.
+                if reset || !on_device {
+                    self.write_row(i, self.ep_steps[i], &mut out.obs[i * d..(i + 1) * d]);
+                }
                 let reason = if reset { EndReason::None } else { repeat };
                 set_flags(out, i, 0.0, reason);
                 continue;
@@ -460,7 +483,7 @@ fn set_flags(out: &mut StepResult, i: usize, reward: f32, reason: EndReason) {
 }
 
 /// The target position and velocity of drone `i` after `steps` env steps.
-fn target_at(
+pub(super) fn target_at(
     c: &Common,
     trajectory: &Option<Trajectory>,
     targets: &[[f32; 3]],
@@ -489,4 +512,22 @@ fn track_spec(c: &Common, given: Option<&TrajectorySpec>) -> TrajectorySpec {
             laps: ((episode / 5.0).ceil() as u32).clamp(1, crate::trajectory::MAX_LAPS),
         }
     })
+}
+
+#[cfg(not(feature = "gpu"))]
+impl<V: EnvVehicle> Env<V> {
+    /// Without the GPU backend every env evaluates on the host.
+    fn device_step(&mut self, _steps: u32, _obs: &mut [f32], _all_held: bool) -> Result<bool> {
+        Ok(false)
+    }
+
+    /// False: without the GPU backend every env evaluates on the host.
+    pub fn evaluates_on_device(&self) -> bool {
+        false
+    }
+
+    /// The physics batch (its host state is always current on the CPU backend).
+    pub fn synced_sim(&mut self) -> Result<&Sim<V>> {
+        Ok(&self.sim)
+    }
 }

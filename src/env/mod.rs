@@ -31,6 +31,8 @@
 
 mod config;
 mod core;
+#[cfg(feature = "gpu")]
+mod device;
 pub mod distribution;
 pub mod episode;
 mod observe;
@@ -40,6 +42,8 @@ mod vehicle;
 
 pub use self::core::{Env, StepResult};
 pub use config::{AutoReset, Common, ObsNoise, Randomization, RewardConfig, Task};
+#[cfg(feature = "gpu")]
+pub use device::GpuEnvProgram;
 pub use distribution::ScaleDistribution;
 pub use observe::{DroneView, EndReason, ObsLayout, ObsSpec};
 pub use planar::action::{planar_collective, planar_hover_collective_action, planar_rotor_thrust};

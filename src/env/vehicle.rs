@@ -54,6 +54,9 @@ pub trait EnvVehicle: Vehicle {
 
     /// Drone `i` of `sim` as the observation under `config` reads it.
     fn view<'a>(config: &Self::Config, sim: &Sim<Self>, i: usize, previous_action: &'a [f32]) -> DroneView<'a>;
+    /// The vehicle's env evaluation program on the GPU backend (`shaders/env_*.wgsl`).
+    #[cfg(feature = "gpu")]
+    fn gpu_env() -> super::GpuEnvProgram;
     /// The start of episode `draws.episode` of drone `draws.id`; `track_start` is the
     /// track task's trajectory position at time 0.
     fn draw(

@@ -262,6 +262,30 @@ impl<V: Vehicle> Sim<V> {
         }
     }
 
+    /// Advances by `steps` and evaluates the env `pass` on the device (GPU backend only;
+    /// `None` on the CPU): the output rows, the host state left stale.
+    #[cfg(feature = "gpu")]
+    pub(crate) fn advance_and_evaluate(
+        &mut self,
+        steps: u32,
+        pass: &crate::gpu::passes::EnvPass<'_>,
+    ) -> Result<Option<Vec<u32>>> {
+        match &mut self.engine {
+            Engine::Cpu(_) => Ok(None),
+            Engine::Gpu(gpu) => gpu.advance_and_evaluate(&mut self.batch, steps, pass).map(Some),
+        }
+    }
+
+    /// True when the env evaluation's rows fit the GPU backend's bindings (false on the
+    /// CPU backend).
+    #[cfg(feature = "gpu")]
+    pub(crate) fn env_fits(&self, in_words: usize, out_words: usize) -> bool {
+        match &self.engine {
+            Engine::Cpu(_) => false,
+            Engine::Gpu(gpu) => gpu.env_fits(in_words, out_words),
+        }
+    }
+
     /// True on the GPU backend.
     pub(crate) fn on_device(&self) -> bool {
         !matches!(self.engine, Engine::Cpu(_))

@@ -5,6 +5,7 @@
 
 mod disturbance;
 mod env;
+mod env_device;
 mod errors;
 mod layout;
 mod lockstep;

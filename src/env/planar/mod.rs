@@ -108,6 +108,19 @@ impl EnvVehicle for Planar {
         }
     }
 
+    #[cfg(feature = "gpu")]
+    fn gpu_env() -> super::GpuEnvProgram {
+        use crate::planar::PlanarModel;
+        super::GpuEnvProgram {
+            name: "quadbatch env planar",
+            source: crate::gpu::passes::ENV_PLANAR_PROGRAM,
+            entry_point: "env_planar",
+            model_stride: (std::mem::size_of::<PlanarModel>() / 4) as u32,
+            thrust_max: (std::mem::offset_of!(PlanarModel, thrust_max) / 4) as u32,
+            k_f: 0,
+        }
+    }
+
     fn draw(
         config: &PlanarEnvConfig,
         nominal: &PlanarParams,

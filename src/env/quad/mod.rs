@@ -126,6 +126,18 @@ impl EnvVehicle for Quadrotor {
         }
     }
 
+    #[cfg(feature = "gpu")]
+    fn gpu_env() -> super::GpuEnvProgram {
+        super::GpuEnvProgram {
+            name: "quadbatch env quadrotor",
+            source: crate::gpu::passes::ENV_QUAD_PROGRAM,
+            entry_point: "env_quad",
+            model_stride: (std::mem::size_of::<DroneModel>() / 4) as u32,
+            thrust_max: (std::mem::offset_of!(DroneModel, thrust_max) / 4) as u32,
+            k_f: (std::mem::offset_of!(DroneModel, k_f) / 4) as u32,
+        }
+    }
+
     fn draw(config: &EnvConfig, nominal: &QuadParams, track_start: [f32; 3], d: &Draws) -> EpisodeStart<Quadrotor> {
         let r = &config.reset;
         let (target, position) = d.target_and_start(config.task, r.target, r.target_range, r.position, track_start);

@@ -9,8 +9,15 @@ use crate::gpu::vehicle::GpuVehicle;
 use crate::step::StepConstants;
 
 impl SlabEngine {
-    /// Records and submits the dispatches for `steps` steps starting at `batch.step`.
-    pub(super) fn dispatch<V: GpuVehicle>(&mut self, batch: &Batch<V>, steps: u32) -> Result<()> {
+    /// Records and submits the dispatches for `steps` steps starting at `batch.step`;
+    /// `tail` records more work (the env evaluation) into the last submission, after the
+    /// last step (into a submission of its own when `steps` is 0).
+    pub(super) fn dispatch<V: GpuVehicle>(
+        &mut self,
+        batch: &Batch<V>,
+        steps: u32,
+        tail: Option<&dyn Fn(&[super::slabs::Slab], &mut wgpu::CommandEncoder)>,
+    ) -> Result<()> {
         let config = &batch.config;
         let widest = self.slabs.iter().map(|s| s.drones).max().unwrap_or(1) as u64;
         let per_dispatch = (self.options.max_drone_steps_per_dispatch / widest).clamp(1, u32::MAX as u64) as u32;
@@ -19,6 +26,15 @@ impl SlabEngine {
         let context = self.context.clone();
         let (device, queue) = (context.device(), context.queue());
         context.scoped("advancing the batch", || {
+            if steps == 0 {
+                if let Some(tail) = tail {
+                    let mut encoder =
+                        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("quadbatch env") });
+                    tail(&self.slabs, &mut encoder);
+                    queue.submit([encoder.finish()]);
+                }
+                return Ok(());
+            }
             let mut done = 0u32;
             while done < steps {
                 let first = batch.step + done as u64;
@@ -52,8 +68,13 @@ impl SlabEngine {
                         pass.dispatch_workgroups(slab.grid.0, slab.grid.1, 1);
                     }
                 }
-                queue.submit([encoder.finish()]);
                 done += chunk;
+                if done >= steps {
+                    if let Some(tail) = tail {
+                        tail(&self.slabs, &mut encoder);
+                    }
+                }
+                queue.submit([encoder.finish()]);
             }
             Ok(())
         })

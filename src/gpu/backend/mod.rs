@@ -18,6 +18,7 @@ use slabs::{Slab, TrajShape};
 use std::sync::Arc;
 
 mod dispatch;
+mod env_pass;
 mod reduce;
 mod rows;
 mod slabs;
@@ -104,6 +105,24 @@ impl GpuBackend {
     /// nothing if the host is already current.
     pub fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
         self.engine.read_back(batch)
+    }
+
+    /// Advances `batch` by `steps` and runs the env evaluation `pass` after them in the
+    /// same submission, reading back only its output rows (observation, reward, end
+    /// reason per drone), not the state; see `SlabEngine::advance_and_evaluate`.
+    pub(crate) fn advance_and_evaluate<V: GpuVehicle>(
+        &mut self,
+        batch: &mut Batch<V>,
+        steps: u32,
+        pass: &super::passes::EnvPass<'_>,
+    ) -> Result<Vec<u32>> {
+        self.engine.advance_and_evaluate(batch, steps, pass)
+    }
+
+    /// True when an env evaluation with rows of `in_words` input and `out_words` output
+    /// words per drone fits every sub-batch's storage binding.
+    pub(crate) fn env_fits(&self, in_words: usize, out_words: usize) -> bool {
+        self.engine.env_fits(in_words, out_words)
     }
 
     /// The sweep's reduction per gain set of `reps` drones, on the device (see
@@ -291,7 +310,7 @@ impl SlabEngine {
         }
         self.upload_rows(batch)?;
         if steps > 0 {
-            self.dispatch(batch, steps)?;
+            self.dispatch(batch, steps, None)?;
             batch.step += steps as u64;
             self.host_stale = true;
         }

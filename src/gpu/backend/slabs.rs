@@ -38,6 +38,8 @@ pub(super) struct Slab {
     pub(super) bind_group: wgpu::BindGroup,
     /// Created on the first readback.
     pub(super) staging: Option<wgpu::Buffer>,
+    /// The env evaluation's buffers, created on its first use.
+    pub(super) env: Option<super::env_pass::EnvBuffers>,
     /// Workgroups in x and y.
     pub(super) grid: (u32, u32),
     /// State components per drone.
@@ -171,6 +173,7 @@ impl SlabEngine {
                     status,
                     bind_group,
                     staging: None,
+                    env: None,
                     grid: (x as u32, y as u32),
                     state_components,
                 });
