@@ -8,6 +8,10 @@ use crate::gpu::layout::{SlabCounts, StepUniforms, TRAJ_HEADER_WORDS};
 use crate::gpu::vehicle::GpuVehicle;
 use crate::step::StepConstants;
 
+/// More work recorded after the last step, into the same submission (the env
+/// evaluation): given the slabs and the encoder.
+pub(super) type Tail<'a> = dyn Fn(&[super::slabs::Slab], &mut wgpu::CommandEncoder) + 'a;
+
 impl SlabEngine {
     /// Records and submits the dispatches for `steps` steps starting at `batch.step`;
     /// `tail` records more work (the env evaluation) into the last submission, after the
@@ -16,7 +20,7 @@ impl SlabEngine {
         &mut self,
         batch: &Batch<V>,
         steps: u32,
-        tail: Option<&dyn Fn(&[super::slabs::Slab], &mut wgpu::CommandEncoder)>,
+        tail: Option<&Tail<'_>>,
     ) -> Result<()> {
         let config = &batch.config;
         let widest = self.slabs.iter().map(|s| s.drones).max().unwrap_or(1) as u64;
