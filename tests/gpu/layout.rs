@@ -47,7 +47,10 @@ fn every_shader_file_parses_and_validates_with_its_requirements() {
     assert!(!on_disk.is_empty(), "no .wgsl files found in shaders/");
     let sources = all_sources();
     let compiled: BTreeSet<String> = sources.iter().map(|(n, _)| n.to_string()).collect();
-    assert_eq!(on_disk, compiled, "every file in shaders/ must be part of a program (a vehicle's or the reduction's)");
+    assert_eq!(
+        on_disk, compiled,
+        "every file in shaders/ must be part of a program (a vehicle's, an env pass, the scatter or the reduction)"
+    );
     for (name, source) in &sources {
         let disk = std::fs::read_to_string(shader_dir().join(name)).expect("read");
         assert_eq!(&disk, source, "{name}: stale copy compiled into the library");

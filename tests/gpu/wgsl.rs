@@ -38,7 +38,15 @@ pub fn all_sources() -> Vec<(&'static str, &'static str)> {
             }
         }
     }
+    for &(name, source) in
+        quadbatch::gpu::passes::ENV_QUAD_SOURCES.iter().chain(quadbatch::gpu::passes::ENV_PLANAR_SOURCES)
+    {
+        if !all.iter().any(|&(n, _)| n == name) {
+            all.push((name, source));
+        }
+    }
     all.push(("reduce.wgsl", REDUCE_PROGRAM));
+    all.push(("scatter.wgsl", quadbatch::gpu::passes::SCATTER_PROGRAM));
     all
 }
 
