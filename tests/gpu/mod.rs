@@ -5,6 +5,7 @@
 
 mod disturbance;
 mod env;
+mod env_device;
 mod errors;
 mod layout;
 mod lockstep;
@@ -13,6 +14,7 @@ mod parity;
 mod planar;
 mod planar_layout;
 mod rng;
+mod rows;
 mod scenario;
 mod split;
 mod status;

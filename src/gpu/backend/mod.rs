@@ -18,7 +18,9 @@ use slabs::{Slab, TrajShape};
 use std::sync::Arc;
 
 mod dispatch;
+mod env_pass;
 mod reduce;
+mod rows;
 mod slabs;
 mod transfer;
 
@@ -84,10 +86,43 @@ impl GpuBackend {
         self.engine.advance(batch, steps, readback)
     }
 
+    /// True when the host copy of the state, metrics and status is current (no step ran
+    /// on the device since the last readback or full upload). While it is false, the
+    /// host rows are stale except those the host wrote itself since (reset drones:
+    /// [`Batch::row_edits`]) and whole components it replaced (rotor commands).
+    pub fn host_current(&self) -> bool {
+        !self.engine.host_stale
+    }
+
+    /// Bytes copied from the device to the host so far, by every readback of this
+    /// backend (state syncs, reductions, env evaluations).
+    pub fn bytes_read_back(&self) -> u64 {
+        self.engine.bytes_read
+    }
+
     /// Copies device state, metrics and status into `batch` (one submission, one wait for
-    /// all slabs). Does nothing if the host is already current.
+    /// all slabs), after uploading what the host changed since the last upload. Does
+    /// nothing if the host is already current.
     pub fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
         self.engine.read_back(batch)
+    }
+
+    /// Advances `batch` by `steps` and runs the env evaluation `pass` after them in the
+    /// same submission, reading back only its output rows (observation, reward, end
+    /// reason per drone), not the state; see `SlabEngine::advance_and_evaluate`.
+    pub(crate) fn advance_and_evaluate<V: GpuVehicle>(
+        &mut self,
+        batch: &mut Batch<V>,
+        steps: u32,
+        pass: &super::passes::EnvPass<'_>,
+    ) -> Result<Vec<u32>> {
+        self.engine.advance_and_evaluate(batch, steps, pass)
+    }
+
+    /// True when an env evaluation with rows of `in_words` input and `out_words` output
+    /// words per drone fits every sub-batch's storage binding.
+    pub(crate) fn env_fits(&self, in_words: usize, out_words: usize) -> bool {
+        self.engine.env_fits(in_words, out_words)
     }
 
     /// The sweep's reduction per gain set of `reps` drones, on the device (see
@@ -124,6 +159,8 @@ struct SlabEngine {
     host_stale: bool,
     /// The step count the host state belongs to.
     host_step: u64,
+    /// Bytes copied from the device to the host so far (every readback).
+    bytes_read: u64,
 }
 
 impl std::fmt::Debug for SlabEngine {
@@ -202,6 +239,7 @@ impl SlabEngine {
             uploaded: None,
             host_stale: false,
             host_step: batch.step,
+            bytes_read: 0,
         };
         engine.build_slabs(batch)?;
         engine.upload(batch)?;
@@ -270,8 +308,9 @@ impl SlabEngine {
         if self.uploaded.as_ref() != Some(&batch.versions) {
             self.upload(batch)?;
         }
+        self.upload_rows(batch)?;
         if steps > 0 {
-            self.dispatch(batch, steps)?;
+            self.dispatch(batch, steps, None)?;
             batch.step += steps as u64;
             self.host_stale = true;
         }
@@ -281,9 +320,11 @@ impl SlabEngine {
         Ok(())
     }
 
-    /// See [`GpuBackend::read_back`].
+    /// See [`GpuBackend::read_back`]: what the host changed since the last upload goes
+    /// to the device first (so that the readback cannot overwrite it), then the device's
+    /// state comes back.
     fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
-        let result = self.read_back_inner(batch);
+        let result = self.advance_inner(batch, 0, true);
         if result.is_err() {
             self.uploaded = None;
             self.host_stale = false;
