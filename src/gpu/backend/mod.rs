@@ -322,8 +322,12 @@ impl SlabEngine {
 
     /// See [`GpuBackend::read_back`]: what the host changed since the last upload goes
     /// to the device first (so that the readback cannot overwrite it), then the device's
-    /// state comes back.
+    /// state comes back. With the host current there is nothing to read, and what it
+    /// changed goes up with the next step.
     fn read_back<V: GpuVehicle>(&mut self, batch: &mut Batch<V>) -> Result<()> {
+        if !self.host_stale {
+            return Ok(());
+        }
         let result = self.advance_inner(batch, 0, true);
         if result.is_err() {
             self.uploaded = None;
