@@ -27,6 +27,23 @@ macro_rules! soa_struct {
         }
 
         impl<S> $name<S> {
+            /// Every component set to `value`.
+            #[inline(always)]
+            pub fn splat(value: S) -> Self
+            where
+                S: Copy,
+            {
+                $name { $( $f: [value; $k], )* }
+            }
+
+            /// Calls `f` on every component, in declaration order. Plain loops (no
+            /// `array::map`, which is not always inlined into the CPU backend's
+            /// instruction-set variants of the chunk loop).
+            #[inline(always)]
+            pub fn for_each(&self, mut f: impl FnMut(&S)) {
+                $( for s in self.$f.iter() { f(s); } )*
+            }
+
             /// Applies `f` to every component array by reference.
             #[inline(always)]
             pub fn map<'a, T>(&'a self, mut f: impl FnMut(&'a S) -> T) -> $name<T> {

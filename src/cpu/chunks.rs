@@ -26,6 +26,9 @@ pub trait LaneSoa: Send {
     fn split(&mut self, size: usize, count: usize) -> Vec<Self::Slice<'_>>;
     /// Loads the 16 drones at `off` of a slice (a short tail repeats its last drone).
     fn load(slice: &Self::Slice<'_>, off: usize) -> Self::Group;
+    /// Asks the processor to bring the 16 drones at `off` of a slice into cache (a hint:
+    /// no effect on results; nothing happens past the end).
+    fn prefetch(slice: &Self::Slice<'_>, off: usize);
     /// Stores the 16 drones at `off` of a slice (a short tail stores only its own).
     fn store(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group);
 }
@@ -45,7 +48,14 @@ macro_rules! impl_lane_soa {
 
             #[inline(always)]
             fn load(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes> {
-                slice.map(|s| $crate::math::Lanes::load(&s[off..]))
+                let mut group = $ty::splat(<$crate::math::Lanes as $crate::math::Real>::zero());
+                group.zip_with(slice, |dst, src| *dst = $crate::math::Lanes::load(&src[off..]));
+                group
+            }
+
+            #[inline(always)]
+            fn prefetch(slice: &$ty<&mut [f32]>, off: usize) {
+                slice.for_each(|s| $crate::cpu::chunks::prefetch(s, off));
             }
 
             #[inline(always)]
@@ -58,6 +68,26 @@ macro_rules! impl_lane_soa {
 
 impl_lane_soa!(QuadState, Metrics);
 pub(crate) use impl_lane_soa;
+
+/// Hints the processor to fetch the cache line holding `values[off]` (16 drones of one
+/// component when `off` is a multiple of 16 and the array 64-byte aligned; otherwise at
+/// most two lines are involved, and the next group's load brings the rest). A learning
+/// loop's `step(1)` reads each group's 34 component lines once per call, one line from
+/// each of 34 arrays: more streams than the hardware prefetcher follows.
+#[inline(always)]
+pub(crate) fn prefetch<T>(values: &[T], off: usize) {
+    if let Some(v) = values.get(off) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: a prefetch is a hint that never faults and reads no value; the address
+        // is that of an element of `values`. SSE is part of the x86-64 baseline.
+        unsafe {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            _mm_prefetch::<_MM_HINT_T0>((v as *const T).cast::<i8>());
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = v;
+    }
+}
 
 /// One vehicle's step loop for 16 drones: what the chunk runner calls per group.
 ///
@@ -144,6 +174,13 @@ fn run_chunk_avx2<K: GroupKernel>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
 fn run_chunk_generic<K: GroupKernel>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
     let len = chunk.status.len();
     for off in (0..len).step_by(LANES) {
+        // The next group's state, metrics and status, fetched while this one steps.
+        let next = off + LANES;
+        if next < len {
+            K::State::prefetch(&chunk.state, next);
+            <Metrics as LaneSoa>::prefetch(&chunk.metrics, next);
+            prefetch(chunk.status, next);
+        }
         let mut state = K::State::load(&chunk.state, off);
         let mut metrics = <Metrics as LaneSoa>::load(&chunk.metrics, off);
         let codes = &chunk.status[off..];

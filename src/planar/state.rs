@@ -105,21 +105,47 @@ impl<S> PlanarState<S> {
     }
 
     /// Calls `f` on every pair of matching components of `self` and `other`.
+    #[inline(always)]
     pub fn zip_with<T>(&mut self, other: &PlanarState<T>, mut f: impl FnMut(&mut S, &T)) {
-        let pairs = self
-            .pos
-            .iter_mut()
-            .zip(&other.pos)
-            .chain(self.vel.iter_mut().zip(&other.vel))
-            .chain(self.theta.iter_mut().zip(&other.theta))
-            .chain(self.omega.iter_mut().zip(&other.omega))
-            .chain(self.thrust.iter_mut().zip(&other.thrust))
-            .chain(self.thrust_cmd.iter_mut().zip(&other.thrust_cmd))
-            .chain(self.pos_int.iter_mut().zip(&other.pos_int))
-            .chain(self.gust.iter_mut().zip(&other.gust));
-        for (a, b) in pairs {
-            f(a, b);
+        macro_rules! pairs {
+            ($($f:ident),*) => {$(
+                for (a, b) in self.$f.iter_mut().zip(&other.$f) {
+                    f(a, b);
+                }
+            )*};
         }
+        pairs!(pos, vel, theta, omega, thrust, thrust_cmd, pos_int, gust);
+    }
+
+    /// Every component set to `value`.
+    #[inline(always)]
+    pub fn splat(value: S) -> Self
+    where
+        S: Copy,
+    {
+        PlanarState {
+            pos: [value; 2],
+            vel: [value; 2],
+            theta: [value; 1],
+            omega: [value; 1],
+            thrust: [value; 2],
+            thrust_cmd: [value; 2],
+            pos_int: [value; 2],
+            gust: [value; 2],
+        }
+    }
+
+    /// Calls `f` on every component, in declaration order.
+    #[inline(always)]
+    pub fn for_each(&self, mut f: impl FnMut(&S)) {
+        macro_rules! each {
+            ($($f:ident),*) => {$(
+                for s in self.$f.iter() {
+                    f(s);
+                }
+            )*};
+        }
+        each!(pos, vel, theta, omega, thrust, thrust_cmd, pos_int, gust);
     }
 
     /// Every component with its name, e.g. `("pos[1]", y)`, `("theta", θ)`.
