@@ -15,10 +15,10 @@
 //! Samples: [`uniform`] (24 bits, exact in `f32`), [`uniform_range`], [`normal`]
 //! (Box–Muller in `f64`: host only, no WGSL twin) and [`normal_fast`] (Irwin–Hall of four
 //! 16-bit uniforms, one rounded `f32` multiply: the same bits on the GPU; what the step
-//! uses for gusts). The `*_lanes` forms do the same for [`LANES`] drones at once, written
+//! uses for gusts). The `*_lanes` forms do the same for a lane group of drones at once, written
 //! as fixed-size element-wise loops so that LLVM vectorizes them.
 
-use crate::math::{Lanes, LANES};
+use crate::math::Lanes;
 
 /// The "lowbias32" integer finalizer (C. Wellons, 2018): a bijection on `u32` with good
 /// avalanche behaviour.
@@ -131,23 +131,23 @@ pub fn normal_fast_keyed(drone_key: u32, step: u32, stream: u32) -> f32 {
     normal_fast_from_hashes(hash_step(drone_key, step, stream), hash_step(drone_key, step, stream.wrapping_add(1)))
 }
 
-/// [`drone_key`] of [`LANES`] drones at once.
+/// [`drone_key`] of `W` drones at once.
 #[inline(always)]
-pub fn drone_key_lanes(seed: u64, drones: &[u32; LANES]) -> [u32; LANES] {
-    let mut out = [0u32; LANES];
-    for l in 0..LANES {
+pub fn drone_key_lanes<const W: usize>(seed: u64, drones: &[u32; W]) -> [u32; W] {
+    let mut out = [0u32; W];
+    for l in 0..W {
         out[l] = drone_key(seed, drones[l]);
     }
     out
 }
 
-/// [`hash_step`] of [`LANES`] drone keys at once (same step and stream), written as
+/// [`hash_step`] of `W` drone keys at once (same step and stream), written as
 /// element-wise fixed-size loops so that LLVM keeps it in vector registers.
 #[inline(always)]
-pub fn hash_step_lanes(drone_keys: &[u32; LANES], step: u32, stream: u32) -> [u32; LANES] {
+pub fn hash_step_lanes<const W: usize>(drone_keys: &[u32; W], step: u32, stream: u32) -> [u32; W] {
     let (s, k) = (step.wrapping_mul(RNG_STEP_MUL), stream.wrapping_mul(RNG_STREAM_MUL));
-    let mut h = [0u32; LANES];
-    for l in 0..LANES {
+    let mut h = [0u32; W];
+    for l in 0..W {
         h[l] = mix32(drone_keys[l] ^ s);
     }
     for x in &mut h {
@@ -156,14 +156,14 @@ pub fn hash_step_lanes(drone_keys: &[u32; LANES], step: u32, stream: u32) -> [u3
     h
 }
 
-/// [`normal_fast_keyed`] of [`LANES`] drone keys at once (same step and stream).
+/// [`normal_fast_keyed`] of `W` drone keys at once (same step and stream).
 #[inline(always)]
-pub fn normal_fast_lanes(drone_keys: &[u32; LANES], step: u32, stream: u32) -> Lanes {
+pub fn normal_fast_lanes<const W: usize>(drone_keys: &[u32; W], step: u32, stream: u32) -> Lanes<W> {
     let stream = stream.wrapping_mul(2);
     let h1 = hash_step_lanes(drone_keys, step, stream);
     let h2 = hash_step_lanes(drone_keys, step, stream.wrapping_add(1));
-    let mut out = [0.0f32; LANES];
-    for l in 0..LANES {
+    let mut out = [0.0f32; W];
+    for l in 0..W {
         out[l] = normal_fast_from_hashes(h1[l], h2[l]);
     }
     Lanes(out)
@@ -192,6 +192,7 @@ pub mod streams {
 #[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
+    use crate::math::LANES;
 
     /// Seeds the tests draw from: small, with only the high half set, and all ones.
     const SEEDS: [u64; 4] = [7, 1 << 32 | 3, 0xdead_beef_0000_0001, u64::MAX];

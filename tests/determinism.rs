@@ -1,8 +1,11 @@
 //! The CPU backend gives identical bits whatever the thread count, the instruction set
 //! it dispatches to, and however the steps are grouped into calls.
 
+use crate::common::planar_batch;
 use crate::common::randomized;
+use quadbatch::batch::{ControllerKind, PerDrone, RandomDisturbance};
 use quadbatch::cpu::{CpuBackend, SimdLevel};
+use quadbatch::trajectory::Trajectory;
 use quadbatch::{Integrator, Preset, Sim, SimConfig};
 
 /// Every bit of state, metrics and status.
@@ -21,7 +24,8 @@ fn fingerprint(sim: &Sim) -> Vec<u32> {
 fn run(threads: usize, simd: SimdLevel, integrator: Integrator, calls: &[u32]) -> Vec<u32> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        // 1003 drones: not a multiple of the 16 lanes nor of the 256-drone chunks.
+        // 1003 drones: not a multiple of any lane count (16, 8, 4) nor of the 256-drone
+        // chunks.
         let mut sim = randomized(Preset::Crazyflie, 1003, 42)
             .config(SimConfig { integrator, ctrl_decimation: 2, ..SimConfig::default() })
             .cpu_backend(CpuBackend::with_simd(simd))
@@ -51,6 +55,71 @@ fn identical_bits_on_every_instruction_set() {
     let reference = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
     for level in levels {
         assert!(run(2, level, Integrator::Rk4, &[300]) == reference, "{level:?} differs from the portable build");
+    }
+}
+
+/// The instruction sets step different lane counts (16, 8, 4 drones per group), so
+/// everything laid out or drawn per group must give each drone the same bits: per-drone
+/// trajectories (segment cursors per lane), gusts and impulses (keys per lane), per-drone
+/// LQR gains and the planar drone's step, with a short tail group on every lane count.
+#[test]
+fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehicles() {
+    let levels: Vec<SimdLevel> =
+        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    let n = 1003;
+    let disturbance = RandomDisturbance {
+        seed: 9,
+        gust_std: [0.01, 0.01, 0.005],
+        gust_tau: 0.3,
+        impulse_rate: 5.0,
+        impulse_force_std: 1e-3,
+        impulse_torque_std: 1e-6,
+    };
+    let figure8 = |i: usize, z: f64| {
+        Trajectory::figure8([0.1 * (i % 5) as f64, 0.0, z], 1.0, 0.5, 3.0 + 0.25 * (i % 7) as f64, 1).unwrap()
+    };
+    let calls = [1u32, 149, 150];
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let quad = |simd: SimdLevel, controller: ControllerKind, integrator: Integrator| {
+        pool.install(|| {
+            let config = SimConfig { integrator, controller, disturbance, ctrl_decimation: 2, ..SimConfig::default() };
+            let mut sim = randomized(Preset::Crazyflie, n, 7)
+                .config(config)
+                .trajectories(PerDrone::each((0..n).map(|i| figure8(i, 1.0)).collect()))
+                .cpu_backend(CpuBackend::with_simd(simd))
+                .build()
+                .unwrap();
+            for k in calls {
+                sim.step(k).unwrap();
+            }
+            fingerprint(&sim)
+        })
+    };
+    let planar = |simd: SimdLevel| {
+        pool.install(|| {
+            let config = SimConfig { integrator: Integrator::Rk4, disturbance, ..SimConfig::default() };
+            let mut sim = planar_batch::randomized(n, 3)
+                .config(config)
+                .trajectories(PerDrone::each((0..n).map(|i| figure8(i, 0.0)).collect()))
+                .cpu_backend(CpuBackend::with_simd(simd))
+                .build()
+                .unwrap();
+            for k in calls {
+                sim.step(k).unwrap();
+            }
+            planar_batch::all_bits(&sim)
+        })
+    };
+    eprintln!("comparing instruction sets: {levels:?}");
+    for (controller, integrator) in [(ControllerKind::Cascaded, Integrator::Rk4), (ControllerKind::Lqr, Integrator::Euler)] {
+        let reference = quad(SimdLevel::Portable, controller, integrator);
+        for &level in &levels {
+            assert!(quad(level, controller, integrator) == reference, "{controller:?}, {integrator:?}: {level:?} differs");
+        }
+    }
+    let reference = planar(SimdLevel::Portable);
+    for &level in &levels {
+        assert!(planar(level) == reference, "planar: {level:?} differs from the portable build");
     }
 }
 

@@ -3,7 +3,7 @@
 //! Both structs are generic over the storage of one component: `Vec<f32>` on the host
 //! (the default: one contiguous array per component, what observations are read from),
 //! `&mut [f32]` for a chunk handed to a worker thread, [`Lanes`](crate::math::Lanes)
-//! for 16 drones in registers, `f32` for one drone.
+//! for a lane group of drones in registers, `f32` for one drone.
 
 use crate::error::{check_finite, Result};
 use crate::math::{Quat, Real, Vec3};

@@ -1,36 +1,40 @@
 //! The vehicle-independent half of the CPU backend: split the SoA arrays into chunks of
-//! [`CHUNK`] drones, one rayon task per chunk; inside a chunk, load 16 drones at a time
-//! into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every requested
-//! step on them while they sit in registers and L1) and store them back. The chunk loop
-//! is compiled three times (AVX-512, AVX2, baseline) and picked by [`SimdLevel`].
+//! [`CHUNK`] drones, one rayon task per chunk; inside a chunk, load a group of `W` drones
+//! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
+//! requested step on them while they sit in registers and L1) and store them back. The
+//! chunk loop is compiled once per instruction set, each with the lanes of one of its
+//! registers: AVX-512 16, AVX2 8, the baseline (SSE2) 4 ([`SimdLevel::lanes`]), so that
+//! no value of the step takes two registers.
 //!
 //! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
 //! nothing about chunks, threads or instruction sets.
 
 use super::{SimdLevel, CHUNK};
+#[cfg(target_arch = "x86_64")]
+use super::{AVX2_LANES, AVX512_LANES};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
 
 /// A host SoA array set (`Vec<f32>` per component) that the chunk runner can split into
-/// per-task slices and load/store 16 drones at a time.
+/// per-task slices and load/store a lane group of drones at a time.
 pub trait LaneSoa: Send {
     /// The same components over one chunk's `&mut [f32]` slices.
     type Slice<'a>: Send
     where
         Self: 'a;
-    /// The same components over [`Lanes`]: 16 drones in registers.
-    type Group;
+    /// The same components over [`Lanes`]: `W` drones in registers.
+    type Group<const W: usize>;
     /// Splits every component into `count` consecutive slices of `size` drones (the last
     /// may be shorter).
     fn split(&mut self, size: usize, count: usize) -> Vec<Self::Slice<'_>>;
-    /// Loads the 16 drones at `off` of a slice (a short tail repeats its last drone).
-    fn load(slice: &Self::Slice<'_>, off: usize) -> Self::Group;
-    /// Asks the processor to bring the 16 drones at `off` of a slice into cache (a hint:
+    /// Loads the `W` drones at `off` of a slice (a short tail repeats its last drone).
+    fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
+    /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
     /// no effect on results; nothing happens past the end).
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
-    /// Stores the 16 drones at `off` of a slice (a short tail stores only its own).
-    fn store(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group);
+    /// Stores the `W` drones at `off` of a slice (a short tail stores only its own).
+    fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
 }
 
 /// Implements [`LaneSoa`] for SoA structs generic over their component storage (with
@@ -39,7 +43,7 @@ macro_rules! impl_lane_soa {
     ($($ty:ident),*) => {$(
         impl $crate::cpu::LaneSoa for $ty<Vec<f32>> {
             type Slice<'a> = $ty<&'a mut [f32]>;
-            type Group = $ty<$crate::math::Lanes>;
+            type Group<const W: usize> = $ty<$crate::math::Lanes<W>>;
 
             fn split(&mut self, size: usize, count: usize) -> Vec<$ty<&mut [f32]>> {
                 let mut parts = self.map_mut(|v| v.chunks_mut(size));
@@ -47,8 +51,8 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            fn load(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes> {
-                let mut group = $ty::splat(<$crate::math::Lanes as $crate::math::Real>::zero());
+            fn load<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
+                let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
                 group.zip_with(slice, |dst, src| *dst = $crate::math::Lanes::load(&src[off..]));
                 group
             }
@@ -59,7 +63,7 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            fn store(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes>) {
+            fn store<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
                 slice.zip_with(group, |dst, v| v.store(&mut dst[off..]));
             }
         }
@@ -70,10 +74,9 @@ impl_lane_soa!(QuadState, Metrics);
 pub(crate) use impl_lane_soa;
 
 /// Hints the processor to fetch the cache line holding `values[off]` (16 drones of one
-/// component when `off` is a multiple of 16 and the array 64-byte aligned; otherwise at
-/// most two lines are involved, and the next group's load brings the rest). A learning
-/// loop's `step(1)` reads each group's 34 component lines once per call, one line from
-/// each of 34 arrays: more streams than the hardware prefetcher follows.
+/// component). A learning loop's `step(1)` reads each group's component lines once per
+/// call, one line from each of the 34 arrays of state, metrics and status: more streams
+/// than the hardware prefetcher follows.
 #[inline(always)]
 pub(crate) fn prefetch<T>(values: &[T], off: usize) {
     if let Some(v) = values.get(off) {
@@ -89,22 +92,23 @@ pub(crate) fn prefetch<T>(values: &[T], off: usize) {
     }
 }
 
-/// One vehicle's step loop for 16 drones: what the chunk runner calls per group.
+/// One vehicle's step loop for a group of `W` drones: what the chunk runner calls per
+/// group.
 ///
 /// Implementations must be `#[inline(always)]` so that the whole step is compiled inside
 /// each instruction-set variant of the chunk loop.
-pub(crate) trait GroupKernel: Sync {
+pub(crate) trait GroupKernel<const W: usize>: Sync {
     /// The vehicle's host state.
     type State: LaneSoa;
-    /// Advances the 16 drones whose first global index is `start` through every
+    /// Advances the `W` drones whose first global index is `start` through every
     /// requested step. Lanes past the end of the batch repeat the last drone and are
     /// discarded on store.
     fn run_group(
         &self,
         start: usize,
-        state: &mut <Self::State as LaneSoa>::Group,
-        metrics: &mut Metrics<Lanes>,
-        status: &mut Lanes,
+        state: &mut <Self::State as LaneSoa>::Group<W>,
+        metrics: &mut Metrics<Lanes<W>>,
+        status: &mut Lanes<W>,
     );
 }
 
@@ -116,15 +120,18 @@ struct Chunk<'a, S: LaneSoa + 'a> {
     status: &'a mut [u32],
 }
 
-/// Runs `kernel` over every drone: chunks of [`CHUNK`] drones in parallel, 16 at a time
-/// inside a chunk, with the chunk loop compiled for `simd`.
-pub(crate) fn advance_chunks<K: GroupKernel>(
+/// Runs `kernel` over every drone: chunks of [`CHUNK`] drones in parallel, `W` at a time
+/// inside a chunk, with the chunk loop compiled for the instruction set whose registers
+/// hold `W` lanes. `simd` must be the level whose [`SimdLevel::lanes`] is `W` (what
+/// `cpu::kernel::run` hands out).
+pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize>(
     simd: SimdLevel,
     kernel: &K,
     state: &mut K::State,
     metrics: &mut Metrics,
     status: &mut [u32],
 ) {
+    debug_assert!(simd.lanes() == W && simd.is_supported());
     let count = status.len().div_ceil(CHUNK);
     let states = state.split(CHUNK, count);
     let metrics = metrics.split(CHUNK, count);
@@ -139,55 +146,64 @@ pub(crate) fn advance_chunks<K: GroupKernel>(
         // One chunk (a batch of at most `CHUNK` drones): run it on the calling thread.
         // Handing it to the pool would cost a cross-thread wake-up per call, which is
         // most of a small batch's time in a learning loop's `step(1)`.
-        run_chunk(simd, chunk, kernel);
+        run_chunk::<K, W>(chunk, kernel);
         return;
     }
-    chunks.into_par_iter().for_each(|mut chunk| run_chunk(simd, &mut chunk, kernel));
+    chunks.into_par_iter().for_each(|mut chunk| run_chunk::<K, W>(&mut chunk, kernel));
 }
 
-fn run_chunk<K: GroupKernel>(simd: SimdLevel, chunk: &mut Chunk<'_, K::State>, kernel: &K) {
-    match simd {
-        // SAFETY: `CpuBackend::with_simd` and `SimdLevel::detect` only hand out levels
-        // that `is_x86_feature_detected!` confirmed on this processor.
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => unsafe { run_chunk_avx512(chunk, kernel) },
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => unsafe { run_chunk_avx2(chunk, kernel) },
-        _ => run_chunk_generic(chunk, kernel),
+/// The chunk loop of `W` lanes, compiled for the one instruction set with `W`-lane
+/// registers: the `const` conditions are decided when the loop is instantiated, so each
+/// lane count generates one variant, not one per instruction set.
+fn run_chunk<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if const { W == AVX512_LANES } {
+            // SAFETY: 16 lanes are handed out only with `SimdLevel::Avx512`, and
+            // `CpuBackend::with_simd` and `SimdLevel::detect` only hand out levels that
+            // `is_x86_feature_detected!` confirmed on this processor.
+            return unsafe { run_chunk_avx512::<K, W>(chunk, kernel) };
+        }
+        if const { W == AVX2_LANES } {
+            // SAFETY: 8 lanes are handed out only with `SimdLevel::Avx2` (as above).
+            return unsafe { run_chunk_avx2::<K, W>(chunk, kernel) };
+        }
     }
+    run_chunk_generic::<K, W>(chunk, kernel)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
-fn run_chunk_avx512<K: GroupKernel>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
-    run_chunk_generic(chunk, kernel)
+fn run_chunk_avx512<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
+    run_chunk_generic::<K, W>(chunk, kernel)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn run_chunk_avx2<K: GroupKernel>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
-    run_chunk_generic(chunk, kernel)
+fn run_chunk_avx2<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
+    run_chunk_generic::<K, W>(chunk, kernel)
 }
 
-/// Loads 16 drones at a time, runs all steps on them, stores them back.
+/// Loads `W` drones at a time, runs all steps on them, stores them back.
 #[inline(always)]
-fn run_chunk_generic<K: GroupKernel>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
+fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
     let len = chunk.status.len();
-    for off in (0..len).step_by(LANES) {
-        // The next group's state, metrics and status, fetched while this one steps.
-        let next = off + LANES;
-        if next < len {
+    for off in (0..len).step_by(W) {
+        // The next group's state, metrics and status, fetched while this one steps (one
+        // hint per 16-drone line).
+        let next = off + W;
+        if next < len && next % LANES == 0 {
             K::State::prefetch(&chunk.state, next);
             <Metrics as LaneSoa>::prefetch(&chunk.metrics, next);
             prefetch(chunk.status, next);
         }
-        let mut state = K::State::load(&chunk.state, off);
-        let mut metrics = <Metrics as LaneSoa>::load(&chunk.metrics, off);
+        let mut state = K::State::load::<W>(&chunk.state, off);
+        let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
         let codes = &chunk.status[off..];
-        let mut status = Lanes::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
+        let mut status = Lanes::<W>::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
-        K::State::store(&mut chunk.state, off, &state);
-        <Metrics as LaneSoa>::store(&mut chunk.metrics, off, &metrics);
+        K::State::store::<W>(&mut chunk.state, off, &state);
+        <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
         for (dst, code) in chunk.status[off..].iter_mut().zip(status.0) {
             *dst = code as u32;
         }

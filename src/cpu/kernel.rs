@@ -1,54 +1,63 @@
-//! The step loop every vehicle shares on the CPU: per 16-drone group, take the group's
-//! per-drone constants, then for every requested step sample the trajectory (on control
-//! steps, and its position at the end of the step for the metrics), draw the noise, and
-//! run the vehicle's step. [`CpuVehicle`] is what a vehicle supplies.
+//! The step loop every vehicle shares on the CPU: per lane group of `W` drones (the lanes
+//! of one register of the dispatched instruction set), take the group's per-drone
+//! constants, then for every requested step sample the trajectory (on control steps, and
+//! its position at the end of the step for the metrics), draw the noise, and run the
+//! vehicle's step. [`CpuVehicle`] is what a vehicle supplies.
 //!
 //! The constants are laid out in lanes once per constants version ([`LaneCache`]: each
-//! array one shared 16-lane struct, or one per 16 drones), so that a call — a learning
-//! loop's `step(1)` included — reads them in place instead of gathering 16 drones'
+//! array one shared `W`-lane struct, or one per `W` drones), so that a call — a learning
+//! loop's `step(1)` included — reads them in place instead of gathering `W` drones'
 //! structs field by field.
 
 use super::chunks::{advance_chunks, GroupKernel, LaneSoa};
 use super::trajectory::{LaneSample, LaneTrajectory};
 use super::{draw_noise, NoiseAxes, SimdLevel};
+#[cfg(target_arch = "x86_64")]
+use super::{AVX2_LANES, AVX512_LANES};
 use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, TrajTables};
-use crate::math::{LaneIndex, Lanes, Real, LANES};
+use crate::math::{LaneIndex, Lanes, Real};
 use crate::rng::drone_key_lanes;
 use crate::step::{StepConstants, StepNoise};
 use rayon::prelude::*;
+use std::any::Any;
 
 /// The controller-kind parameter of the step loop that reads the batch's kind at run
 /// time (any other value is a `ControllerKind as u8` fixed at compile time).
 pub const ANY_CONTROLLER: u8 = u8::MAX;
 
-/// A vehicle the CPU backend can advance: its state loads into [`Lanes`] (16 drones at
-/// a time), and it says how to gather a group's constants and step it.
+/// A vehicle the CPU backend can advance: its state loads into [`Lanes`] (`W` drones at
+/// a time, `W` the lanes of the dispatched instruction set's registers), and it says how
+/// to gather a group's constants and step it.
 ///
 /// Every method is called inside the chunk loop, which is compiled once per instruction
 /// set: implementations must be `#[inline(always)]`.
 pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     /// The per-drone constants in lanes ([`LaneArray`]s of the constant structs over
-    /// [`Lanes`]), for the batch's controller kind.
-    type LaneConstants: Send + Sync;
-    /// What the step reads of one 16-drone group's constants (references into the
+    /// [`Lanes<W>`]), for the batch's controller kind.
+    type LaneConstants<const W: usize>: Send + Sync + 'static;
+    /// What the step reads of one group's constants (references into the
     /// [`CpuVehicle::LaneConstants`]).
-    type Group<'a>;
-    /// The reference the controller tracks, for 16 drones.
-    type Reference: Copy;
-    /// The reference position the metrics compare with, for 16 drones.
-    type Target: Copy;
+    type Group<'a, const W: usize>;
+    /// The reference the controller tracks, for `W` drones.
+    type Reference<const W: usize>: Copy;
+    /// The reference position the metrics compare with, for `W` drones.
+    type Target<const W: usize>: Copy;
     /// The noise components the vehicle draws.
     const NOISE_AXES: NoiseAxes;
 
     /// Lays out `constants` in lanes for a batch of `drones` drones under
     /// `config.controller` (only the running controller's gains need to be there).
-    fn lane_constants(constants: &Self::Constants, config: &SimConfig, drones: usize) -> Self::LaneConstants;
+    fn lane_constants<const W: usize>(
+        constants: &Self::Constants,
+        config: &SimConfig,
+        drones: usize,
+    ) -> Self::LaneConstants<W>;
     /// Lays out again only the constant arrays marked in `changed` (indexed like
     /// `Versions::constants`), e.g. the references a learning loop sets every step while
     /// per-drone models stay; the controller kind and the batch size are unchanged. The
     /// default lays out everything.
-    fn update_lane_constants(
-        lanes: &mut Self::LaneConstants,
+    fn update_lane_constants<const W: usize>(
+        lanes: &mut Self::LaneConstants<W>,
         constants: &Self::Constants,
         config: &SimConfig,
         drones: usize,
@@ -57,58 +66,66 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
         let _ = changed;
         *lanes = Self::lane_constants(constants, config, drones);
     }
-    /// The constants of the drones `start .. start + 16` (`start` a multiple of 16) for
+    /// The constants of the drones `start .. start + W` (`start` a multiple of `W`) for
     /// controller kind `C` (`ControllerKind as u8`, or [`ANY_CONTROLLER`]:
     /// `config.controller`).
-    fn group<'a, const C: u8>(lanes: &'a Self::LaneConstants, config: &SimConfig, start: usize) -> Self::Group<'a>;
+    fn group<'a, const C: u8, const W: usize>(
+        lanes: &'a Self::LaneConstants<W>,
+        config: &SimConfig,
+        start: usize,
+    ) -> Self::Group<'a, W>;
     /// The group's setpoints.
-    fn setpoint(group: &Self::Group<'_>) -> Self::Reference;
+    fn setpoint<const W: usize>(group: &Self::Group<'_, W>) -> Self::Reference<W>;
     /// The target of a reference (its position).
-    fn target(reference: &Self::Reference) -> Self::Target;
+    fn target<const W: usize>(reference: &Self::Reference<W>) -> Self::Target<W>;
     /// The target of a trajectory position (x, y, z).
-    fn trajectory_target(position: [Lanes; 3]) -> Self::Target;
+    fn trajectory_target<const W: usize>(position: [Lanes<W>; 3]) -> Self::Target<W>;
     /// The reference of a trajectory sample; `any_yaw` is false when no trajectory of
     /// the batch has a yaw profile.
-    fn trajectory_reference(sample: &LaneSample, setpoint: &Self::Reference, any_yaw: bool) -> Self::Reference;
+    fn trajectory_reference<const W: usize>(
+        sample: &LaneSample<W>,
+        setpoint: &Self::Reference<W>,
+        any_yaw: bool,
+    ) -> Self::Reference<W>;
     /// Advances every drone of `batch` by `steps` steps: [`run`]`::<Self>`, written in the
     /// vehicle's impl so that the step loop is compiled once, in this crate, rather than
     /// in every crate that steps a batch.
     fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32);
     /// One physics step of the group (see `crate::step::step_drone` for the arguments).
     #[allow(clippy::too_many_arguments)]
-    fn step(
-        state: &mut <Self::State as LaneSoa>::Group,
-        metrics: &mut Metrics<Lanes>,
-        status: &mut Lanes,
-        group: &Self::Group<'_>,
-        reference: &Self::Reference,
-        target_after: Self::Target,
-        noise: &StepNoise<Lanes>,
-        k: &StepConstants<Lanes>,
+    fn step<const W: usize>(
+        state: &mut <Self::State as LaneSoa>::Group<W>,
+        metrics: &mut Metrics<Lanes<W>>,
+        status: &mut Lanes<W>,
+        group: &Self::Group<'_, W>,
+        reference: &Self::Reference<W>,
+        target_after: Self::Target<W>,
+        noise: &StepNoise<Lanes<W>>,
+        k: &StepConstants<Lanes<W>>,
         run_controller: bool,
-        time_after: Lanes,
+        time_after: Lanes<W>,
     );
 }
 
-/// One per-drone constant array in lanes: the shared value broadcast to 16 lanes, or one
-/// 16-lane struct per 16 drones (lanes past the end repeating the last drone).
+/// One per-drone constant array in lanes: the shared value broadcast to `W` lanes, or
+/// one `W`-lane struct per `W` drones (lanes past the end repeating the last drone).
 #[derive(Clone, Debug)]
-pub enum LaneArray<T> {
+pub enum LaneArray<T, const W: usize> {
     /// Every drone reads this one.
     Shared(T),
-    /// Group `g` (drones `16 g .. 16 g + 16`) reads element `g`; never empty.
+    /// Group `g` (drones `W g .. W g + W`) reads element `g`; never empty.
     PerGroup(Vec<T>),
 }
 
-impl<T: Send> LaneArray<T> {
+impl<T: Send, const W: usize> LaneArray<T, W> {
     /// The array of `len` values (1 = shared, else one per drone) of a batch of `drones`
-    /// drones, `gather(idx)` giving the 16-lane struct of the drones `idx` names.
-    pub fn build(len: usize, drones: usize, gather: impl Fn(&LaneIndex) -> T + Sync) -> Self {
-        let groups = drones.div_ceil(LANES);
+    /// drones, `gather(idx)` giving the `W`-lane struct of the drones `idx` names.
+    pub fn build(len: usize, drones: usize, gather: impl Fn(&LaneIndex<W>) -> T + Sync) -> Self {
+        let groups = drones.div_ceil(W);
         if len <= 1 || groups == 0 {
             LaneArray::Shared(gather(&LaneIndex::new(0, len)))
         } else {
-            LaneArray::PerGroup((0..groups).into_par_iter().map(|g| gather(&LaneIndex::new(g * LANES, len))).collect())
+            LaneArray::PerGroup((0..groups).into_par_iter().map(|g| gather(&LaneIndex::new(g * W, len))).collect())
         }
     }
 
@@ -117,21 +134,27 @@ impl<T: Send> LaneArray<T> {
     pub fn at(&self, start: usize) -> &T {
         match self {
             LaneArray::Shared(t) => t,
-            LaneArray::PerGroup(v) => &v[(start / LANES).min(v.len().saturating_sub(1))],
+            LaneArray::PerGroup(v) => &v[(start / W).min(v.len().saturating_sub(1))],
         }
     }
 }
 
+/// What a [`LaneCache`]'s lanes were laid out for: the constants' versions, the
+/// controller kind, the batch size and the lane count.
+type CacheKey = (Vec<u64>, ControllerKind, usize, usize);
+
 /// A batch's constants in lanes, rebuilt when the host changes a constant array (its
-/// version moves) or the controller kind.
+/// version moves), the controller kind or the lane count.
 pub struct LaneCache<V: CpuVehicle> {
-    key: Option<(Vec<u64>, ControllerKind, usize)>,
-    lanes: Option<V::LaneConstants>,
+    key: Option<CacheKey>,
+    /// A `V::LaneConstants<W>` for the `W` of the key.
+    lanes: Option<Box<dyn Any + Send + Sync>>,
+    vehicle: std::marker::PhantomData<fn() -> V>,
 }
 
 impl<V: CpuVehicle> Default for LaneCache<V> {
     fn default() -> Self {
-        LaneCache { key: None, lanes: None }
+        LaneCache { key: None, lanes: None, vehicle: std::marker::PhantomData }
     }
 }
 
@@ -142,51 +165,79 @@ impl<V: CpuVehicle> std::fmt::Debug for LaneCache<V> {
 }
 
 impl<V: CpuVehicle> LaneCache<V> {
-    /// The lanes of `batch`'s constants: laid out again when the controller kind or the
-    /// batch size changed, only the changed arrays when just some versions moved.
-    fn lanes(&mut self, batch: &Batch<V>) -> &V::LaneConstants {
-        let key = (batch.versions.constants.clone(), batch.config.controller, batch.drones);
-        match (&self.key, &mut self.lanes) {
-            (Some(old), Some(lanes)) if old.1 == key.1 && old.2 == key.2 => {
+    /// The lanes of `batch`'s constants, taken out of the cache for one call (hand them
+    /// back with [`LaneCache::put`]): laid out again when the controller kind, the batch
+    /// size or the lane count changed, only the changed arrays when just some versions
+    /// moved.
+    fn take<const W: usize>(&mut self, batch: &Batch<V>) -> Box<V::LaneConstants<W>> {
+        let key = (batch.versions.constants.clone(), batch.config.controller, batch.drones, W);
+        let kept = self.lanes.take().and_then(|b| b.downcast::<V::LaneConstants<W>>().ok());
+        let lanes = match (self.key.take(), kept) {
+            (Some(old), Some(mut lanes)) if old.1 == key.1 && old.2 == key.2 && old.3 == key.3 => {
                 if old.0 != key.0 {
                     let changed: Vec<bool> = old.0.iter().zip(&key.0).map(|(a, b)| a != b).collect();
-                    V::update_lane_constants(lanes, &batch.constants, &batch.config, batch.drones, &changed);
+                    V::update_lane_constants(&mut lanes, &batch.constants, &batch.config, batch.drones, &changed);
                 }
+                lanes
             }
-            _ => self.lanes = Some(V::lane_constants(&batch.constants, &batch.config, batch.drones)),
-        }
+            _ => Box::new(V::lane_constants::<W>(&batch.constants, &batch.config, batch.drones)),
+        };
         self.key = Some(key);
-        self.lanes.as_ref().expect("laid out above")
+        lanes
+    }
+
+    /// Keeps the lanes [`LaneCache::take`] gave for the next call.
+    fn put<const W: usize>(&mut self, lanes: Box<V::LaneConstants<W>>) {
+        self.lanes = Some(lanes);
     }
 }
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
-/// [`CpuVehicle::advance`]). The cascaded controller gets a step loop of its own; the
-/// other kinds share one that reads the batch's kind at run time ([`ANY_CONTROLLER`]).
-/// Which kinds get their own loop is measured, not reasoned (quadrotor, RK4, 65 536
-/// drones, AVX-512, drone-steps/s): the cascaded controller's own loop is 8.0–8.3e7
-/// against 7.0–7.3e7 in the shared one (the LQR's inlined flatness map next to it costs
-/// it that much), while the LQR (5.0–5.9e7 vs 6.5–6.9e7) and direct control (0.8e8 vs
-/// 1.15e8) are faster in the shared one.
+/// [`CpuVehicle::advance`]), in lane groups of `simd`'s register width. The cascaded
+/// controller gets a step loop of its own; the other kinds share one that reads the
+/// batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
+/// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
+/// cascaded controller's own loop is 8.0–8.3e7 against 7.0–7.3e7 in the shared one (the
+/// LQR's inlined flatness map next to it costs it that much), while the LQR (5.0–5.9e7
+/// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
-    match batch.config.controller {
-        ControllerKind::Cascaded => advance_with::<V, { ControllerKind::Cascaded as u8 }>(simd, batch, cache, steps),
-        ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => {
-            advance_with::<V, ANY_CONTROLLER>(simd, batch, cache, steps)
-        }
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 => run_lanes::<V, AVX512_LANES>(simd, batch, cache, steps),
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => run_lanes::<V, AVX2_LANES>(simd, batch, cache, steps),
+        _ => run_lanes::<V, { super::PORTABLE_LANES }>(SimdLevel::Portable, batch, cache, steps),
     }
     batch.step += steps as u64;
 }
 
-/// [`run`] with the step loop for controller kind `C`.
-fn advance_with<V: CpuVehicle, const C: u8>(
+/// [`run`] with groups of `W` lanes.
+fn run_lanes<V: CpuVehicle, const W: usize>(
     simd: SimdLevel,
     batch: &mut Batch<V>,
     cache: &mut LaneCache<V>,
     steps: u32,
 ) {
-    let lanes = cache.lanes(batch);
-    let kernel = StepLoop::<V, C> {
+    let lanes = cache.take::<W>(batch);
+    match batch.config.controller {
+        ControllerKind::Cascaded => {
+            advance_with::<V, { ControllerKind::Cascaded as u8 }, W>(simd, batch, &lanes, steps)
+        }
+        ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => {
+            advance_with::<V, ANY_CONTROLLER, W>(simd, batch, &lanes, steps)
+        }
+    }
+    cache.put(lanes);
+}
+
+/// [`run`] with the step loop for controller kind `C`, `W` lanes.
+fn advance_with<V: CpuVehicle, const C: u8, const W: usize>(
+    simd: SimdLevel,
+    batch: &mut Batch<V>,
+    lanes: &V::LaneConstants<W>,
+    steps: u32,
+) {
+    let kernel = StepLoop::<V, C, W> {
         lanes,
         traj: &batch.traj,
         traj_any_yaw: batch.traj.headers.iter().any(|h| h.has_yaw != 0),
@@ -197,23 +248,23 @@ fn advance_with<V: CpuVehicle, const C: u8>(
         config: batch.config,
         dt: batch.config.dt as f64,
     };
-    advance_chunks(simd, &kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
+    advance_chunks::<_, W>(simd, &kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
 }
 
 /// What the step loop of one call reads.
-struct StepLoop<'a, V: CpuVehicle, const C: u8> {
-    lanes: &'a V::LaneConstants,
+struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize> {
+    lanes: &'a V::LaneConstants<W>,
     traj: &'a TrajTables,
     traj_any_yaw: bool,
     id_offset: u32,
-    k: StepConstants<Lanes>,
+    k: StepConstants<Lanes<W>>,
     first_step: u64,
     steps: u32,
     config: SimConfig,
     dt: f64,
 }
 
-impl<V: CpuVehicle, const C: u8> GroupKernel for StepLoop<'_, V, C> {
+impl<V: CpuVehicle, const C: u8, const W: usize> GroupKernel<W> for StepLoop<'_, V, C, W> {
     type State = V::State;
 
     /// Gathers the group's per-drone constants once, then runs every step.
@@ -221,15 +272,15 @@ impl<V: CpuVehicle, const C: u8> GroupKernel for StepLoop<'_, V, C> {
     fn run_group(
         &self,
         start: usize,
-        state: &mut <V::State as LaneSoa>::Group,
-        metrics: &mut Metrics<Lanes>,
-        status: &mut Lanes,
+        state: &mut <V::State as LaneSoa>::Group<W>,
+        metrics: &mut Metrics<Lanes<W>>,
+        status: &mut Lanes<W>,
     ) {
         let sh = self;
-        let group = V::group::<C>(sh.lanes, &sh.config, start);
+        let group = V::group::<C, W>(sh.lanes, &sh.config, start);
         let setpoint = V::setpoint(&group);
-        let mut traj =
-            (!sh.traj.headers.is_empty()).then(|| LaneTrajectory::new(&sh.traj.headers, &sh.traj.segments, start));
+        let mut traj = (!sh.traj.headers.is_empty())
+            .then(|| LaneTrajectory::<W>::new(&sh.traj.headers, &sh.traj.segments, start));
         let keys = (sh.k.gust || sh.k.impulses).then(|| {
             let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
             drone_key_lanes(sh.config.disturbance.seed, &ids)
@@ -237,7 +288,7 @@ impl<V: CpuVehicle, const C: u8> GroupKernel for StepLoop<'_, V, C> {
         let mut reference = setpoint;
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
-            let time_after = Lanes::splat((step + 1) as f64 * sh.dt);
+            let time_after = Lanes::<W>::splat((step + 1) as f64 * sh.dt);
             let run_controller = sh.config.is_control_step(step);
             let target_after = match &mut traj {
                 None => V::target(&setpoint),

@@ -1,13 +1,14 @@
-//! The CPU backend: rayon over chunks of drones; inside a chunk, 16 drones at a time in
-//! [`Lanes`], advanced through all requested steps while they sit in registers and L1.
+//! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
+//! at a time in [`Lanes`] (16 on AVX-512, 8 on AVX2, 4 on the baseline: one register
+//! each), advanced through all requested steps while they sit in registers and L1.
 //!
 //! Results are bit-identical whatever the thread count (each drone's arithmetic does
-//! not depend on the split) and whatever instruction set is dispatched to (no operation
-//! is fused; see [`SimdLevel`]).
+//! not depend on the split) and whatever instruction set and lane count is dispatched
+//! to (no operation is fused or mixes lanes; see [`SimdLevel`]).
 
 //!
 //! The backend is vehicle-independent: a vehicle implements [`CpuVehicle`] (gather a
-//! 16-drone group's constants, turn a trajectory sample into its reference, run one step
+//! lane group's constants, turn a trajectory sample into its reference, run one step
 //! on [`Lanes`](crate::math::Lanes)); [`kernel`] runs the step loop (trajectory sampling,
 //! noise draws, control decimation) and [`chunks`] the threads and instruction sets.
 
@@ -25,17 +26,27 @@ pub(crate) use noise::draw_noise;
 pub use noise::NoiseAxes;
 pub use trajectory::LaneSample;
 
-/// Drones per rayon task (a multiple of [`LANES`]).
+/// Drones per rayon task (a multiple of every lane count).
 pub(crate) const CHUNK: usize = 256;
+
+/// Lanes per group on the AVX-512 path: one `zmm` register of `f32`.
+pub const AVX512_LANES: usize = 16;
+/// Lanes per group on the AVX2 path: one `ymm` register.
+pub const AVX2_LANES: usize = 8;
+/// Lanes per group on the baseline path: one 128-bit register (SSE2 on x86-64, NEON on
+/// AArch64).
+pub const PORTABLE_LANES: usize = 4;
 
 /// Instruction set the CPU backend's inner loops are compiled for, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SimdLevel {
     /// AVX-512 (F, VL, DQ, BW): one 16-lane group per instruction.
     Avx512,
-    /// AVX2 + FMA (FMA is enabled for the target but never used for contraction).
+    /// AVX2 + FMA, in groups of 8 lanes (one `ymm` register; FMA is enabled for the target
+    /// but never used for contraction).
     Avx2,
-    /// Whatever the binary was compiled for (SSE2 on a portable x86-64 build).
+    /// Whatever the binary was compiled for (SSE2 on a portable x86-64 build), in groups
+    /// of 4 lanes.
     Portable,
 }
 
@@ -76,6 +87,18 @@ impl SimdLevel {
                 | (SimdLevel::Avx2, SimdLevel::Avx2 | SimdLevel::Avx512)
                 | (SimdLevel::Avx512, SimdLevel::Avx512)
         )
+    }
+
+    /// Drones per lane group on this level: the `f32` lanes of one of its vector
+    /// registers. Each value of the step then takes one register; a group of 16 on AVX2
+    /// took two, and the step spent half its time moving them between registers and the
+    /// stack.
+    pub fn lanes(self) -> usize {
+        match self {
+            SimdLevel::Avx512 => AVX512_LANES,
+            SimdLevel::Avx2 => AVX2_LANES,
+            SimdLevel::Portable => PORTABLE_LANES,
+        }
     }
 
     /// Lower-case name.

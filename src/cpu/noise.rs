@@ -1,8 +1,8 @@
-//! The random draws of one step for 16 drones: gust innovations and impulses from the
+//! The random draws of one step for a lane group of drones: gust innovations and impulses from the
 //! counter-based generator ([`crate::rng`]), keyed per drone, on the streams of
 //! [`crate::rng::streams`]; each vehicle draws the axes it has ([`NoiseAxes`]).
 
-use crate::math::{Lanes, Real, LANES};
+use crate::math::{Lanes, Real};
 use crate::rng::{hash_step_lanes, normal_fast_lanes, streams};
 use crate::step::{StepConstants, StepNoise};
 
@@ -26,18 +26,18 @@ impl NoiseAxes {
     pub const PLANAR: NoiseAxes = NoiseAxes { gust: 2, force: 2, torque: 1 };
 }
 
-/// The random draws of one step for 16 drones (only the enabled processes, and only the
+/// The random draws of one step for `W` drones (only the enabled processes, and only the
 /// components of `axes`, are drawn; each drawn component is exactly what the quadrotor
 /// draws for it).
 #[inline(always)]
-pub(crate) fn draw_noise(
-    keys: &[u32; LANES],
+pub(crate) fn draw_noise<const W: usize>(
+    keys: &[u32; W],
     step: u32,
-    k: &StepConstants<Lanes>,
+    k: &StepConstants<Lanes<W>>,
     axes: NoiseAxes,
-) -> StepNoise<Lanes> {
+) -> StepNoise<Lanes<W>> {
     let mut noise = StepNoise::zero();
-    let normal = |n: usize, base: u32| -> [Lanes; 3] {
+    let normal = |n: usize, base: u32| -> [Lanes<W>; 3] {
         std::array::from_fn(|a| if a < n { normal_fast_lanes(keys, step, base + a as u32) } else { Lanes::zero() })
     };
     if k.gust {

@@ -1,4 +1,4 @@
-//! Trajectory sampling for 16 drones at a time, shared by the quadrotor and planar
+//! Trajectory sampling for a lane group of drones at a time, shared by the quadrotor and planar
 //! kernels: one shared trajectory (sampled once in `f32` and broadcast) or one per drone
 //! (segment found per lane, coefficients gathered; same arithmetic, same bits).
 //!
@@ -8,35 +8,35 @@
 //! from the start would find (every segment before the cursor ended before an earlier
 //! time), but a step costs O(1) segments instead of O(segments).
 
-use crate::math::{LaneIndex, Lanes, Mask16, Real, LANES};
+use crate::math::{LaneIndex, LaneMask, Lanes, Real, LANES};
 use crate::trajectory::{
     held_factor, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample, TrajSegment, TRAJ_COEFFS,
 };
 
-/// The trajectories of one 16-drone group, with per-lane segment cursors.
-// Built once per 16-lane group and kept on the stack: no reason to box the larger variant.
+/// The trajectories of one group of `W` drones, with per-lane segment cursors.
+// Built once per lane group and kept on the stack: no reason to box the larger variant.
 #[allow(clippy::large_enum_variant)]
-pub(crate) enum LaneTrajectory<'a> {
+pub(crate) enum LaneTrajectory<'a, const W: usize> {
     /// All drones fly the same trajectory.
     Shared { segments: &'a [TrajSegment], has_yaw: bool, cursor: usize },
     /// Each lane flies its own.
-    PerDrone { segments: [&'a [TrajSegment]; LANES], has_yaw: Mask16, cursor: [usize; LANES] },
+    PerDrone { segments: [&'a [TrajSegment]; W], has_yaw: LaneMask<W>, cursor: [usize; W] },
 }
 
 /// A sample of a group's trajectories: scalar when shared, per lane otherwise.
 // A temporary on the stack of the step loop: no reason to box the larger variant.
 #[allow(clippy::large_enum_variant)]
-pub enum LaneSample {
+pub enum LaneSample<const W: usize = LANES> {
     /// The shared trajectory's sample and whether it has a yaw profile.
     Shared(TrajSample<f32>, bool),
     /// One sample per lane and which lanes have a yaw profile.
-    PerDrone(TrajSample<Lanes>, Mask16),
+    PerDrone(TrajSample<Lanes<W>>, LaneMask<W>),
 }
 
-impl LaneSample {
+impl<const W: usize> LaneSample<W> {
     /// The sample as [`Lanes`] (a shared sample broadcast).
     #[inline(always)]
-    pub(crate) fn lanes(&self) -> TrajSample<Lanes> {
+    pub(crate) fn lanes(&self) -> TrajSample<Lanes<W>> {
         match self {
             LaneSample::Shared(s, _) => splat_sample(s),
             LaneSample::PerDrone(s, _) => *s,
@@ -54,12 +54,12 @@ fn find_from(segments: &[TrajSegment], t: f32, from: usize) -> usize {
     i
 }
 
-impl<'a> LaneTrajectory<'a> {
-    /// The trajectories of the 16 drones from global index `start` (one header: all
+impl<'a, const W: usize> LaneTrajectory<'a, W> {
+    /// The trajectories of the `W` drones from global index `start` (one header: all
     /// share it; else one per drone, lanes past the end repeating the last). `headers`
     /// is not empty.
     pub(crate) fn new(headers: &[TrajHeader], segments: &'a [TrajSegment], start: usize) -> Self {
-        let idx = LaneIndex::new(start, headers.len());
+        let idx = LaneIndex::<W>::new(start, headers.len());
         let slice = |h: &TrajHeader| &segments[h.first as usize..(h.first + h.count) as usize];
         if idx.shared {
             LaneTrajectory::Shared { segments: slice(&headers[0]), has_yaw: headers[0].has_yaw != 0, cursor: 0 }
@@ -67,8 +67,8 @@ impl<'a> LaneTrajectory<'a> {
             let h = |l: usize| &headers[idx.index[l]];
             LaneTrajectory::PerDrone {
                 segments: std::array::from_fn(|l| slice(h(l))),
-                has_yaw: Mask16(std::array::from_fn(|l| h(l).has_yaw != 0)),
-                cursor: [0; LANES],
+                has_yaw: LaneMask(std::array::from_fn(|l| h(l).has_yaw != 0)),
+                cursor: [0; W],
             }
         }
     }
@@ -76,10 +76,10 @@ impl<'a> LaneTrajectory<'a> {
     /// The segment of each lane at time `t` (advancing the cursors).
     #[inline(always)]
     fn lane_segments(
-        segments: &[&'a [TrajSegment]; LANES],
-        cursor: &mut [usize; LANES],
+        segments: &[&'a [TrajSegment]; W],
+        cursor: &mut [usize; W],
         t: f32,
-    ) -> [&'a TrajSegment; LANES] {
+    ) -> [&'a TrajSegment; W] {
         std::array::from_fn(|l| {
             cursor[l] = find_from(segments[l], t, cursor[l]);
             &segments[l][cursor[l]]
@@ -89,7 +89,7 @@ impl<'a> LaneTrajectory<'a> {
     /// Position through snap (and yaw) at time `t`; `t` must not be earlier than the
     /// last time sampled.
     #[inline(always)]
-    pub(crate) fn sample(&mut self, t: f32) -> LaneSample {
+    pub(crate) fn sample(&mut self, t: f32) -> LaneSample<W> {
         match self {
             LaneTrajectory::Shared { segments, has_yaw, cursor } => {
                 *cursor = find_from(segments, t, *cursor);
@@ -110,7 +110,7 @@ impl<'a> LaneTrajectory<'a> {
 
     /// The reference position at time `t` (same ordering rule as [`Self::sample`]).
     #[inline(always)]
-    pub(crate) fn position(&mut self, t: f32) -> [Lanes; 3] {
+    pub(crate) fn position(&mut self, t: f32) -> [Lanes<W>; 3] {
         match self {
             LaneTrajectory::Shared { segments, cursor, .. } => {
                 *cursor = find_from(segments, t, *cursor);
@@ -126,15 +126,15 @@ impl<'a> LaneTrajectory<'a> {
     }
 }
 
-/// The coefficients of 16 segments, one per lane.
+/// The coefficients of `W` segments, one per lane.
 #[inline(always)]
-fn gather_coeffs(segs: &[&TrajSegment; LANES]) -> [[Lanes; TRAJ_COEFFS]; 4] {
+fn gather_coeffs<const W: usize>(segs: &[&TrajSegment; W]) -> [[Lanes<W>; TRAJ_COEFFS]; 4] {
     std::array::from_fn(|a| std::array::from_fn(|k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
 }
 
 /// A scalar sample broadcast to every lane.
 #[inline(always)]
-fn splat_sample(s: &TrajSample<f32>) -> TrajSample<Lanes> {
+fn splat_sample<const W: usize>(s: &TrajSample<f32>) -> TrajSample<Lanes<W>> {
     let v = |a: [f32; 3]| a.map(|x| Lanes::splat(x as f64));
     let x = |x: f32| Lanes::splat(x as f64);
     TrajSample {

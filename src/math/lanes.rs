@@ -1,35 +1,38 @@
-//! [`Lanes`]: 16 `f32` values, one per drone, operated on element-wise.
+//! [`Lanes`]: `W` `f32` values (16 by default), one per drone, operated on element-wise.
 #![allow(clippy::needless_range_loop)] // index loops over lanes are what LLVM vectorizes predictably
 //!
-//! The operations are plain loops over a `[f32; 16]`. Inlined into a function compiled
-//! with AVX-512 (or AVX2) enabled, LLVM turns each into one (or two) vector
-//! instructions; the CPU backend picks such a function at run time. No operation is
-//! fused, so every instruction set gives the same bits.
+//! The operations are plain loops over a `[f32; W]`. Inlined into a function compiled
+//! with AVX-512 (or AVX2, or SSE) enabled, LLVM turns each into one vector instruction
+//! when `W` is the register width (16, 8, 4); the CPU backend picks such a function at
+//! run time, with the lane count of its registers, so that a value never takes two
+//! registers. No operation is fused, and no operation mixes lanes, so every instruction
+//! set and lane count gives the same bits.
 
 use super::Real;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
-/// Number of drones advanced together by the CPU backend's inner loops.
+/// The widest lane count the CPU backend uses (AVX-512: sixteen `f32` per register), and
+/// the default of [`Lanes`].
 pub const LANES: usize = 16;
 
-/// Sixteen `f32` lanes, one drone each.
+/// `W` `f32` lanes, one drone each (16 unless named).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Lanes(pub [f32; LANES]);
+pub struct Lanes<const W: usize = LANES>(pub [f32; W]);
 
 /// Which element of a per-drone slice each lane reads: `start + lane` for a slice of one
 /// value per drone (clamped to the last drone in a short tail group), `0` for a shared
 /// value. Computed once per group, so gathers need no division.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LaneIndex {
+pub struct LaneIndex<const W: usize = LANES> {
     /// The element each lane reads.
-    pub index: [usize; LANES],
+    pub index: [usize; W],
     /// True when the slice holds one shared value (every lane reads element 0).
     pub shared: bool,
 }
 
-impl LaneIndex {
-    /// Indices of drones `start .. start + LANES` into a slice of length `len` (1 or N).
+impl<const W: usize> LaneIndex<W> {
+    /// Indices of drones `start .. start + W` into a slice of length `len` (1 or N).
     #[inline(always)]
     pub fn new(start: usize, len: usize) -> Self {
         let last = len.saturating_sub(1);
@@ -39,32 +42,35 @@ impl LaneIndex {
     /// Builds lanes from `read(element)` for each lane's element (a broadcast when the
     /// value is shared).
     #[inline(always)]
-    pub fn gather<T>(&self, src: &[T], read: impl Fn(&T) -> f32) -> Lanes {
+    pub fn gather<T>(&self, src: &[T], read: impl Fn(&T) -> f32) -> Lanes<W> {
         if self.shared {
-            Lanes([read(&src[0]); LANES])
+            Lanes([read(&src[0]); W])
         } else {
             Lanes(self.index.map(|i| read(&src[i])))
         }
     }
 }
 
-/// Sixteen booleans, the result of comparing two [`Lanes`].
+/// `W` booleans, the result of comparing two [`Lanes`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Mask16(pub [bool; LANES]);
+pub struct LaneMask<const W: usize = LANES>(pub [bool; W]);
 
-impl Lanes {
+/// The mask of 16 lanes.
+pub type Mask16 = LaneMask<LANES>;
+
+impl<const W: usize> Lanes<W> {
     /// Builds lanes from a function of the lane index.
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> f32) -> Self {
         Lanes(std::array::from_fn(f))
     }
 
-    /// Loads `LANES` values from `src`; missing values (a short tail) repeat the last one.
+    /// Loads `W` values from `src`; missing values (a short tail) repeat the last one.
     #[inline(always)]
     pub fn load(src: &[f32]) -> Self {
-        if src.len() >= LANES {
-            let mut out = [0.0; LANES];
-            out.copy_from_slice(&src[..LANES]);
+        if src.len() >= W {
+            let mut out = [0.0; W];
+            out.copy_from_slice(&src[..W]);
             Lanes(out)
         } else {
             let last = src.last().copied().unwrap_or(0.0);
@@ -72,30 +78,30 @@ impl Lanes {
         }
     }
 
-    /// Stores the first `dst.len().min(LANES)` lanes into `dst`.
+    /// Stores the first `dst.len().min(W)` lanes into `dst`.
     #[inline(always)]
     pub fn store(self, dst: &mut [f32]) {
-        let n = dst.len().min(LANES);
+        let n = dst.len().min(W);
         dst[..n].copy_from_slice(&self.0[..n]);
     }
 }
 
 macro_rules! lanewise_binop {
     ($tr:ident, $f:ident, $atr:ident, $af:ident, $op:tt) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
+        impl<const W: usize> $tr for Lanes<W> {
+            type Output = Lanes<W>;
             #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
-                let mut out = [0.0f32; LANES];
-                for i in 0..LANES {
+            fn $f(self, o: Lanes<W>) -> Lanes<W> {
+                let mut out = [0.0f32; W];
+                for i in 0..W {
                     out[i] = self.0[i] $op o.0[i];
                 }
                 Lanes(out)
             }
         }
-        impl $atr for Lanes {
+        impl<const W: usize> $atr for Lanes<W> {
             #[inline(always)]
-            fn $af(&mut self, o: Lanes) {
+            fn $af(&mut self, o: Lanes<W>) {
                 *self = *self $op o;
             }
         }
@@ -106,24 +112,24 @@ lanewise_binop!(Add, add, AddAssign, add_assign, +);
 lanewise_binop!(Sub, sub, SubAssign, sub_assign, -);
 lanewise_binop!(Mul, mul, MulAssign, mul_assign, *);
 
-impl Div for Lanes {
-    type Output = Lanes;
+impl<const W: usize> Div for Lanes<W> {
+    type Output = Lanes<W>;
     #[inline(always)]
-    fn div(self, o: Lanes) -> Lanes {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+    fn div(self, o: Lanes<W>) -> Lanes<W> {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = self.0[i] / o.0[i];
         }
         Lanes(out)
     }
 }
 
-impl Neg for Lanes {
-    type Output = Lanes;
+impl<const W: usize> Neg for Lanes<W> {
+    type Output = Lanes<W>;
     #[inline(always)]
-    fn neg(self) -> Lanes {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+    fn neg(self) -> Lanes<W> {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = -self.0[i];
         }
         Lanes(out)
@@ -135,15 +141,15 @@ impl Neg for Lanes {
 
 macro_rules! mask_binop {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for Mask16 {
-            type Output = Mask16;
+        impl<const W: usize> $tr for LaneMask<W> {
+            type Output = LaneMask<W>;
             #[inline(always)]
-            fn $f(self, o: Mask16) -> Mask16 {
-                let mut out = [false; LANES];
-                for i in 0..LANES {
+            fn $f(self, o: LaneMask<W>) -> LaneMask<W> {
+                let mut out = [false; W];
+                for i in 0..W {
                     out[i] = self.0[i] $op o.0[i];
                 }
-                Mask16(out)
+                LaneMask(out)
             }
         }
     };
@@ -152,37 +158,37 @@ macro_rules! mask_binop {
 mask_binop!(BitAnd, bitand, &);
 mask_binop!(BitOr, bitor, |);
 
-impl Not for Mask16 {
-    type Output = Mask16;
+impl<const W: usize> Not for LaneMask<W> {
+    type Output = LaneMask<W>;
     #[inline(always)]
-    fn not(self) -> Mask16 {
-        let mut out = [false; LANES];
-        for i in 0..LANES {
+    fn not(self) -> LaneMask<W> {
+        let mut out = [false; W];
+        for i in 0..W {
             out[i] = !self.0[i];
         }
-        Mask16(out)
+        LaneMask(out)
     }
 }
 
-impl Real for Lanes {
-    type Mask = Mask16;
+impl<const W: usize> Real for Lanes<W> {
+    type Mask = LaneMask<W>;
 
     #[inline(always)]
     fn splat(x: f64) -> Self {
-        Lanes([x as f32; LANES])
+        Lanes([x as f32; W])
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = self.0[i].sqrt();
         }
         Lanes(out)
     }
     #[inline(always)]
     fn abs(self) -> Self {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = self.0[i].abs();
         }
         Lanes(out)
@@ -191,61 +197,61 @@ impl Real for Lanes {
     fn min(self, o: Self) -> Self {
         // A compare-and-select (not `f32::min`) lowers to one vminps; NaN in `self`
         // yields `o`, like `f32::min`.
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] };
         }
         Lanes(out)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] };
         }
         Lanes(out)
     }
     #[inline(always)]
-    fn lt(self, o: Self) -> Mask16 {
-        let mut out = [false; LANES];
-        for i in 0..LANES {
+    fn lt(self, o: Self) -> LaneMask<W> {
+        let mut out = [false; W];
+        for i in 0..W {
             out[i] = self.0[i] < o.0[i];
         }
-        Mask16(out)
+        LaneMask(out)
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> Mask16 {
-        let mut out = [false; LANES];
-        for i in 0..LANES {
+    fn gt(self, o: Self) -> LaneMask<W> {
+        let mut out = [false; W];
+        for i in 0..W {
             out[i] = self.0[i] > o.0[i];
         }
-        Mask16(out)
+        LaneMask(out)
     }
     #[inline(always)]
-    fn is_finite(self) -> Mask16 {
+    fn is_finite(self) -> LaneMask<W> {
         // |x| < inf is false for NaN and for ±inf.
-        let mut out = [false; LANES];
-        for i in 0..LANES {
+        let mut out = [false; W];
+        for i in 0..W {
             out[i] = self.0[i].abs() < f32::INFINITY;
         }
-        Mask16(out)
+        LaneMask(out)
     }
     #[inline(always)]
-    fn select(mask: Mask16, a: Self, b: Self) -> Self {
-        let mut out = [0.0f32; LANES];
-        for i in 0..LANES {
+    fn select(mask: LaneMask<W>, a: Self, b: Self) -> Self {
+        let mut out = [0.0f32; W];
+        for i in 0..W {
             out[i] = if mask.0[i] { a.0[i] } else { b.0[i] };
         }
         Lanes(out)
     }
     #[inline(always)]
-    fn mask_splat(value: bool) -> Mask16 {
-        Mask16([value; LANES])
+    fn mask_splat(value: bool) -> LaneMask<W> {
+        LaneMask([value; W])
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (mut s, mut c) = ([0.0f32; LANES], [0.0f32; LANES]);
-        for i in 0..LANES {
+        let (mut s, mut c) = ([0.0f32; W], [0.0f32; W]);
+        for i in 0..W {
             (s[i], c[i]) = self.0[i].sin_cos();
         }
         (Lanes(s), Lanes(c))
@@ -258,7 +264,7 @@ mod tests {
 
     #[test]
     fn lanes_match_scalar_ops() {
-        let a = Lanes::from_fn(|i| i as f32 - 7.5);
+        let a = Lanes::<LANES>::from_fn(|i| i as f32 - 7.5);
         let b = Lanes::from_fn(|i| 0.25 * i as f32 + 1.0);
         let sum = a + b;
         let quo = a / b;
@@ -268,7 +274,7 @@ mod tests {
             assert_eq!(quo.0[i], a.0[i] / b.0[i]);
             assert_eq!(mn.0[i], a.0[i].min(b.0[i]));
         }
-        let nan = Lanes::from_fn(|i| if i == 3 { f32::NAN } else { 1.0 });
+        let nan = Lanes::<LANES>::from_fn(|i| if i == 3 { f32::NAN } else { 1.0 });
         let fin = nan.is_finite();
         assert!(!fin.0[3] && fin.0[2]);
         // NaN clamps to the lower bound, as the scalar `Real::clamp` does.
@@ -287,7 +293,7 @@ mod tests {
 
     #[test]
     fn short_loads_repeat_the_last_value() {
-        let l = Lanes::load(&[1.0, 2.0, 3.0]);
+        let l = Lanes::<LANES>::load(&[1.0, 2.0, 3.0]);
         assert_eq!(l.0[2], 3.0);
         assert_eq!(l.0[15], 3.0);
         let mut dst = [0.0; 3];

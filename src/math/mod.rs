@@ -4,7 +4,7 @@
 //! [`Real`]. The same source then runs
 //! - on `f32` (one drone: the readable twin of the WGSL shader functions),
 //! - on `f64` (reference computations on the host, e.g. mixer inversion),
-//! - on [`Lanes`] (16 drones at a time: what the CPU backend vectorizes).
+//! - on [`Lanes`] (a lane group of drones at a time: what the CPU backend vectorizes).
 //!
 //! Branches are written as [`Real::select`] on masks so that one code path serves all
 //! lanes of a SIMD vector.
@@ -16,7 +16,7 @@ mod vec3;
 
 pub(crate) use fields::constant_struct;
 pub use fields::LaneField;
-pub use lanes::{LaneIndex, Lanes, Mask16, LANES};
+pub use lanes::{LaneIndex, LaneMask, Lanes, Mask16, LANES};
 pub use quat::Quat;
 pub use vec3::Vec3;
 
@@ -86,7 +86,7 @@ pub trait Real:
 ///
 /// Hot code loops over rotors or vector components with this instead of `for`: a `for`
 /// around [`Lanes`] arithmetic lets LLVM vectorize the wrong loop (across rotors, with
-/// gathers) instead of across the 16 drones.
+/// gathers) instead of across the drones of a lane group.
 #[macro_export]
 #[doc(hidden)]
 macro_rules! unroll {

@@ -168,7 +168,7 @@ mod tests {
 
     #[test]
     fn lanes_give_the_bits_of_f32() {
-        let th = Lanes::from_fn(|i| -45.0 + 6.1 * i as f32);
+        let th = Lanes::<LANES>::from_fn(|i| -45.0 + 6.1 * i as f32);
         let (s, c) = sin_cos(th);
         let a = atan2(s, c);
         for i in 0..LANES {

@@ -1,6 +1,6 @@
 //! The planar drone on the CPU backend: its constants in lanes, what the shared step
-//! loop (`cpu::kernel`: rayon over chunks of 256 drones, AVX-512 / AVX2 / baseline,
-//! trajectory sampling and noise draws) reads for a 16-drone group, and the step it runs
+//! loop (`cpu::kernel`: rayon over chunks of 256 drones, AVX-512 / AVX2 / baseline in
+//! groups of 16 / 8 / 4 lanes, trajectory sampling and noise draws) reads for a group, and the step it runs
 //! ([`planar_step`] on [`Lanes`]). Trajectories are flown by their x and y axes.
 //!
 //! Results are bit-identical whatever the thread count and instruction set (no operation
@@ -17,34 +17,38 @@ use crate::step::{StepConstants, StepNoise};
 impl_lane_soa!(PlanarState);
 
 /// A planar batch's constants in lanes.
-pub struct PlanarLanes {
-    models: LaneArray<PlanarModel<Lanes>>,
+pub struct PlanarLanes<const W: usize> {
+    models: LaneArray<PlanarModel<Lanes<W>>, W>,
     /// Not under the direct controller.
-    gains: Option<LaneArray<PlanarGains<Lanes>>>,
-    refs: LaneArray<PlanarReference<Lanes>>,
+    gains: Option<LaneArray<PlanarGains<Lanes<W>>, W>>,
+    refs: LaneArray<PlanarReference<Lanes<W>>, W>,
 }
 
-/// What the step reads of a 16-drone planar group's constants.
-pub struct PlanarGroup<'a> {
-    model: &'a PlanarModel<Lanes>,
-    controller: PlanarController<'a, Lanes>,
-    setpoint: &'a PlanarReference<Lanes>,
+/// What the step reads of a planar lane group's constants.
+pub struct PlanarGroup<'a, const W: usize> {
+    model: &'a PlanarModel<Lanes<W>>,
+    controller: PlanarController<'a, Lanes<W>>,
+    setpoint: &'a PlanarReference<Lanes<W>>,
 }
 
 /// The gains in lanes; the builder rejects LQR, and only the direct controller reads none.
-fn planar_lane_gains(c: &PlanarConstants, config: &SimConfig, drones: usize) -> Option<LaneArray<PlanarGains<Lanes>>> {
+fn planar_lane_gains<const W: usize>(
+    c: &PlanarConstants,
+    config: &SimConfig,
+    drones: usize,
+) -> Option<LaneArray<PlanarGains<Lanes<W>>, W>> {
     (config.controller != ControllerKind::Direct)
         .then(|| LaneArray::build(c.gains.len(), drones, |idx| PlanarGains::gather(&c.gains, idx)))
 }
 
 impl CpuVehicle for Planar {
-    type LaneConstants = PlanarLanes;
-    type Group<'a> = PlanarGroup<'a>;
-    type Reference = PlanarReference<Lanes>;
-    type Target = [Lanes; 2];
+    type LaneConstants<const W: usize> = PlanarLanes<W>;
+    type Group<'a, const W: usize> = PlanarGroup<'a, W>;
+    type Reference<const W: usize> = PlanarReference<Lanes<W>>;
+    type Target<const W: usize> = [Lanes<W>; 2];
     const NOISE_AXES: NoiseAxes = NoiseAxes::PLANAR;
 
-    fn lane_constants(c: &PlanarConstants, config: &SimConfig, drones: usize) -> PlanarLanes {
+    fn lane_constants<const W: usize>(c: &PlanarConstants, config: &SimConfig, drones: usize) -> PlanarLanes<W> {
         PlanarLanes {
             models: LaneArray::build(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx)),
             gains: planar_lane_gains(c, config, drones),
@@ -54,8 +58,8 @@ impl CpuVehicle for Planar {
 
     /// Only the arrays that changed (models, gains, references: the constants' order), so
     /// that references set every env step do not gather per-drone models again.
-    fn update_lane_constants(
-        l: &mut PlanarLanes,
+    fn update_lane_constants<const W: usize>(
+        l: &mut PlanarLanes<W>,
         c: &PlanarConstants,
         config: &SimConfig,
         drones: usize,
@@ -74,7 +78,11 @@ impl CpuVehicle for Planar {
     }
 
     #[inline(always)]
-    fn group<'a, const C: u8>(l: &'a PlanarLanes, config: &SimConfig, start: usize) -> PlanarGroup<'a> {
+    fn group<'a, const C: u8, const W: usize>(
+        l: &'a PlanarLanes<W>,
+        config: &SimConfig,
+        start: usize,
+    ) -> PlanarGroup<'a, W> {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
         let controller = match (&l.gains, kind) {
             (Some(g), k) if k == ControllerKind::Cascaded as u8 => PlanarController::Cascaded(g.at(start)),
@@ -85,22 +93,26 @@ impl CpuVehicle for Planar {
     }
 
     #[inline(always)]
-    fn setpoint(group: &PlanarGroup<'_>) -> PlanarReference<Lanes> {
+    fn setpoint<const W: usize>(group: &PlanarGroup<'_, W>) -> PlanarReference<Lanes<W>> {
         *group.setpoint
     }
 
     #[inline(always)]
-    fn target(reference: &PlanarReference<Lanes>) -> [Lanes; 2] {
+    fn target<const W: usize>(reference: &PlanarReference<Lanes<W>>) -> [Lanes<W>; 2] {
         reference.pos
     }
 
     #[inline(always)]
-    fn trajectory_target([x, y, _]: [Lanes; 3]) -> [Lanes; 2] {
+    fn trajectory_target<const W: usize>([x, y, _]: [Lanes<W>; 3]) -> [Lanes<W>; 2] {
         [x, y]
     }
 
     #[inline(always)]
-    fn trajectory_reference(sample: &LaneSample, _: &PlanarReference<Lanes>, _: bool) -> PlanarReference<Lanes> {
+    fn trajectory_reference<const W: usize>(
+        sample: &LaneSample<W>,
+        _: &PlanarReference<Lanes<W>>,
+        _: bool,
+    ) -> PlanarReference<Lanes<W>> {
         planar_trajectory_reference(&sample.lanes())
     }
 
@@ -109,17 +121,17 @@ impl CpuVehicle for Planar {
     }
 
     #[inline(always)]
-    fn step(
-        state: &mut PlanarState<Lanes>,
-        metrics: &mut Metrics<Lanes>,
-        status: &mut Lanes,
-        group: &PlanarGroup<'_>,
-        reference: &PlanarReference<Lanes>,
-        target_after: [Lanes; 2],
-        noise: &StepNoise<Lanes>,
-        k: &StepConstants<Lanes>,
+    fn step<const W: usize>(
+        state: &mut PlanarState<Lanes<W>>,
+        metrics: &mut Metrics<Lanes<W>>,
+        status: &mut Lanes<W>,
+        group: &PlanarGroup<'_, W>,
+        reference: &PlanarReference<Lanes<W>>,
+        target_after: [Lanes<W>; 2],
+        noise: &StepNoise<Lanes<W>>,
+        k: &StepConstants<Lanes<W>>,
         run_controller: bool,
-        time_after: Lanes,
+        time_after: Lanes<W>,
     ) {
         planar_step(
             state,

@@ -16,7 +16,7 @@
 //! [`PlanarReference`]) are `#[repr(C)]` rows of `f32` with their sizes asserted.
 //!
 //! A batch of planar drones is a [`PlanarSim`] (built by [`PlanarSimBuilder`], advanced
-//! on the CPU backend in 16-lane groups like the quadrotor's, or on the GPU backend by
+//! on the CPU backend in lane groups like the quadrotor's, or on the GPU backend by
 //! the quadrotor's slab machinery running the planar WGSL program; its docs say how
 //! [`SimConfig`](crate::SimConfig) — random gusts and impulses included — and
 //! trajectories read for the planar drone).

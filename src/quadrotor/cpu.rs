@@ -1,5 +1,5 @@
 //! The quadrotor on the CPU backend: its constants in lanes, what the shared step loop
-//! (`cpu::kernel`) reads for a 16-drone group, and the step it runs ([`step_drone`] on
+//! (`cpu::kernel`) reads for a lane group, and the step it runs ([`step_drone`] on
 //! [`Lanes`]).
 
 use super::{QuadConstants, Quadrotor};
@@ -7,34 +7,34 @@ use crate::batch::{Batch, ControllerKind, Metrics, QuadState, SimConfig};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::cpu::{CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
-use crate::math::{Lanes, Mask16, Real, LANES};
+use crate::math::{LaneMask, Lanes, Real};
 use crate::model::DroneModel;
 use crate::step::{step_drone, trajectory_reference, Controller, StepConstants, StepNoise};
 
-/// A quadrotor batch's constants in lanes.
-pub struct QuadLanes {
-    models: LaneArray<DroneModel<Lanes>>,
-    gains: LaneArray<Gains<Lanes>>,
+/// A quadrotor batch's constants in groups of `W` lanes.
+pub struct QuadLanes<const W: usize> {
+    models: LaneArray<DroneModel<Lanes<W>>, W>,
+    gains: LaneArray<Gains<Lanes<W>>, W>,
     /// Only under the LQR controller.
-    lqr: Option<LaneArray<LqrGain<Lanes>>>,
-    refs: LaneArray<Reference<Lanes>>,
+    lqr: Option<LaneArray<LqrGain<Lanes<W>>, W>>,
+    refs: LaneArray<Reference<Lanes<W>>, W>,
 }
 
-/// What the step reads of a 16-drone group's constants.
-pub struct QuadGroup<'a> {
-    model: &'a DroneModel<Lanes>,
-    controller: Controller<'a, Lanes>,
-    setpoint: &'a Reference<Lanes>,
+/// What the step reads of a lane group's constants.
+pub struct QuadGroup<'a, const W: usize> {
+    model: &'a DroneModel<Lanes<W>>,
+    controller: Controller<'a, Lanes<W>>,
+    setpoint: &'a Reference<Lanes<W>>,
 }
 
 impl CpuVehicle for Quadrotor {
-    type LaneConstants = QuadLanes;
-    type Group<'a> = QuadGroup<'a>;
-    type Reference = Reference<Lanes>;
-    type Target = [Lanes; 3];
+    type LaneConstants<const W: usize> = QuadLanes<W>;
+    type Group<'a, const W: usize> = QuadGroup<'a, W>;
+    type Reference<const W: usize> = Reference<Lanes<W>>;
+    type Target<const W: usize> = [Lanes<W>; 3];
     const NOISE_AXES: NoiseAxes = NoiseAxes::QUAD;
 
-    fn lane_constants(c: &QuadConstants, config: &SimConfig, drones: usize) -> QuadLanes {
+    fn lane_constants<const W: usize>(c: &QuadConstants, config: &SimConfig, drones: usize) -> QuadLanes<W> {
         QuadLanes {
             models: LaneArray::build(c.models.len(), drones, |idx| DroneModel::gather(&c.models, idx)),
             gains: LaneArray::build(c.gains.len(), drones, |idx| Gains::gather(&c.gains, idx)),
@@ -46,8 +46,8 @@ impl CpuVehicle for Quadrotor {
 
     /// Array order: models, gains, references, LQR gains (as in `QuadConstants`' GPU
     /// bindings and `Versions::constants`).
-    fn update_lane_constants(
-        l: &mut QuadLanes,
+    fn update_lane_constants<const W: usize>(
+        l: &mut QuadLanes<W>,
         c: &QuadConstants,
         config: &SimConfig,
         drones: usize,
@@ -70,7 +70,7 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn group<'a, const C: u8>(l: &'a QuadLanes, config: &SimConfig, start: usize) -> QuadGroup<'a> {
+    fn group<'a, const C: u8, const W: usize>(l: &'a QuadLanes<W>, config: &SimConfig, start: usize) -> QuadGroup<'a, W> {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
         let controller = match kind {
             k if k == ControllerKind::Cascaded as u8 => Controller::Cascaded(l.gains.at(start)),
@@ -85,31 +85,35 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn setpoint(group: &QuadGroup<'_>) -> Reference<Lanes> {
+    fn setpoint<const W: usize>(group: &QuadGroup<'_, W>) -> Reference<Lanes<W>> {
         *group.setpoint
     }
 
     #[inline(always)]
-    fn target(reference: &Reference<Lanes>) -> [Lanes; 3] {
+    fn target<const W: usize>(reference: &Reference<Lanes<W>>) -> [Lanes<W>; 3] {
         reference.pos
     }
 
     #[inline(always)]
-    fn trajectory_target(position: [Lanes; 3]) -> [Lanes; 3] {
+    fn trajectory_target<const W: usize>(position: [Lanes<W>; 3]) -> [Lanes<W>; 3] {
         position
     }
 
     /// The trajectory's yaw where it has one (the half-angle cosine and sine of a shared
     /// sample taken in `f32`), the setpoint's elsewhere.
     #[inline(always)]
-    fn trajectory_reference(sample: &LaneSample, setpoint: &Reference<Lanes>, any_yaw: bool) -> Reference<Lanes> {
+    fn trajectory_reference<const W: usize>(
+        sample: &LaneSample<W>,
+        setpoint: &Reference<Lanes<W>>,
+        any_yaw: bool,
+    ) -> Reference<Lanes<W>> {
         match sample {
             LaneSample::Shared(s, has_yaw) => {
                 let yaw_cs = has_yaw.then(|| {
                     let (sn, c) = (0.5 * s.yaw).sin_cos();
                     (Lanes::splat(c as f64), Lanes::splat(sn as f64))
                 });
-                trajectory_reference(&sample.lanes(), Mask16([*has_yaw; LANES]), setpoint, yaw_cs)
+                trajectory_reference(&sample.lanes(), LaneMask([*has_yaw; W]), setpoint, yaw_cs)
             }
             LaneSample::PerDrone(s, has_yaw) => {
                 let yaw_cs = any_yaw.then(|| {
@@ -126,17 +130,17 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn step(
-        state: &mut QuadState<Lanes>,
-        metrics: &mut Metrics<Lanes>,
-        status: &mut Lanes,
-        group: &QuadGroup<'_>,
-        reference: &Reference<Lanes>,
-        target_after: [Lanes; 3],
-        noise: &StepNoise<Lanes>,
-        k: &StepConstants<Lanes>,
+    fn step<const W: usize>(
+        state: &mut QuadState<Lanes<W>>,
+        metrics: &mut Metrics<Lanes<W>>,
+        status: &mut Lanes<W>,
+        group: &QuadGroup<'_, W>,
+        reference: &Reference<Lanes<W>>,
+        target_after: [Lanes<W>; 3],
+        noise: &StepNoise<Lanes<W>>,
+        k: &StepConstants<Lanes<W>>,
         run_controller: bool,
-        time_after: Lanes,
+        time_after: Lanes<W>,
     ) {
         step_drone(
             state,
