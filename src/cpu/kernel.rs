@@ -202,6 +202,13 @@ impl<V: CpuVehicle> LaneCache<V> {
 /// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     match simd {
+        // A batch that fits one AVX2 group (a learning loop's handful of drones) would
+        // fill half a 16-lane group or less with padding: it steps in 8 lanes instead.
+        // The results are the same bits (every level computes the same operations).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx512 if batch.drones <= AVX2_LANES => {
+            run_lanes::<V, AVX2_LANES>(SimdLevel::Avx2, batch, cache, steps)
+        }
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx512 => run_lanes::<V, AVX512_LANES>(simd, batch, cache, steps),
         #[cfg(target_arch = "x86_64")]
