@@ -58,7 +58,7 @@ fn identical_bits_on_every_instruction_set() {
     }
 }
 
-/// The instruction sets step different lane counts (16, 8, 4 drones per group), so
+/// The instruction sets step different lane counts (16 or 4 drones per group), so
 /// everything laid out or drawn per group must give each drone the same bits: per-drone
 /// trajectories (segment cursors per lane), gusts and impulses (keys per lane), per-drone
 /// LQR gains and the planar drone's step, with a short tail group on every lane count.
@@ -111,10 +111,15 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
         })
     };
     eprintln!("comparing instruction sets: {levels:?}");
-    for (controller, integrator) in [(ControllerKind::Cascaded, Integrator::Rk4), (ControllerKind::Lqr, Integrator::Euler)] {
+    for (controller, integrator) in
+        [(ControllerKind::Cascaded, Integrator::Rk4), (ControllerKind::Lqr, Integrator::Euler)]
+    {
         let reference = quad(SimdLevel::Portable, controller, integrator);
         for &level in &levels {
-            assert!(quad(level, controller, integrator) == reference, "{controller:?}, {integrator:?}: {level:?} differs");
+            assert!(
+                quad(level, controller, integrator) == reference,
+                "{controller:?}, {integrator:?}: {level:?} differs"
+            );
         }
     }
     let reference = planar(SimdLevel::Portable);

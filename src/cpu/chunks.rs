@@ -2,16 +2,15 @@
 //! [`CHUNK`] drones, one rayon task per chunk; inside a chunk, load a group of `W` drones
 //! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
 //! requested step on them while they sit in registers and L1) and store them back. The
-//! chunk loop is compiled once per instruction set, each with the lanes of one of its
-//! registers: AVX-512 16, AVX2 8, the baseline (SSE2) 4 ([`SimdLevel::lanes`]), so that
-//! no value of the step takes two registers.
+//! chunk loop is compiled once per instruction set and lane count it is dispatched with:
+//! AVX-512 16, AVX2 16, the baseline (SSE2) 4 ([`SimdLevel::lanes`]).
 //!
 //! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
 //! nothing about chunks, threads or instruction sets.
 
-use super::{SimdLevel, CHUNK};
 #[cfg(target_arch = "x86_64")]
-use super::{AVX2_LANES, AVX512_LANES};
+use super::SimdLevel;
+use super::CHUNK;
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
@@ -121,17 +120,14 @@ struct Chunk<'a, S: LaneSoa + 'a> {
 }
 
 /// Runs `kernel` over every drone: chunks of [`CHUNK`] drones in parallel, `W` at a time
-/// inside a chunk, with the chunk loop compiled for the instruction set whose registers
-/// hold `W` lanes. `simd` must be the level whose [`SimdLevel::lanes`] is `W` (what
-/// `cpu::kernel::run` hands out).
-pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize>(
-    simd: SimdLevel,
+/// inside a chunk, with the chunk loop compiled for instruction set `S` (a [`SimdLevel`]
+/// as `u8`, which `cpu::kernel::run` hands out only when the processor supports it).
+pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     kernel: &K,
     state: &mut K::State,
     metrics: &mut Metrics,
     status: &mut [u32],
 ) {
-    debug_assert!(simd.lanes() == W && simd.is_supported());
     let count = status.len().div_ceil(CHUNK);
     let states = state.split(CHUNK, count);
     let metrics = metrics.split(CHUNK, count);
@@ -146,26 +142,26 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize>(
         // One chunk (a batch of at most `CHUNK` drones): run it on the calling thread.
         // Handing it to the pool would cost a cross-thread wake-up per call, which is
         // most of a small batch's time in a learning loop's `step(1)`.
-        run_chunk::<K, W>(chunk, kernel);
+        run_chunk::<K, W, S>(chunk, kernel);
         return;
     }
-    chunks.into_par_iter().for_each(|mut chunk| run_chunk::<K, W>(&mut chunk, kernel));
+    chunks.into_par_iter().for_each(|mut chunk| run_chunk::<K, W, S>(&mut chunk, kernel));
 }
 
-/// The chunk loop of `W` lanes, compiled for the one instruction set with `W`-lane
-/// registers: the `const` conditions are decided when the loop is instantiated, so each
-/// lane count generates one variant, not one per instruction set.
-fn run_chunk<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
+/// The chunk loop of `W` lanes, compiled for instruction set `S`: the `const` conditions
+/// are decided when the loop is instantiated, so each (lane count, instruction set) pair
+/// that `cpu::kernel::run` dispatches to generates one variant.
+fn run_chunk<K: GroupKernel<W>, const W: usize, const S: u8>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
     #[cfg(target_arch = "x86_64")]
     {
-        if const { W == AVX512_LANES } {
-            // SAFETY: 16 lanes are handed out only with `SimdLevel::Avx512`, and
-            // `CpuBackend::with_simd` and `SimdLevel::detect` only hand out levels that
-            // `is_x86_feature_detected!` confirmed on this processor.
+        if const { S == SimdLevel::Avx512 as u8 } {
+            // SAFETY: `cpu::kernel::run` dispatches to `SimdLevel::Avx512` only when
+            // `CpuBackend::with_simd` or `SimdLevel::detect` handed it out, and they only
+            // hand out levels that `is_x86_feature_detected!` confirmed on this processor.
             return unsafe { run_chunk_avx512::<K, W>(chunk, kernel) };
         }
-        if const { W == AVX2_LANES } {
-            // SAFETY: 8 lanes are handed out only with `SimdLevel::Avx2` (as above).
+        if const { S == SimdLevel::Avx2 as u8 } {
+            // SAFETY: as above, for `SimdLevel::Avx2`.
             return unsafe { run_chunk_avx2::<K, W>(chunk, kernel) };
         }
     }

@@ -13,7 +13,7 @@ use super::chunks::{advance_chunks, GroupKernel, LaneSoa};
 use super::trajectory::{LaneSample, LaneTrajectory};
 use super::{draw_noise, NoiseAxes, SimdLevel};
 #[cfg(target_arch = "x86_64")]
-use super::{AVX2_LANES, AVX512_LANES};
+use super::{AVX2_LANES, AVX2_TINY_BATCH, AVX512_LANES};
 use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, TrajTables};
 use crate::math::{LaneIndex, Lanes, Real};
 use crate::rng::drone_key_lanes;
@@ -193,7 +193,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 }
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
-/// [`CpuVehicle::advance`]), in lane groups of `simd`'s register width. The cascaded
+/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes`] (4 for a tiny batch on AVX2). The cascaded
 /// controller gets a step loop of its own; the other kinds share one that reads the
 /// batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
@@ -202,44 +202,34 @@ impl<V: CpuVehicle> LaneCache<V> {
 /// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     match simd {
-        // A batch that fits one AVX2 group (a learning loop's handful of drones) would
-        // fill half a 16-lane group or less with padding: it steps in 8 lanes instead.
-        // The results are the same bits (every level computes the same operations).
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 if batch.drones <= AVX2_LANES => {
-            run_lanes::<V, AVX2_LANES>(SimdLevel::Avx2, batch, cache, steps)
+        SimdLevel::Avx512 => run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }>(batch, cache, steps),
+        // A learning loop's handful of drones would fill a 16-lane group mostly with
+        // padding: it steps in 4-lane groups instead (the same bits: every level
+        // computes the same operations).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 if batch.drones > AVX2_TINY_BATCH => {
+            run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }>(batch, cache, steps)
         }
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => run_lanes::<V, AVX512_LANES>(simd, batch, cache, steps),
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => run_lanes::<V, AVX2_LANES>(simd, batch, cache, steps),
-        _ => run_lanes::<V, { super::PORTABLE_LANES }>(SimdLevel::Portable, batch, cache, steps),
+        _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }>(batch, cache, steps),
     }
     batch.step += steps as u64;
 }
 
-/// [`run`] with groups of `W` lanes.
-fn run_lanes<V: CpuVehicle, const W: usize>(
-    simd: SimdLevel,
-    batch: &mut Batch<V>,
-    cache: &mut LaneCache<V>,
-    steps: u32,
-) {
+/// [`run`] with groups of `W` lanes on instruction set `S` (a [`SimdLevel`] as `u8`).
+fn run_lanes<V: CpuVehicle, const W: usize, const S: u8>(batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     let lanes = cache.take::<W>(batch);
     match batch.config.controller {
-        ControllerKind::Cascaded => {
-            advance_with::<V, { ControllerKind::Cascaded as u8 }, W>(simd, batch, &lanes, steps)
-        }
+        ControllerKind::Cascaded => advance_with::<V, { ControllerKind::Cascaded as u8 }, W, S>(batch, &lanes, steps),
         ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => {
-            advance_with::<V, ANY_CONTROLLER, W>(simd, batch, &lanes, steps)
+            advance_with::<V, ANY_CONTROLLER, W, S>(batch, &lanes, steps)
         }
     }
     cache.put(lanes);
 }
 
-/// [`run`] with the step loop for controller kind `C`, `W` lanes.
-fn advance_with<V: CpuVehicle, const C: u8, const W: usize>(
-    simd: SimdLevel,
+/// [`run`] with the step loop for controller kind `C`, `W` lanes, instruction set `S`.
+fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8>(
     batch: &mut Batch<V>,
     lanes: &V::LaneConstants<W>,
     steps: u32,
@@ -255,7 +245,7 @@ fn advance_with<V: CpuVehicle, const C: u8, const W: usize>(
         config: batch.config,
         dt: batch.config.dt as f64,
     };
-    advance_chunks::<_, W>(simd, &kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
+    advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
 }
 
 /// What the step loop of one call reads.
@@ -286,8 +276,8 @@ impl<V: CpuVehicle, const C: u8, const W: usize> GroupKernel<W> for StepLoop<'_,
         let sh = self;
         let group = V::group::<C, W>(sh.lanes, &sh.config, start);
         let setpoint = V::setpoint(&group);
-        let mut traj = (!sh.traj.headers.is_empty())
-            .then(|| LaneTrajectory::<W>::new(&sh.traj.headers, &sh.traj.segments, start));
+        let mut traj =
+            (!sh.traj.headers.is_empty()).then(|| LaneTrajectory::<W>::new(&sh.traj.headers, &sh.traj.segments, start));
         let keys = (sh.k.gust || sh.k.impulses).then(|| {
             let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
             drone_key_lanes(sh.config.disturbance.seed, &ids)

@@ -1,6 +1,6 @@
 //! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
-//! at a time in [`Lanes`] (16 on AVX-512, 8 on AVX2, 4 on the baseline: one register
-//! each), advanced through all requested steps while they sit in registers and L1.
+//! at a time in [`Lanes`] (16 on AVX-512 and AVX2, 4 on the baseline), advanced through
+//! all requested steps while they sit in registers and L1.
 //!
 //! Results are bit-identical whatever the thread count (each drone's arithmetic does
 //! not depend on the split) and whatever instruction set and lane count is dispatched
@@ -31,8 +31,14 @@ pub(crate) const CHUNK: usize = 256;
 
 /// Lanes per group on the AVX-512 path: one `zmm` register of `f32`.
 pub const AVX512_LANES: usize = 16;
-/// Lanes per group on the AVX2 path: one `ymm` register.
-pub const AVX2_LANES: usize = 8;
+/// Lanes per group on the AVX2 path: two `ymm` registers per value. Groups of 8 (one
+/// register each) were measured 2.3× slower on a Zen 3 EPYC: LLVM vectorized that step
+/// mostly with 128-bit registers and scalar moves.
+pub const AVX2_LANES: usize = 16;
+/// The largest batch that steps in [`PORTABLE_LANES`]-lane groups on the AVX2 path: at
+/// most two such groups cost less than one 16-lane group (measured on a Zen 3 EPYC,
+/// N = 1: 4.2e6 against 1.6e6 drone-steps/s with Euler). The bits are the same.
+pub const AVX2_TINY_BATCH: usize = 8;
 /// Lanes per group on the baseline path: one 128-bit register (SSE2 on x86-64, NEON on
 /// AArch64).
 pub const PORTABLE_LANES: usize = 4;
@@ -42,8 +48,8 @@ pub const PORTABLE_LANES: usize = 4;
 pub enum SimdLevel {
     /// AVX-512 (F, VL, DQ, BW): one 16-lane group per instruction.
     Avx512,
-    /// AVX2 + FMA, in groups of 8 lanes (one `ymm` register; FMA is enabled for the target
-    /// but never used for contraction).
+    /// AVX2 + FMA, in groups of 16 lanes (FMA is enabled for the target but never used
+    /// for contraction).
     Avx2,
     /// Whatever the binary was compiled for (SSE2 on a portable x86-64 build), in groups
     /// of 4 lanes.
@@ -89,10 +95,10 @@ impl SimdLevel {
         )
     }
 
-    /// Drones per lane group on this level: the `f32` lanes of one of its vector
-    /// registers. Each value of the step then takes one register; a group of 16 on AVX2
-    /// took two, and the step spent half its time moving them between registers and the
-    /// stack.
+    /// Drones per lane group on this level (for batches above [`AVX2_TINY_BATCH`]). On
+    /// AVX2 a value of the step takes two registers and about half of the step's profile
+    /// samples fall on instructions with a stack operand, but groups of one register
+    /// (8 lanes) compiled to slower code (see [`AVX2_LANES`]).
     pub fn lanes(self) -> usize {
         match self {
             SimdLevel::Avx512 => AVX512_LANES,

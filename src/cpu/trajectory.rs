@@ -75,11 +75,7 @@ impl<'a, const W: usize> LaneTrajectory<'a, W> {
 
     /// The segment of each lane at time `t` (advancing the cursors).
     #[inline(always)]
-    fn lane_segments(
-        segments: &[&'a [TrajSegment]; W],
-        cursor: &mut [usize; W],
-        t: f32,
-    ) -> [&'a TrajSegment; W] {
+    fn lane_segments(segments: &[&'a [TrajSegment]; W], cursor: &mut [usize; W], t: f32) -> [&'a TrajSegment; W] {
         std::array::from_fn(|l| {
             cursor[l] = find_from(segments[l], t, cursor[l]);
             &segments[l][cursor[l]]

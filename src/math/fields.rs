@@ -25,11 +25,7 @@ impl LaneField for f32 {
 impl<const K: usize> LaneField for [f32; K] {
     type Lanes<const W: usize> = [Lanes<W>; K];
     #[inline(always)]
-    fn gather_field<S, const W: usize>(
-        idx: &LaneIndex<W>,
-        src: &[S],
-        read: impl Fn(&S) -> &[f32; K],
-    ) -> [Lanes<W>; K] {
+    fn gather_field<S, const W: usize>(idx: &LaneIndex<W>, src: &[S], read: impl Fn(&S) -> &[f32; K]) -> [Lanes<W>; K] {
         std::array::from_fn(|k| idx.gather(src, |s| read(s)[k]))
     }
 }

@@ -70,7 +70,11 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn group<'a, const C: u8, const W: usize>(l: &'a QuadLanes<W>, config: &SimConfig, start: usize) -> QuadGroup<'a, W> {
+    fn group<'a, const C: u8, const W: usize>(
+        l: &'a QuadLanes<W>,
+        config: &SimConfig,
+        start: usize,
+    ) -> QuadGroup<'a, W> {
         let kind = if C == ANY_CONTROLLER { config.controller as u8 } else { C };
         let controller = match kind {
             k if k == ControllerKind::Cascaded as u8 => Controller::Cascaded(l.gains.at(start)),

@@ -181,8 +181,9 @@ impl<V: Vehicle> SimBuilder<V> {
     fn make_engine(&self, batch: &Batch<V>) -> Result<(Engine, String)> {
         let cpu_note = || {
             format!(
-                "cpu backend ({} lanes, {} threads){}",
+                "cpu backend ({}, {} lanes, {} threads){}",
                 self.cpu.simd().name(),
+                self.cpu.simd().lanes(),
                 rayon::current_num_threads(),
                 V::NOTE
             )
