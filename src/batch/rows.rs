@@ -71,7 +71,8 @@ impl RowEdits {
         self.list.is_empty()
     }
 
-    /// Forgets every edit (after an upload).
+    /// Forgets every edit (after an upload; only the GPU backend uploads).
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     pub(crate) fn clear(&mut self) {
         for &i in &self.list {
             self.mark[i as usize] = 0;

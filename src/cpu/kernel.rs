@@ -13,7 +13,7 @@ use super::chunks::{advance_chunks, GroupKernel, LaneSoa};
 use super::trajectory::{LaneSample, LaneTrajectory};
 use super::{draw_noise, NoiseAxes, SimdLevel};
 #[cfg(target_arch = "x86_64")]
-use super::{AVX2_LANES, AVX2_TINY_BATCH, AVX512_LANES};
+use super::{AVX2_LANES, AVX512_LANES};
 use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, TrajTables};
 use crate::math::{LaneIndex, Lanes, Real};
 use crate::rng::drone_key_lanes;
@@ -208,7 +208,7 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
         // padding: it steps in 4-lane groups instead (the same bits: every level
         // computes the same operations).
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 if batch.drones > AVX2_TINY_BATCH => {
+        SimdLevel::Avx2 if simd.lanes_for(batch.drones) == AVX2_LANES => {
             run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }>(batch, cache, steps)
         }
         _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }>(batch, cache, steps),

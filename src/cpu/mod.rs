@@ -107,6 +107,15 @@ impl SimdLevel {
         }
     }
 
+    /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
+    /// except [`PORTABLE_LANES`] for a batch of at most [`AVX2_TINY_BATCH`] on AVX2.
+    pub fn lanes_for(self, drones: usize) -> usize {
+        match self {
+            SimdLevel::Avx2 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
+            level => level.lanes(),
+        }
+    }
+
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {

@@ -183,7 +183,7 @@ impl<V: Vehicle> SimBuilder<V> {
             format!(
                 "cpu backend ({}, {} lanes, {} threads){}",
                 self.cpu.simd().name(),
-                self.cpu.simd().lanes(),
+                self.cpu.simd().lanes_for(batch.drones),
                 rayon::current_num_threads(),
                 V::NOTE
             )
