@@ -128,6 +128,53 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
     }
 }
 
+/// A batch's size picks its lane groups (on AVX2 a batch of at most 8 drones steps in
+/// 4-lane groups, a larger one in 16-lane groups), never a drone's bits: the first drones
+/// of batches of 1, 5, 8, 9 and 40, under gusts and impulses, fly exactly as in a
+/// 40-drone batch on the baseline code, on every instruction set.
+#[test]
+fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
+    let levels: Vec<SimdLevel> =
+        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    let disturbance = RandomDisturbance {
+        seed: 4,
+        gust_std: [0.02, 0.02, 0.01],
+        gust_tau: 0.2,
+        impulse_rate: 8.0,
+        impulse_force_std: 1e-3,
+        impulse_torque_std: 1e-6,
+    };
+    let first = |n: usize, k: usize, simd: SimdLevel| -> Vec<u32> {
+        let config = SimConfig { integrator: Integrator::Rk4, disturbance, ctrl_decimation: 2, ..SimConfig::default() };
+        let mut sim = randomized(Preset::Crazyflie, n, 5)
+            .config(config)
+            .cpu_backend(CpuBackend::with_simd(simd))
+            .build()
+            .unwrap();
+        sim.step(1).unwrap();
+        sim.step(150).unwrap();
+        let mut out = Vec::new();
+        for (_, v) in sim.state().components() {
+            out.extend(v[..k].iter().map(|x| x.to_bits()));
+        }
+        for (_, v) in sim.metrics().components() {
+            out.extend(v[..k].iter().map(|x| x.to_bits()));
+        }
+        out.extend_from_slice(&sim.status_codes()[..k]);
+        out
+    };
+    for n in [1, 5, 8, 9, 40] {
+        let k = n.min(8);
+        let reference = first(40, k, SimdLevel::Portable);
+        for &level in &levels {
+            assert!(
+                first(n, k, level) == reference,
+                "{level:?}, {n} drones: the first {k} differ from a 40-drone batch"
+            );
+        }
+    }
+}
+
 #[test]
 fn step_grouping_does_not_change_results() {
     // 300 steps in one call (chunks stay in cache for all of them) or in many calls.
