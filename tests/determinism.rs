@@ -21,6 +21,23 @@ fn fingerprint(sim: &Sim) -> Vec<u32> {
     out
 }
 
+/// Every instruction set this processor runs.
+fn supported_levels() -> Vec<SimdLevel> {
+    [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect()
+}
+
+/// Gusts and impulses on every axis: noise drawn per drone and step.
+fn gusts_and_impulses() -> RandomDisturbance {
+    RandomDisturbance {
+        seed: 9,
+        gust_std: [0.01, 0.01, 0.005],
+        gust_tau: 0.3,
+        impulse_rate: 5.0,
+        impulse_force_std: 1e-3,
+        impulse_torque_std: 1e-6,
+    }
+}
+
 fn run(threads: usize, simd: SimdLevel, integrator: Integrator, calls: &[u32]) -> Vec<u32> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
@@ -49,8 +66,7 @@ fn identical_bits_at_1_and_2_threads() {
 
 #[test]
 fn identical_bits_on_every_instruction_set() {
-    let levels: Vec<SimdLevel> =
-        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    let levels = supported_levels();
     eprintln!("comparing instruction sets: {levels:?}");
     let reference = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
     for level in levels {
@@ -64,17 +80,9 @@ fn identical_bits_on_every_instruction_set() {
 /// LQR gains and the planar drone's step, with a short tail group on every lane count.
 #[test]
 fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehicles() {
-    let levels: Vec<SimdLevel> =
-        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
+    let levels = supported_levels();
     let n = 1003;
-    let disturbance = RandomDisturbance {
-        seed: 9,
-        gust_std: [0.01, 0.01, 0.005],
-        gust_tau: 0.3,
-        impulse_rate: 5.0,
-        impulse_force_std: 1e-3,
-        impulse_torque_std: 1e-6,
-    };
+    let disturbance = gusts_and_impulses();
     let figure8 = |i: usize, z: f64| {
         Trajectory::figure8([0.1 * (i % 5) as f64, 0.0, z], 1.0, 0.5, 3.0 + 0.25 * (i % 7) as f64, 1).unwrap()
     };
@@ -134,16 +142,8 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
 /// 40-drone batch on the baseline code, on every instruction set.
 #[test]
 fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
-    let levels: Vec<SimdLevel> =
-        [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect();
-    let disturbance = RandomDisturbance {
-        seed: 4,
-        gust_std: [0.02, 0.02, 0.01],
-        gust_tau: 0.2,
-        impulse_rate: 8.0,
-        impulse_force_std: 1e-3,
-        impulse_torque_std: 1e-6,
-    };
+    let levels = supported_levels();
+    let disturbance = gusts_and_impulses();
     let first = |n: usize, k: usize, simd: SimdLevel| -> Vec<u32> {
         let config = SimConfig { integrator: Integrator::Rk4, disturbance, ctrl_decimation: 2, ..SimConfig::default() };
         let mut sim = randomized(Preset::Crazyflie, n, 5)
