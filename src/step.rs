@@ -14,6 +14,7 @@ use crate::trajectory::TrajSample;
 
 /// The batch-wide settings of a step, in the form the step reads them.
 #[derive(Clone, Copy, Debug)]
+#[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
 pub struct StepConstants<R> {
     /// Physics time step (s).
     pub dt: R,
@@ -81,6 +82,7 @@ pub use crate::rng::streams;
 /// The standard-normal (and uniform) draws one step of one drone uses, drawn by the
 /// backend from [`crate::rng`] with the streams named in [`streams`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
 pub struct StepNoise<R> {
     /// Gust innovations per world axis (standard normal).
     pub gust: [R; 3],

@@ -196,7 +196,7 @@ impl SimConfig {
 
     /// True if the controller runs on global step `step`.
     pub fn is_control_step(&self, step: u64) -> bool {
-        self.controller != ControllerKind::Direct && step % self.ctrl_decimation as u64 == 0
+        self.controller != ControllerKind::Direct && step.is_multiple_of(self.ctrl_decimation as u64)
     }
 
     /// Control period (s): `dt · ctrl_decimation`.

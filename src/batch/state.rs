@@ -14,6 +14,7 @@ macro_rules! soa_struct {
     ($(#[$m:meta])* pub struct $name:ident { $( $(#[$fm:meta])* pub $f:ident : $k:tt ),* $(,)? }) => {
         $(#[$m])*
         #[derive(Clone, Copy, Debug, PartialEq)]
+        #[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
         pub struct $name<S = Vec<f32>> {
             $( $(#[$fm])* pub $f: [S; $k], )*
         }

@@ -3,7 +3,8 @@
 //! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
 //! requested step on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
-//! AVX-512 16, AVX2 16, the baseline (SSE2) 4 ([`SimdLevel::lanes`]).
+//! AVX-512 16, AVX2 16 (8 or 4 for a small batch), the baseline (SSE2) 4
+//! ([`SimdLevel::lanes_for`]).
 //!
 //! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
 //! nothing about chunks, threads or instruction sets.
@@ -188,7 +189,7 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         // The next group's state, metrics and status, fetched while this one steps (one
         // hint per 16-drone line).
         let next = off + W;
-        if next < len && next % LANES == 0 {
+        if next < len && next.is_multiple_of(LANES) {
             K::State::prefetch(&chunk.state, next);
             <Metrics as LaneSoa>::prefetch(&chunk.metrics, next);
             prefetch(chunk.status, next);

@@ -13,9 +13,11 @@ use super::chunks::{advance_chunks, GroupKernel, LaneSoa};
 use super::trajectory::{LaneSample, LaneTrajectory};
 use super::{draw_noise, NoiseAxes, SimdLevel};
 #[cfg(target_arch = "x86_64")]
-use super::{AVX2_LANES, AVX512_LANES};
+use super::{AVX2_LANES, AVX2_SMALL_LANES, AVX512_LANES};
 use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, TrajTables};
-use crate::math::{LaneIndex, Lanes, Real};
+#[cfg(target_arch = "x86_64")]
+use crate::math::simd;
+use crate::math::{LaneIndex, LaneReal, Lanes, Real};
 use crate::rng::drone_key_lanes;
 use crate::step::{StepConstants, StepNoise};
 use rayon::prelude::*;
@@ -91,9 +93,11 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     /// vehicle's impl so that the step loop is compiled once, in this crate, rather than
     /// in every crate that steps a batch.
     fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32);
-    /// One physics step of the group (see `crate::step::step_drone` for the arguments).
+    /// One physics step of the group (see `crate::step::step_drone` for the arguments),
+    /// computed on `R`: the [`Lanes`] reinterpreted as the registers of the instruction
+    /// set the chunk loop was dispatched to.
     #[allow(clippy::too_many_arguments)]
-    fn step<const W: usize>(
+    fn step<const W: usize, R: LaneReal<W>>(
         state: &mut <Self::State as LaneSoa>::Group<W>,
         metrics: &mut Metrics<Lanes<W>>,
         status: &mut Lanes<W>,
@@ -193,7 +197,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 }
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
-/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes`] (4 for a tiny batch on AVX2). The cascaded
+/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a small batch on AVX2). The cascaded
 /// controller gets a step loop of its own; the other kinds share one that reads the
 /// batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
@@ -203,38 +207,65 @@ impl<V: CpuVehicle> LaneCache<V> {
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     match simd {
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }>(batch, cache, steps),
-        // A learning loop's handful of drones would fill a 16-lane group mostly with
-        // padding: it steps in 4-lane groups instead (the same bits: every level
-        // computes the same operations).
-        #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 if simd.lanes_for(batch.drones) == AVX2_LANES => {
-            run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }>(batch, cache, steps)
+        SimdLevel::Avx512 => {
+            run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16>(batch, cache, steps)
         }
-        _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }>(batch, cache, steps),
+        // A learning loop's handful of drones would fill a 16-lane group mostly with
+        // padding: it steps in 4- or 8-lane groups instead (the same bits: every register
+        // type computes the same operations).
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 => match simd.lanes_for(batch.drones) {
+            AVX2_LANES => run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps),
+            AVX2_SMALL_LANES => {
+                run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
+            }
+            _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(
+                batch, cache, steps,
+            ),
+        },
+        _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(
+            batch, cache, steps,
+        ),
     }
     batch.step += steps as u64;
 }
 
-/// [`run`] with groups of `W` lanes on instruction set `S` (a [`SimdLevel`] as `u8`).
-fn run_lanes<V: CpuVehicle, const W: usize, const S: u8>(batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
+/// The register type of the baseline level's 4 lanes: SSE2 on x86-64, the lane loops
+/// elsewhere.
+#[cfg(target_arch = "x86_64")]
+type PortableRegisters = simd::F32x4;
+#[cfg(not(target_arch = "x86_64"))]
+type PortableRegisters = Lanes<{ super::PORTABLE_LANES }>;
+
+/// [`run`] with groups of `W` lanes on instruction set `S` (a [`SimdLevel`] as `u8`),
+/// stepped on its register type `R`. A register type may only be used with the level
+/// whose instruction set it needs: `R`'s values exist only inside the chunk loop
+/// compiled for `S`, which runs only where `S` was detected.
+fn run_lanes<V: CpuVehicle, const W: usize, const S: u8, R: LaneReal<W>>(
+    batch: &mut Batch<V>,
+    cache: &mut LaneCache<V>,
+    steps: u32,
+) {
     let lanes = cache.take::<W>(batch);
     match batch.config.controller {
-        ControllerKind::Cascaded => advance_with::<V, { ControllerKind::Cascaded as u8 }, W, S>(batch, &lanes, steps),
+        ControllerKind::Cascaded => {
+            advance_with::<V, { ControllerKind::Cascaded as u8 }, W, S, R>(batch, &lanes, steps)
+        }
         ControllerKind::Lqr | ControllerKind::Direct | ControllerKind::Rate => {
-            advance_with::<V, ANY_CONTROLLER, W, S>(batch, &lanes, steps)
+            advance_with::<V, ANY_CONTROLLER, W, S, R>(batch, &lanes, steps)
         }
     }
     cache.put(lanes);
 }
 
-/// [`run`] with the step loop for controller kind `C`, `W` lanes, instruction set `S`.
-fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8>(
+/// [`run`] with the step loop for controller kind `C`, `W` lanes, instruction set `S`,
+/// register type `R`.
+fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8, R: LaneReal<W>>(
     batch: &mut Batch<V>,
     lanes: &V::LaneConstants<W>,
     steps: u32,
 ) {
-    let kernel = StepLoop::<V, C, W> {
+    let kernel = StepLoop::<V, C, W, R> {
         lanes,
         traj: &batch.traj,
         traj_any_yaw: batch.traj.headers.iter().any(|h| h.has_yaw != 0),
@@ -244,12 +275,13 @@ fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8>(
         steps,
         config: batch.config,
         dt: batch.config.dt as f64,
+        registers: std::marker::PhantomData,
     };
     advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
 }
 
 /// What the step loop of one call reads.
-struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize> {
+struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize, R> {
     lanes: &'a V::LaneConstants<W>,
     traj: &'a TrajTables,
     traj_any_yaw: bool,
@@ -259,9 +291,11 @@ struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize> {
     steps: u32,
     config: SimConfig,
     dt: f64,
+    /// The register type the step runs on.
+    registers: std::marker::PhantomData<fn() -> R>,
 }
 
-impl<V: CpuVehicle, const C: u8, const W: usize> GroupKernel<W> for StepLoop<'_, V, C, W> {
+impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> for StepLoop<'_, V, C, W, R> {
     type State = V::State;
 
     /// Gathers the group's per-drone constants once, then runs every step.
@@ -301,7 +335,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize> GroupKernel<W> for StepLoop<'_,
                 None => StepNoise::zero(),
                 Some(keys) => draw_noise(keys, step as u32, &sh.k, V::NOISE_AXES),
             };
-            V::step(
+            V::step::<W, R>(
                 state,
                 metrics,
                 status,

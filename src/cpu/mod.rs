@@ -1,6 +1,8 @@
 //! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
 //! at a time in [`Lanes`] (16 on AVX-512 and AVX2, 4 on the baseline), advanced through
-//! all requested steps while they sit in registers and L1.
+//! all requested steps while they sit in registers and L1. The step runs on the
+//! instruction set's register types (`math::simd`: one `zmm`, two `ymm`, one `xmm` per
+//! value), one vector instruction per operation.
 //!
 //! Results are bit-identical whatever the thread count (each drone's arithmetic does
 //! not depend on the split) and whatever instruction set and lane count is dispatched
@@ -31,14 +33,18 @@ pub(crate) const CHUNK: usize = 256;
 
 /// Lanes per group on the AVX-512 path: one `zmm` register of `f32`.
 pub const AVX512_LANES: usize = 16;
-/// Lanes per group on the AVX2 path: two `ymm` registers per value. Groups of 8 (one
-/// register each) were measured 2.3× slower on a Zen 3 EPYC: LLVM vectorized that step
-/// mostly with 128-bit registers and scalar moves.
+/// Lanes per group on the AVX2 path: two `ymm` registers per value. On a Zen 3 EPYC,
+/// 65 536 drones step 1.3× faster with Euler (and 1.05× with RK4) in these groups than in
+/// groups of one register ([`AVX2_SMALL_LANES`]).
 pub const AVX2_LANES: usize = 16;
-/// The largest batch that steps in [`PORTABLE_LANES`]-lane groups on the AVX2 path: at
-/// most two such groups cost less than one 16-lane group (measured on a Zen 3 EPYC,
-/// N = 1: 4.2e6 against 1.6e6 drone-steps/s with Euler). The bits are the same.
-pub const AVX2_TINY_BATCH: usize = 8;
+/// Lanes per group on the AVX2 path for a batch of at most this many drones: one `ymm`
+/// register per value. One such group costs about 0.7× a 16-lane group (Zen 3 EPYC,
+/// 8 drones: 2.3e7 against 1.5e7 drone-steps/s with Euler).
+pub const AVX2_SMALL_LANES: usize = 8;
+/// The largest batch that steps in [`PORTABLE_LANES`]-lane groups on the AVX2 path (one
+/// `xmm` per value: a single drone steps 1.2× faster than in an 8-lane group on a Zen 3
+/// EPYC). The bits are the same whatever the lanes.
+pub const AVX2_TINY_BATCH: usize = 4;
 /// Lanes per group on the baseline path: one 128-bit register (SSE2 on x86-64, NEON on
 /// AArch64).
 pub const PORTABLE_LANES: usize = 4;
@@ -108,10 +114,12 @@ impl SimdLevel {
     }
 
     /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
-    /// except [`PORTABLE_LANES`] for a batch of at most [`AVX2_TINY_BATCH`] on AVX2.
+    /// except on AVX2 for small batches: [`PORTABLE_LANES`] up to [`AVX2_TINY_BATCH`]
+    /// drones, [`AVX2_SMALL_LANES`] up to that many.
     pub fn lanes_for(self, drones: usize) -> usize {
         match self {
             SimdLevel::Avx2 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
+            SimdLevel::Avx2 if drones <= AVX2_SMALL_LANES => AVX2_SMALL_LANES,
             level => level.lanes(),
         }
     }

@@ -258,6 +258,43 @@ impl<const W: usize> Real for Lanes<W> {
     }
 }
 
+/// A type laid out exactly as `Lanes<W>`, whose operations give the bits of `Lanes<W>`'s:
+/// what the CPU backend's step runs on (`Lanes<W>` itself, or a register type of the
+/// dispatched instruction set).
+///
+/// # Safety
+/// Implementors must have the size and alignment of `Lanes<W>`, with lane `i` in the
+/// bytes of `Lanes<W>.0[i]`, and compute every [`Real`] operation as `Lanes<W>` does.
+pub unsafe trait LaneReal<const W: usize>: Real {}
+
+// SAFETY: the identity.
+unsafe impl<const W: usize> LaneReal<W> for Lanes<W> {}
+
+/// Reinterprets `a` (a value, an array or a `#[repr(C)]` struct over `Lanes<W>`) as the
+/// same over a [`LaneReal<W>`].
+///
+/// # Safety
+/// `B` must be `A` with every `Lanes<W>` replaced by one `LaneReal<W>` type, `A` a
+/// `Lanes<W>`, an array of them or a `#[repr(C)]` struct of such fields, and the processor
+/// must support that type's instruction set.
+#[inline(always)]
+pub(crate) unsafe fn recast<A, B>(a: &A) -> &B {
+    const { assert!(size_of::<A>() == size_of::<B>() && align_of::<A>() == align_of::<B>()) };
+    // SAFETY: the caller's contract; size and alignment are checked above.
+    unsafe { &*(a as *const A).cast::<B>() }
+}
+
+/// [`recast`] for a mutable reference.
+///
+/// # Safety
+/// As [`recast`].
+#[inline(always)]
+pub(crate) unsafe fn recast_mut<A, B>(a: &mut A) -> &mut B {
+    const { assert!(size_of::<A>() == size_of::<B>() && align_of::<A>() == align_of::<B>()) };
+    // SAFETY: as in `recast`.
+    unsafe { &mut *(a as *mut A).cast::<B>() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

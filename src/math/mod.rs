@@ -12,11 +12,14 @@
 mod fields;
 mod lanes;
 mod quat;
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod simd;
 mod vec3;
 
 pub(crate) use fields::constant_struct;
 pub use fields::LaneField;
-pub use lanes::{LaneIndex, LaneMask, Lanes, Mask16, LANES};
+pub(crate) use lanes::{recast, recast_mut};
+pub use lanes::{LaneIndex, LaneMask, LaneReal, Lanes, Mask16, LANES};
 pub use quat::Quat;
 pub use vec3::Vec3;
 

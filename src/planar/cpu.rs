@@ -11,7 +11,7 @@ use super::sim::{planar_trajectory_reference, Planar, PlanarConstants};
 use super::{planar_step, PlanarController, PlanarGains, PlanarModel, PlanarReference, PlanarState};
 use crate::batch::{Batch, ControllerKind, Metrics, SimConfig};
 use crate::cpu::{impl_lane_soa, CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
-use crate::math::Lanes;
+use crate::math::{recast, recast_mut, LaneReal, Lanes};
 use crate::step::{StepConstants, StepNoise};
 
 impl_lane_soa!(PlanarState);
@@ -121,7 +121,7 @@ impl CpuVehicle for Planar {
     }
 
     #[inline(always)]
-    fn step<const W: usize>(
+    fn step<const W: usize, R: LaneReal<W>>(
         state: &mut PlanarState<Lanes<W>>,
         metrics: &mut Metrics<Lanes<W>>,
         status: &mut Lanes<W>,
@@ -133,18 +133,29 @@ impl CpuVehicle for Planar {
         run_controller: bool,
         time_after: Lanes<W>,
     ) {
-        planar_step(
-            state,
-            metrics,
-            status,
-            group.model,
-            group.controller,
-            reference,
-            target_after,
-            noise,
-            k,
-            run_controller,
-            time_after,
-        );
+        // SAFETY: every argument is a `Lanes<W>`, an array of them or a `#[repr(C)]`
+        // struct of such fields (`PlanarState`, `Metrics`, `PlanarModel`, `PlanarGains`,
+        // `PlanarReference`, `StepNoise`, `StepConstants`), and the step loop is handed an
+        // `R` only in the chunk loop compiled for (and dispatched to) its instruction set.
+        unsafe {
+            let controller = match group.controller {
+                PlanarController::Cascaded(g) => PlanarController::Cascaded(recast(g)),
+                PlanarController::Rate(g) => PlanarController::Rate(recast(g)),
+                PlanarController::Direct => PlanarController::Direct,
+            };
+            planar_step::<R>(
+                recast_mut(state),
+                recast_mut(metrics),
+                recast_mut(status),
+                recast(group.model),
+                controller,
+                recast(reference),
+                *recast(&target_after),
+                recast(noise),
+                recast(k),
+                run_controller,
+                *recast(&time_after),
+            );
+        }
     }
 }

@@ -11,6 +11,7 @@ use crate::math::Real;
 
 /// The state of every planar drone, one array per component.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
 pub struct PlanarState<S = Vec<f32>> {
     /// Position, world frame (m): `pos[axis][drone]`.
     pub pos: [S; 2],

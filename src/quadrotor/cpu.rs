@@ -7,7 +7,7 @@ use crate::batch::{Batch, ControllerKind, Metrics, QuadState, SimConfig};
 use crate::control::lqr::LqrGain;
 use crate::control::{Gains, Reference};
 use crate::cpu::{CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
-use crate::math::{LaneMask, Lanes, Real};
+use crate::math::{recast, recast_mut, LaneMask, LaneReal, Lanes, Real};
 use crate::model::DroneModel;
 use crate::step::{step_drone, trajectory_reference, Controller, StepConstants, StepNoise};
 
@@ -134,7 +134,7 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn step<const W: usize>(
+    fn step<const W: usize, R: LaneReal<W>>(
         state: &mut QuadState<Lanes<W>>,
         metrics: &mut Metrics<Lanes<W>>,
         status: &mut Lanes<W>,
@@ -146,18 +146,30 @@ impl CpuVehicle for Quadrotor {
         run_controller: bool,
         time_after: Lanes<W>,
     ) {
-        step_drone(
-            state,
-            metrics,
-            status,
-            group.model,
-            group.controller,
-            reference,
-            target_after,
-            noise,
-            k,
-            run_controller,
-            time_after,
-        );
+        // SAFETY: every argument is a `Lanes<W>`, an array of them or a `#[repr(C)]`
+        // struct of such fields (`QuadState`, `Metrics`, `DroneModel`, `Gains`, `LqrGain`,
+        // `Reference`, `StepNoise`, `StepConstants`), and the step loop is handed an `R`
+        // only in the chunk loop compiled for (and dispatched to) its instruction set.
+        unsafe {
+            let controller = match group.controller {
+                Controller::Cascaded(g) => Controller::Cascaded(recast(g)),
+                Controller::Lqr(g) => Controller::Lqr(recast(g)),
+                Controller::Rate(g) => Controller::Rate(recast(g)),
+                Controller::Direct => Controller::Direct,
+            };
+            step_drone::<R>(
+                recast_mut(state),
+                recast_mut(metrics),
+                recast_mut(status),
+                recast(group.model),
+                controller,
+                recast(reference),
+                *recast(&target_after),
+                recast(noise),
+                recast(k),
+                run_controller,
+                *recast(&time_after),
+            );
+        }
     }
 }

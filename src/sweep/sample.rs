@@ -44,7 +44,7 @@ impl GainSets {
         if let Some(n) = names.iter().find(|n| n.family() != base.family()) {
             return Err(Error::invalid(format!("sweep.gains.{n}"), n, base.family().describe().to_string()));
         }
-        if names.is_empty() || values.len() % names.len() != 0 {
+        if names.is_empty() || !values.len().is_multiple_of(names.len()) {
             return Err(Error::Length {
                 field: "gain-set values".into(),
                 got: values.len(),

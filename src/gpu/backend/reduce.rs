@@ -25,7 +25,7 @@ impl SlabEngine {
         reps: usize,
         target: [f32; 3],
     ) -> Result<Option<Vec<GainSetStats>>> {
-        if reps == 0 || reps > REDUCE_MAX_REPS as usize || self.drones % reps != 0 {
+        if reps == 0 || reps > REDUCE_MAX_REPS as usize || !self.drones.is_multiple_of(reps) {
             return Ok(None);
         }
         // Bring the device copy up to date (this may rebuild the slabs).
