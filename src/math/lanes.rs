@@ -1,12 +1,12 @@
 //! [`Lanes`]: `W` `f32` values (16 by default), one per drone, operated on element-wise.
 #![allow(clippy::needless_range_loop)] // index loops over lanes are what LLVM vectorizes predictably
 //!
-//! The operations are plain loops over a `[f32; W]`. Inlined into a function compiled
-//! with AVX-512 (or AVX2, or SSE) enabled, LLVM turns each into one vector instruction
-//! when `W` is the register width (16, 8, 4); the CPU backend picks such a function at
-//! run time, with the lane count of its registers, so that a value never takes two
-//! registers. No operation is fused, and no operation mixes lanes, so every instruction
-//! set and lane count gives the same bits.
+//! The operations are plain loops over a `[f32; W]`, which LLVM may vectorize. They are
+//! the reference for the CPU backend's register types (`math::simd` on x86-64: the same
+//! operations, one intrinsic per register), which its step runs on after reinterpreting
+//! its `Lanes` ([`LaneReal`], `recast`); off x86-64 the step runs on `Lanes` itself.
+//! No operation is fused, and no operation mixes lanes, so every instruction set and
+//! lane count gives the same bits.
 
 use super::Real;
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};

@@ -1,7 +1,9 @@
 //! The planar drone on the CPU backend: its constants in lanes, what the shared step
 //! loop (`cpu::kernel`: rayon over chunks of 256 drones, AVX-512 / AVX2 / baseline in
-//! groups of 16 / 8 / 4 lanes, trajectory sampling and noise draws) reads for a group, and the step it runs
-//! ([`planar_step`] on [`Lanes`]). Trajectories are flown by their x and y axes.
+//! groups of 16 / 16 (8 or 4 for a small batch) / 4 lanes, trajectory sampling and noise
+//! draws) reads for a group, and the step it runs ([`planar_step`] on the level's
+//! register type, its [`Lanes`] reinterpreted). Trajectories are flown by their x and y
+//! axes.
 //!
 //! Results are bit-identical whatever the thread count and instruction set (no operation
 //! is fused, and each drone's arithmetic does not depend on the split), and each lane

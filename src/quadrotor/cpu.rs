@@ -1,6 +1,6 @@
 //! The quadrotor on the CPU backend: its constants in lanes, what the shared step loop
-//! (`cpu::kernel`) reads for a lane group, and the step it runs ([`step_drone`] on
-//! [`Lanes`]).
+//! (`cpu::kernel`) reads for a lane group, and the step it runs ([`step_drone`] on the
+//! level's register type, its [`Lanes`] reinterpreted).
 
 use super::{QuadConstants, Quadrotor};
 use crate::batch::{Batch, ControllerKind, Metrics, QuadState, SimConfig};
