@@ -196,8 +196,12 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         }
         let mut state = K::State::load::<W>(&chunk.state, off);
         let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
+        // A plain loop: `from_fn`'s closure was left out of line (a call per lane).
         let codes = &chunk.status[off..];
-        let mut status = Lanes::<W>::from_fn(|l| codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32);
+        let mut status = Lanes::<W>([0.0; W]);
+        for (l, code) in status.0.iter_mut().enumerate() {
+            *code = codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32;
+        }
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
         K::State::store::<W>(&mut chunk.state, off, &state);
         <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);

@@ -73,17 +73,40 @@ impl<const W: usize> Lanes<W> {
             out.copy_from_slice(&src[..W]);
             Lanes(out)
         } else {
-            let last = src.last().copied().unwrap_or(0.0);
-            Lanes::from_fn(|i| src.get(i).copied().unwrap_or(last))
+            load_tail(src)
         }
     }
 
     /// Stores the first `dst.len().min(W)` lanes into `dst`.
     #[inline(always)]
     pub fn store(self, dst: &mut [f32]) {
-        let n = dst.len().min(W);
-        dst[..n].copy_from_slice(&self.0[..n]);
+        if dst.len() >= W {
+            // A copy of a constant length: vector stores. (With the short tail in line,
+            // LLVM merged both into a `memcpy` call of `min(len, W)` per component and
+            // group.)
+            dst[..W].copy_from_slice(&self.0);
+        } else {
+            store_tail(&self.0, dst);
+        }
     }
+}
+
+/// [`Lanes::load`] of a short tail (out of line: the group loop's common case stays
+/// a few vector loads).
+#[cold]
+#[inline(never)]
+fn load_tail<const W: usize>(src: &[f32]) -> Lanes<W> {
+    let last = src.last().copied().unwrap_or(0.0);
+    Lanes::from_fn(|i| src.get(i).copied().unwrap_or(last))
+}
+
+/// [`Lanes::store`] into a short tail (out of line, as [`load_tail`], so that LLVM does
+/// not merge it with the full store into one `memcpy` call).
+#[cold]
+#[inline(never)]
+fn store_tail(src: &[f32], dst: &mut [f32]) {
+    let n = dst.len().min(src.len());
+    dst[..n].copy_from_slice(&src[..n]);
 }
 
 macro_rules! lanewise_binop {
