@@ -101,10 +101,10 @@ impl SimdLevel {
         )
     }
 
-    /// Drones per lane group on this level (for batches above [`AVX2_TINY_BATCH`]). On
-    /// AVX2 a value of the step takes two registers and about half of the step's profile
-    /// samples fall on instructions with a stack operand, but groups of one register
-    /// (8 lanes) compiled to slower code (see [`AVX2_LANES`]).
+    /// Drones per lane group on this level for a large batch ([`SimdLevel::lanes_for`]
+    /// gives the lanes of a small one). On AVX2 a value of the step takes two registers:
+    /// two independent dependency chains, faster than one register per value on large
+    /// batches (see [`AVX2_LANES`]).
     pub fn lanes(self) -> usize {
         match self {
             SimdLevel::Avx512 => AVX512_LANES,
