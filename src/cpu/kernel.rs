@@ -205,24 +205,22 @@ impl<V: CpuVehicle> LaneCache<V> {
 /// LQR's inlined flatness map next to it costs it that much), while the LQR (5.0–5.9e7
 /// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
-    match simd {
+    match (simd, simd.lanes_for(batch.drones)) {
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx512 => {
+        (SimdLevel::Avx512, _) => {
             run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16>(batch, cache, steps)
         }
-        // A learning loop's handful of drones would fill a 16-lane group mostly with
-        // padding: it steps in 4- or 8-lane groups instead (the same bits: every register
-        // type computes the same operations).
         #[cfg(target_arch = "x86_64")]
-        SimdLevel::Avx2 => match simd.lanes_for(batch.drones) {
-            AVX2_LANES => run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps),
-            AVX2_SMALL_LANES => {
-                run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
-            }
-            _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(
-                batch, cache, steps,
-            ),
-        },
+        (SimdLevel::Avx2, AVX2_LANES) => {
+            run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps)
+        }
+        // A learning loop's handful of drones would fill a 16-lane group mostly with
+        // padding: it steps in one 8-lane group, or in 4-lane groups of the baseline code
+        // (the same bits: every register type computes the same operations).
+        #[cfg(target_arch = "x86_64")]
+        (SimdLevel::Avx2, AVX2_SMALL_LANES) => {
+            run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
+        }
         _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(
             batch, cache, steps,
         ),

@@ -120,9 +120,9 @@ mod isa {
 }
 
 /// Declares a register type of `$parts` registers of instruction set `$isa` (`$w` lanes
-/// in all) and its mask, with [`Real`] on them. The loops over parts run once or twice.
+/// in all) and its mask, with [`Real`] on them.
 macro_rules! register_type {
-    ($(#[$doc:meta])* $t:ident, $(#[$mdoc:meta])* $mask:ident, $isa:ident, lanes = $w:literal, parts = $parts:literal) => {
+    ($(#[$doc:meta])* $t:ident, $(#[$mdoc:meta])* $mask:ident, $isa:ident, lanes = $w:literal, parts = $parts:tt) => {
         $(#[$doc])*
         #[derive(Clone, Copy, Debug)]
         #[repr(C, align(64))]
@@ -158,55 +158,40 @@ macro_rules! register_type {
         impl Div for $t {
             type Output = $t;
             #[inline(always)]
-            fn div(mut self, o: $t) -> $t {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::div(self.0[i], o.0[i]);
-                }
-                self
+            fn div(self, o: $t) -> $t {
+                register_type!(@parts $t, $isa, $parts, div(self, o))
             }
         }
 
         impl Neg for $t {
             type Output = $t;
             #[inline(always)]
-            fn neg(mut self) -> $t {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::neg(self.0[i]);
-                }
-                self
+            fn neg(self) -> $t {
+                register_type!(@parts $t, $isa, $parts, neg(self))
             }
         }
 
         impl BitAnd for $mask {
             type Output = $mask;
             #[inline(always)]
-            fn bitand(mut self, o: $mask) -> $mask {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::and(self.0[i], o.0[i]);
-                }
-                self
+            fn bitand(self, o: $mask) -> $mask {
+                register_type!(@parts $mask, $isa, $parts, and(self, o))
             }
         }
 
         impl BitOr for $mask {
             type Output = $mask;
             #[inline(always)]
-            fn bitor(mut self, o: $mask) -> $mask {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::or(self.0[i], o.0[i]);
-                }
-                self
+            fn bitor(self, o: $mask) -> $mask {
+                register_type!(@parts $mask, $isa, $parts, or(self, o))
             }
         }
 
         impl Not for $mask {
             type Output = $mask;
             #[inline(always)]
-            fn not(mut self) -> $mask {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::not(self.0[i]);
-                }
-                self
+            fn not(self) -> $mask {
+                register_type!(@parts $mask, $isa, $parts, not(self))
             }
         }
 
@@ -218,48 +203,28 @@ macro_rules! register_type {
                 $t([isa::$isa::splat(x as f32); $parts])
             }
             #[inline(always)]
-            fn sqrt(mut self) -> Self {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::sqrt(self.0[i]);
-                }
-                self
+            fn sqrt(self) -> Self {
+                register_type!(@parts $t, $isa, $parts, sqrt(self))
             }
             #[inline(always)]
-            fn abs(mut self) -> Self {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::abs(self.0[i]);
-                }
-                self
+            fn abs(self) -> Self {
+                register_type!(@parts $t, $isa, $parts, abs(self))
             }
             #[inline(always)]
-            fn min(mut self, o: Self) -> Self {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::min(self.0[i], o.0[i]);
-                }
-                self
+            fn min(self, o: Self) -> Self {
+                register_type!(@parts $t, $isa, $parts, min(self, o))
             }
             #[inline(always)]
-            fn max(mut self, o: Self) -> Self {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::max(self.0[i], o.0[i]);
-                }
-                self
+            fn max(self, o: Self) -> Self {
+                register_type!(@parts $t, $isa, $parts, max(self, o))
             }
             #[inline(always)]
             fn lt(self, o: Self) -> $mask {
-                let mut m = Self::mask_splat(false);
-                for i in 0..$parts {
-                    m.0[i] = isa::$isa::lt(self.0[i], o.0[i]);
-                }
-                m
+                register_type!(@parts $mask, $isa, $parts, lt(self, o))
             }
             #[inline(always)]
             fn gt(self, o: Self) -> $mask {
-                let mut m = Self::mask_splat(false);
-                for i in 0..$parts {
-                    m.0[i] = isa::$isa::gt(self.0[i], o.0[i]);
-                }
-                m
+                register_type!(@parts $mask, $isa, $parts, gt(self, o))
             }
             #[inline(always)]
             fn is_finite(self) -> $mask {
@@ -267,11 +232,8 @@ macro_rules! register_type {
                 self.abs().lt(Self::splat(f64::INFINITY))
             }
             #[inline(always)]
-            fn select(mask: $mask, mut a: Self, b: Self) -> Self {
-                for i in 0..$parts {
-                    a.0[i] = isa::$isa::select(mask.0[i], a.0[i], b.0[i]);
-                }
-                a
+            fn select(mask: $mask, a: Self, b: Self) -> Self {
+                register_type!(@parts $t, $isa, $parts, select(mask, a, b))
             }
             #[inline(always)]
             fn mask_splat(value: bool) -> $mask {
@@ -284,15 +246,12 @@ macro_rules! register_type {
             }
         }
     };
-    (@binop $t:ident, $isa:ident, $parts:literal, $tr:ident, $f:ident, $atr:ident, $af:ident) => {
+    (@binop $t:ident, $isa:ident, $parts:tt, $tr:ident, $f:ident, $atr:ident, $af:ident) => {
         impl $tr for $t {
             type Output = $t;
             #[inline(always)]
-            fn $f(mut self, o: $t) -> $t {
-                for i in 0..$parts {
-                    self.0[i] = isa::$isa::$f(self.0[i], o.0[i]);
-                }
-                self
+            fn $f(self, o: $t) -> $t {
+                register_type!(@parts $t, $isa, $parts, $f(self, o))
             }
         }
         impl $atr for $t {
@@ -301,6 +260,14 @@ macro_rules! register_type {
                 *self = $tr::$f(*self, o);
             }
         }
+    };
+    // `$out` of the instruction set's `$op` applied to each register of the arguments
+    // (written out: no closure that might stay out of line).
+    (@parts $out:ident, $isa:ident, 1, $op:ident($($arg:ident),*)) => {
+        $out([isa::$isa::$op($($arg.0[0]),*)])
+    };
+    (@parts $out:ident, $isa:ident, 2, $op:ident($($arg:ident),*)) => {
+        $out([isa::$isa::$op($($arg.0[0]),*), isa::$isa::$op($($arg.0[1]),*)])
     };
 }
 
