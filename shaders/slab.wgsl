@@ -15,6 +15,22 @@
 /// Invocations per workgroup (Rust: `gpu::WORKGROUP_SIZE`).
 const WORKGROUP_SIZE: u32 = 64u;
 
+/// True if the batch flies trajectories (every slab's `traj_len` is then at least 1),
+/// false if it flies setpoints. Pipeline-overridable, like `INTEGRATOR` and
+/// `CONTROLLER`, and for the same reason: a batch without trajectories has no trajectory
+/// code at all. A uniform flag would branch around it on most GPUs, but a driver that
+/// runs invocations as the lanes of CPU vector registers (Mesa's llvmpipe) executes
+/// both sides of every branch under a lane mask, and the trajectory's per-lane buffer
+/// reads then cost the setpoint batch most of a step (Rust:
+/// `gpu::layout::TRAJECTORY_OVERRIDE`).
+override TRAJECTORY: bool = false;
+/// True if the gust process runs (`StepConstants::gust`; Rust:
+/// `gpu::layout::GUSTS_OVERRIDE`).
+override GUSTS: bool = false;
+/// True if random impulses are drawn (`StepConstants::impulses`; Rust:
+/// `gpu::layout::IMPULSES_OVERRIDE`).
+override IMPULSES: bool = false;
+
 /// Number of `f32` components of `Metrics` in the metrics buffer (Rust:
 /// `gpu::METRIC_COMPONENTS`); component `c` of drone `i` is `metrics_buf[c * n + i]`.
 const METRIC_COMPONENTS: u32 = 6u;
@@ -72,10 +88,6 @@ struct StepUniforms {
     /// slab's first global drone index (wrapping), so that drone `i` draws as
     /// `id_offset + slab start + i`, whatever the split.
     id_base: u32,
-    /// 1 if the gust process runs, else 0.
-    gust_on: u32,
-    /// 1 if random impulses are drawn, else 0.
-    impulses_on: u32,
     /// Physics time step (s).
     dt: f32,
     /// Control period (s).
@@ -153,7 +165,8 @@ fn slab_drone_running(i: u32) -> bool {
 }
 
 /// The step constants of this dispatch, from `params` (Rust: the `StepConstants<f32>`
-/// whose bits the host wrote into `StepUniforms`).
+/// whose bits the host wrote into `StepUniforms`) and, for the two switches, the
+/// pipeline constants `GUSTS` and `IMPULSES`.
 fn step_constants() -> StepConstants {
     return StepConstants(
         params.dt,
@@ -164,10 +177,10 @@ fn step_constants() -> StepConstants {
         params.max_rate,
         params.ff_acc,
         params.ff_high,
-        params.gust_on != 0u,
+        GUSTS,
         params.gust_a,
         vec3<f32>(params.gust_b_x, params.gust_b_y, params.gust_b_z),
-        params.impulses_on != 0u,
+        IMPULSES,
         params.impulse_p,
         params.impulse_force,
         params.impulse_torque,
@@ -327,7 +340,8 @@ fn slab_noise_key(i: u32, k: StepConstants) -> u32 {
 struct SlabDrone {
     /// The dispatch's step constants (`step_constants`).
     k: StepConstants,
-    /// True if the batch flies trajectories (`params.traj_len != 0`), else setpoints.
+    /// True if the batch flies trajectories (the pipeline constant `TRAJECTORY`), else
+    /// setpoints.
     has_traj: bool,
     /// The drone's noise key (`slab_noise_key`).
     key: u32,
@@ -336,7 +350,7 @@ struct SlabDrone {
 /// The loop context of drone `i` of the slab.
 fn slab_drone(i: u32) -> SlabDrone {
     let k = step_constants();
-    return SlabDrone(k, params.traj_len != 0u, slab_noise_key(i, k));
+    return SlabDrone(k, TRAJECTORY, slab_noise_key(i, k));
 }
 
 /// Step `s` of the dispatch: the global step `first + s`, as the CPU loop forms its times.

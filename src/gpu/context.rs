@@ -69,6 +69,12 @@ pub(crate) struct PipelineKey {
     pub program: &'static str,
     pub integrator: Integrator,
     pub controller: ControllerKind,
+    /// The batch flies trajectories (`TRAJECTORY`).
+    pub trajectory: bool,
+    /// The gust process runs (`GUSTS`).
+    pub gusts: bool,
+    /// Random impulses are drawn (`IMPULSES`).
+    pub impulses: bool,
 }
 
 impl GpuContext {
@@ -385,6 +391,9 @@ impl GpuContext {
         let constants = [
             (layout::INTEGRATOR_OVERRIDE, layout::integrator_code(key.integrator) as f64),
             (layout::CONTROLLER_OVERRIDE, controller as f64),
+            (layout::TRAJECTORY_OVERRIDE, key.trajectory as u32 as f64),
+            (layout::GUSTS_OVERRIDE, key.gusts as u32 as f64),
+            (layout::IMPULSES_OVERRIDE, key.impulses as u32 as f64),
         ];
         let scope = self.shared.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = self.shared.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -45,6 +45,18 @@ pub fn integrator_code(integrator: Integrator) -> u32 {
     }
 }
 
+/// Name of the pipeline-overridable `bool` that is true when the batch flies
+/// trajectories (WGSL: `TRAJECTORY`): a setpoint batch's pipeline has no trajectory code.
+pub const TRAJECTORY_OVERRIDE: &str = "TRAJECTORY";
+
+/// Name of the pipeline-overridable `bool` that is true when the gust process runs
+/// (WGSL: `GUSTS`; [`StepConstants::gust`]).
+pub const GUSTS_OVERRIDE: &str = "GUSTS";
+
+/// Name of the pipeline-overridable `bool` that is true when random impulses are drawn
+/// (WGSL: `IMPULSES`; [`StepConstants::impulses`]).
+pub const IMPULSES_OVERRIDE: &str = "IMPULSES";
+
 /// Name of the pipeline-overridable constant that selects the controller.
 pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
 
@@ -273,10 +285,6 @@ pub struct StepUniforms {
     /// Random-stream id of the slab's drone 0: `Batch::id_offset + slab start`
     /// (wrapping), so that every drone draws with its global id whatever the split.
     pub id_base: u32,
-    /// 1 if the gust process runs, else 0.
-    pub gust_on: u32,
-    /// 1 if random impulses are drawn, else 0.
-    pub impulses_on: u32,
     /// Physics time step (s).
     pub dt: f32,
     /// Control period (s).
@@ -351,8 +359,6 @@ impl StepUniforms {
             seed_lo: seed as u32,
             seed_hi: (seed >> 32) as u32,
             id_base: slab.id_base,
-            gust_on: k.gust as u32,
-            impulses_on: k.impulses as u32,
             dt: k.dt,
             dt_ctrl: k.dt_ctrl,
             settle_band: k.settle_band,
@@ -373,7 +379,7 @@ impl StepUniforms {
 }
 
 /// Bytes of [`StepUniforms`].
-pub const STEP_UNIFORMS_BYTES: usize = 128;
+pub const STEP_UNIFORMS_BYTES: usize = 120;
 const _: () = assert!(std::mem::size_of::<StepUniforms>() == STEP_UNIFORMS_BYTES);
 
 // ---------------------------------------------------------------------------------------

@@ -74,6 +74,40 @@ fn gusts_and_impulses_match_the_cpu_with_the_same_seed() {
     // from the CPU's: the parity comparison above would fail.)
 }
 
+/// Each process alone: the gust switch and the impulse switch are separate pipeline
+/// constants, so a batch with only one of them runs a pipeline of its own. Each matches
+/// the CPU, and the other process leaves no trace (no gust state without gusts).
+#[test]
+fn gusts_alone_and_impulses_alone_match_the_cpu() {
+    let Some(ctx) = super::context() else { return };
+    let s = Scenario { drones: 1024, steps: 1500, ..scenario() };
+    let full = disturbance(0x5eed);
+    let alone = [
+        ("gusts alone", RandomDisturbance { impulse_rate: 0.0, ..full }),
+        ("impulses alone", RandomDisturbance { gust_std: [0.0; 3], ..full }),
+    ];
+    let calm = s.run(s.builder(), BackendKind::Gpu, Some(&ctx));
+    for (what, d) in alone {
+        let mut parts = s.parts();
+        parts.config.disturbance = d;
+        let builder = parts.builder();
+        let cpu = s.run(builder.clone(), BackendKind::Cpu, None);
+        let gpu = s.run(builder, BackendKind::Gpu, Some(&ctx));
+        let report = compare_sims_with(&gpu, &cpu, &PARITY);
+        println!("{what} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
+        assert!(report.failures.is_empty(), "{what}: GPU differs from CPU:\n{}", report.failures.join("\n"));
+        let gusty = gpu.state().gust[0].iter().filter(|g| **g != 0.0).count();
+        assert_eq!(gusty > 0, d.has_gust(), "{what}: {gusty} drones with a gust state");
+        let moved = (0..s.drones)
+            .filter(|&i| {
+                let (a, b) = (gpu.state().drone(i).pos, calm.state().drone(i).pos);
+                (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f32>().sqrt() > 1e-4
+            })
+            .count();
+        assert!(moved > s.drones / 2, "{what}: only {moved} of {} drones were moved by the noise", s.drones);
+    }
+}
+
 /// Identical drones (shared parameters, one start position per drone), `n` of them with
 /// drone-id offset `offset`, the first being drone `first` of the whole batch.
 fn gusty(n: usize, offset: u32, first: usize, seed: u64) -> quadbatch::SimBuilder {

@@ -147,9 +147,10 @@ pub fn assert_bindings(module: &naga::Module, table: &[Binding], program: &str) 
     );
 }
 
-/// `module` has exactly the integrator and controller overrides, and specialized for
-/// every integrator and each of `controllers` it validates and translates to SPIR-V
-/// (what the Vulkan backend does with it) at entry point `entry`.
+/// `module` has exactly the integrator, controller and step-switch overrides, and
+/// specialized for every integrator, each of `controllers` and every combination of the
+/// switches (trajectory, gusts, impulses) it validates and translates to SPIR-V (what the
+/// Vulkan backend does with it) at entry point `entry`.
 pub fn assert_builds_for_every_pipeline(
     module: &naga::Module,
     info: &naga::valid::ModuleInfo,
@@ -157,23 +158,32 @@ pub fn assert_builds_for_every_pipeline(
     controllers: &[ControllerKind],
 ) {
     let overrides: BTreeSet<&str> = module.overrides.iter().filter_map(|(_, o)| o.name.as_deref()).collect();
-    assert_eq!(overrides, BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]));
+    let switches = [layout::TRAJECTORY_OVERRIDE, layout::GUSTS_OVERRIDE, layout::IMPULSES_OVERRIDE];
+    let mut expected = BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]);
+    expected.extend(switches);
+    assert_eq!(overrides, expected);
     for integrator in Integrator::ALL {
         for &controller in controllers {
-            let mut constants = naga::back::PipelineConstants::default();
-            constants.insert(layout::INTEGRATOR_OVERRIDE.to_string(), layout::integrator_code(integrator) as f64);
-            let code = layout::controller_code(controller).expect("code") as f64;
-            constants.insert(layout::CONTROLLER_OVERRIDE.to_string(), code);
-            let stage = Some((naga::ShaderStage::Compute, entry));
-            let (m, i) = naga::back::pipeline_constants::process_overrides(module, info, stage, &constants)
-                .unwrap_or_else(|e| panic!("{entry} {integrator:?}/{controller:?}: {e:?}"));
-            let pipeline = naga::back::spv::PipelineOptions {
-                shader_stage: naga::ShaderStage::Compute,
-                entry_point: entry.into(),
-            };
-            let spv = naga::back::spv::write_vec(&m, &i, &naga::back::spv::Options::default(), Some(&pipeline))
-                .unwrap_or_else(|e| panic!("{entry} {integrator:?}/{controller:?}: SPIR-V: {e:?}"));
-            assert!(spv.len() > 1000, "{entry} {integrator:?}/{controller:?}: suspiciously small SPIR-V");
+            for on in 0..1u32 << switches.len() {
+                let mut constants = naga::back::PipelineConstants::default();
+                constants.insert(layout::INTEGRATOR_OVERRIDE.to_string(), layout::integrator_code(integrator) as f64);
+                let code = layout::controller_code(controller).expect("code") as f64;
+                constants.insert(layout::CONTROLLER_OVERRIDE.to_string(), code);
+                for (k, name) in switches.iter().enumerate() {
+                    constants.insert(name.to_string(), (on >> k & 1) as f64);
+                }
+                let what = format!("{entry} {integrator:?}/{controller:?}, switches {on:03b}");
+                let stage = Some((naga::ShaderStage::Compute, entry));
+                let (m, i) = naga::back::pipeline_constants::process_overrides(module, info, stage, &constants)
+                    .unwrap_or_else(|e| panic!("{what}: {e:?}"));
+                let pipeline = naga::back::spv::PipelineOptions {
+                    shader_stage: naga::ShaderStage::Compute,
+                    entry_point: entry.into(),
+                };
+                let spv = naga::back::spv::write_vec(&m, &i, &naga::back::spv::Options::default(), Some(&pipeline))
+                    .unwrap_or_else(|e| panic!("{what}: SPIR-V: {e:?}"));
+                assert!(spv.len() > 1000, "{what}: suspiciously small SPIR-V");
+            }
         }
     }
 }

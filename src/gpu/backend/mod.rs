@@ -180,9 +180,18 @@ fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
     4 * (V::State::COMPONENTS + METRIC_COMPONENTS as usize + 1) as u64
 }
 
-/// The pipeline key of `batch`.
+/// The pipeline key of `batch`: its program, integrator and controller, and the step's
+/// switches that are pipeline constants (whether it flies trajectories, gusts, impulses).
 fn key_of<V: GpuVehicle>(batch: &Batch<V>) -> PipelineKey {
-    PipelineKey { program: V::PROGRAM.name, integrator: batch.config.integrator, controller: batch.config.controller }
+    let d = &batch.config.disturbance;
+    PipelineKey {
+        program: V::PROGRAM.name,
+        integrator: batch.config.integrator,
+        controller: batch.config.controller,
+        trajectory: !batch.traj.headers.is_empty(),
+        gusts: d.has_gust(),
+        impulses: d.has_impulses(),
+    }
 }
 
 /// The compiled pipeline of `V`'s program for `key`.
