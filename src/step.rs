@@ -8,7 +8,7 @@
 use crate::batch::{FeedForward, Metrics, QuadState, SimConfig, Status};
 use crate::control::lqr::{lqr_control, LqrGain};
 use crate::control::{cascaded_control, rate_control, Gains, Reference};
-use crate::math::{Real, Vec3};
+use crate::math::{array_fn, Real, Vec3};
 use crate::model::{integrate, rotor_lag, speed_from_thrust, thrust_from_speed, DroneModel, Integrator, Wrench};
 use crate::trajectory::TrajSample;
 
@@ -138,9 +138,9 @@ pub fn trajectory_reference<R: Real>(
 #[inline(always)]
 pub fn apply_feedforward<R: Real>(reference: &Reference<R>, k: &StepConstants<R>) -> Reference<R> {
     Reference {
-        acc: reference.acc.map(|a| a * k.ff_acc),
-        jerk: reference.jerk.map(|a| a * k.ff_high),
-        snap: reference.snap.map(|a| a * k.ff_high),
+        acc: array_fn(R::zero(), |a| reference.acc[a] * k.ff_acc),
+        jerk: array_fn(R::zero(), |a| reference.jerk[a] * k.ff_high),
+        snap: array_fn(R::zero(), |a| reference.snap[a] * k.ff_high),
         yaw_rate: reference.yaw_rate * k.ff_high,
         yaw_acc: reference.yaw_acc * k.ff_high,
         ..*reference

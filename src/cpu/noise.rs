@@ -37,9 +37,7 @@ pub(crate) fn draw_noise<const W: usize>(
     axes: NoiseAxes,
 ) -> StepNoise<Lanes<W>> {
     let mut noise = StepNoise::zero();
-    let normal = |n: usize, base: u32| -> [Lanes<W>; 3] {
-        std::array::from_fn(|a| if a < n { normal_fast_lanes(keys, step, base + a as u32) } else { Lanes::zero() })
-    };
+    let normal = |n: usize, base: u32| normals(keys, step, n, base);
     if k.gust {
         noise.gust = normal(axes.gust, streams::GUST);
     }
@@ -51,4 +49,17 @@ pub(crate) fn draw_noise<const W: usize>(
         noise.impulse_torque = normal(axes.torque, streams::IMPULSE_TORQUE);
     }
     noise
+}
+
+/// Normal streams `base`, `base + 1`, … for the first `n` of three components (the
+/// others zero). A function rather than a closure: a closure cannot be marked
+/// `#[inline(always)]`, and LLVM left this one (the bulk of the step's hashing) out of
+/// line, where it ran in baseline SSE2 code instead of the AVX2 or AVX-512 step's.
+#[inline(always)]
+fn normals<const W: usize>(keys: &[u32; W], step: u32, n: usize, base: u32) -> [Lanes<W>; 3] {
+    let mut out = [Lanes::zero(); 3];
+    for (a, slot) in out.iter_mut().enumerate().take(n) {
+        *slot = normal_fast_lanes(keys, step, base + a as u32);
+    }
+    out
 }

@@ -8,7 +8,7 @@
 //! from the start would find (every segment before the cursor ended before an earlier
 //! time), but a step costs O(1) segments instead of O(segments).
 
-use crate::math::{LaneIndex, LaneMask, Lanes, Real, LANES};
+use crate::math::{array_fn, LaneIndex, LaneMask, Lanes, Real, LANES};
 use crate::trajectory::{
     held_factor, sample_position, sample_segment, seg_tau, TrajHeader, TrajSample, TrajSegment, TRAJ_COEFFS,
 };
@@ -111,7 +111,8 @@ impl<'a, const W: usize> LaneTrajectory<'a, W> {
             LaneTrajectory::Shared { segments, cursor, .. } => {
                 *cursor = find_from(segments, t, *cursor);
                 let seg = &segments[*cursor];
-                sample_position(&seg.coeffs, seg_tau(seg, t)).map(|x| Lanes::splat(x as f64))
+                let p = sample_position(&seg.coeffs, seg_tau(seg, t));
+                array_fn(Lanes::zero(), |a| Lanes::splat(p[a] as f64))
             }
             LaneTrajectory::PerDrone { segments, cursor, .. } => {
                 let segs = Self::lane_segments(segments, cursor, t);
@@ -125,13 +126,13 @@ impl<'a, const W: usize> LaneTrajectory<'a, W> {
 /// The coefficients of `W` segments, one per lane.
 #[inline(always)]
 fn gather_coeffs<const W: usize>(segs: &[&TrajSegment; W]) -> [[Lanes<W>; TRAJ_COEFFS]; 4] {
-    std::array::from_fn(|a| std::array::from_fn(|k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
+    array_fn([Lanes::zero(); TRAJ_COEFFS], |a| array_fn(Lanes::zero(), |k| Lanes::from_fn(|l| segs[l].coeffs[a][k])))
 }
 
 /// A scalar sample broadcast to every lane.
 #[inline(always)]
 fn splat_sample<const W: usize>(s: &TrajSample<f32>) -> TrajSample<Lanes<W>> {
-    let v = |a: [f32; 3]| a.map(|x| Lanes::splat(x as f64));
+    let v = |a: [f32; 3]| array_fn(Lanes::zero(), |k| Lanes::splat(a[k] as f64));
     let x = |x: f32| Lanes::splat(x as f64);
     TrajSample {
         pos: v(s.pos),

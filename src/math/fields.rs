@@ -26,7 +26,7 @@ impl<const K: usize> LaneField for [f32; K] {
     type Lanes<const W: usize> = [Lanes<W>; K];
     #[inline(always)]
     fn gather_field<S, const W: usize>(idx: &LaneIndex<W>, src: &[S], read: impl Fn(&S) -> &[f32; K]) -> [Lanes<W>; K] {
-        std::array::from_fn(|k| idx.gather(src, |s| read(s)[k]))
+        super::array_fn(Lanes([0.0; W]), |k| idx.gather(src, |s| read(s)[k]))
     }
 }
 
@@ -38,7 +38,9 @@ impl<const K: usize, const M: usize> LaneField for [[f32; K]; M] {
         src: &[S],
         read: impl Fn(&S) -> &[[f32; K]; M],
     ) -> [[Lanes<W>; K]; M] {
-        std::array::from_fn(|i| std::array::from_fn(|j| idx.gather(src, |s| read(s)[i][j])))
+        super::array_fn([Lanes([0.0; W]); K], |i| {
+            super::array_fn(Lanes([0.0; W]), |j| idx.gather(src, |s| read(s)[i][j]))
+        })
     }
 }
 

@@ -62,7 +62,7 @@ impl<const W: usize> Lanes<W> {
     /// Builds lanes from a function of the lane index.
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> f32) -> Self {
-        Lanes(std::array::from_fn(f))
+        Lanes(super::array_fn(0.0, f))
     }
 
     /// Loads `W` values from `src`; missing values (a short tail) repeat the last one.

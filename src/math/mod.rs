@@ -25,6 +25,22 @@ pub use vec3::Vec3;
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
+/// `[f(0), f(1), …, f(K − 1)]` (`fill` is only the initial value of the slots), as a
+/// plain loop that always inlines into its caller. What the step builds arrays with:
+/// `std::array::from_fn` and `array::map` go through an internal function that LLVM may
+/// leave out of line, and an out-of-line generic function is compiled for the baseline
+/// instruction set, not for the AVX2 or AVX-512 step loop that calls it (measured: the
+/// gust and impulse draws of an AVX2 step ran in SSE2 code, `pmulld` emulated by
+/// `pmuludq` and shuffles, in a call per draw).
+#[inline(always)]
+pub(crate) fn array_fn<T: Copy, const K: usize>(fill: T, mut f: impl FnMut(usize) -> T) -> [T; K] {
+    let mut out = [fill; K];
+    for (k, slot) in out.iter_mut().enumerate() {
+        *slot = f(k);
+    }
+    out
+}
+
 /// A real number type, or a fixed-width vector of them, that the physics is generic over.
 ///
 /// All operations are element-wise. Implementations must not contract `a * b + c` into a

@@ -11,7 +11,7 @@
 
 use super::{min_snap, octic_rest_to_rest, Boundary, MinSnapTrajectory, Polynomial};
 use crate::error::{Error, Result};
-use crate::math::Real;
+use crate::math::{array_fn, Real};
 use std::f64::consts::TAU;
 
 /// Most laps of a built-in closed curve ([`Trajectory::figure8`], [`Trajectory::circle`],
@@ -318,11 +318,10 @@ fn horner<R: Real, const N: usize>(e: [R; N], tau: R) -> R {
 pub fn poly_derivatives<R: Real>(c: &[R; TRAJ_COEFFS], tau: R, inv_t: R) -> [R; 5] {
     let f = |x: f64| R::splat(x);
     let p = horner(*c, tau);
-    let d1 = horner(std::array::from_fn::<R, 8, _>(|k| c[k + 1] * f((k + 1) as f64)), tau);
-    let d2 = horner(std::array::from_fn::<R, 7, _>(|k| c[k + 2] * f(((k + 2) * (k + 1)) as f64)), tau);
-    let d3 = horner(std::array::from_fn::<R, 6, _>(|k| c[k + 3] * f(((k + 3) * (k + 2) * (k + 1)) as f64)), tau);
-    let d4 =
-        horner(std::array::from_fn::<R, 5, _>(|k| c[k + 4] * f(((k + 4) * (k + 3) * (k + 2) * (k + 1)) as f64)), tau);
+    let d1 = horner(array_fn::<R, 8>(R::zero(), |k| c[k + 1] * f((k + 1) as f64)), tau);
+    let d2 = horner(array_fn::<R, 7>(R::zero(), |k| c[k + 2] * f(((k + 2) * (k + 1)) as f64)), tau);
+    let d3 = horner(array_fn::<R, 6>(R::zero(), |k| c[k + 3] * f(((k + 3) * (k + 2) * (k + 1)) as f64)), tau);
+    let d4 = horner(array_fn::<R, 5>(R::zero(), |k| c[k + 4] * f(((k + 4) * (k + 3) * (k + 2) * (k + 1)) as f64)), tau);
     let s2 = inv_t * inv_t;
     [p, d1 * inv_t, d2 * s2, d3 * (s2 * inv_t), d4 * (s2 * s2)]
 }
@@ -331,9 +330,9 @@ pub fn poly_derivatives<R: Real>(c: &[R; TRAJ_COEFFS], tau: R, inv_t: R) -> [R; 
 /// (1 inside the trajectory, 0 in the hold after its end).
 #[inline(always)]
 pub fn sample_segment<R: Real>(c: &[[R; TRAJ_COEFFS]; 4], tau: R, inv_t: R, moving: R) -> TrajSample<R> {
-    let [x, y, z, yaw] = [0, 1, 2, 3].map(|a| poly_derivatives(&c[a], tau, inv_t));
+    let [x, y, z, yaw]: [[R; 5]; 4] = array_fn([R::zero(); 5], |a| poly_derivatives(&c[a], tau, inv_t));
     let axes = [x, y, z];
-    let d = |k: usize| std::array::from_fn(|a| axes[a][k] * moving);
+    let d = |k: usize| array_fn(R::zero(), |a| axes[a][k] * moving);
     TrajSample {
         pos: [x[0], y[0], z[0]],
         vel: d(1),
