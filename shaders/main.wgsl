@@ -97,7 +97,7 @@ fn advance_batch(inv: SlabInvocation) {
     var status = STATUS_RUNNING;
     let model = model_buf[i % params.model_len];
     let d = slab_drone(i);
-    var cursor = traj_cursor_start(i);
+    var cursor = traj_cursor_start(i, slab_step(0u, d.k.dt).time);
     let gains = gains_buf[i % params.gains_len];
     var lqr: LqrGain; // zero; only the LQR pipeline reads it
     if CONTROLLER == CONTROLLER_LQR {

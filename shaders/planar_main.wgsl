@@ -98,7 +98,7 @@ fn advance_planar_batch(inv: SlabInvocation) {
     var status = STATUS_RUNNING;
     let model = model_buf[i % params.model_len];
     let d = slab_drone(i);
-    var cursor = traj_cursor_start(i);
+    var cursor = traj_cursor_start(i, slab_step(0u, d.k.dt).time);
     var gains: PlanarGains; // zero; the direct pipeline runs no controller
     if CONTROLLER != CONTROLLER_DIRECT {
         gains = gains_buf[i % params.gains_len];

@@ -239,15 +239,17 @@ struct TrajCursor {
     seg: TrajSegment,
 }
 
-/// The cursor of drone `i` of the slab at its trajectory's first segment; a one-segment
-/// zero header (never read) when the batch flies setpoints (`params.traj_len == 0`).
-fn traj_cursor_start(i: u32) -> TrajCursor {
+/// The cursor of drone `i` of the slab at the segment that time `t` (the start of the
+/// dispatch's first step) falls in; a one-segment zero header (never read) when the batch
+/// flies setpoints (`TRAJECTORY` false).
+fn traj_cursor_start(i: u32, t: f32) -> TrajCursor {
     var c: TrajCursor;
     c.header = TrajHeader(0u, 1u, 0u, 0u);
     c.index = 0u;
-    if params.traj_len != 0u {
+    if TRAJECTORY {
         c.header = traj_header(i % params.traj_len);
         c.seg = traj_segment(c.header.first);
+        traj_cursor_seek(&c, t);
     }
     return c;
 }
@@ -262,10 +264,14 @@ fn traj_cursor_seek(cursor: ptr<function, TrajCursor>, t: f32) {
     }
 }
 
-/// The trajectory sample at time `t` (the reference of a control step), moving `cursor`
-/// on to `t`'s segment.
+/// The trajectory sample at time `t` (the reference of a control step) on the segment
+/// the cursor is at, which must be `t`'s. The loops call it at the start of a step, where
+/// the previous step's end (`traj_cursor_position`) or `traj_cursor_start` left the
+/// cursor: the same time, to the bit, as long as the step count is below 2^24 (see
+/// `slab_step`), hence the same segment, and no second seek per step. (A seek that finds
+/// nothing new still costs a whole segment read on a driver that runs its branches under
+/// lane masks, such as llvmpipe.)
 fn traj_cursor_sample(cursor: ptr<function, TrajCursor>, t: f32) -> TrajSample {
-    traj_cursor_seek(cursor, t);
     let seg = (*cursor).seg;
     return sample_segment(seg.coeffs, seg_tau(seg, t), seg.inv_duration, held_factor(seg, t));
 }
