@@ -31,7 +31,8 @@ use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub
 /// leave out of line, and an out-of-line generic function is compiled for the baseline
 /// instruction set, not for the AVX2 or AVX-512 step loop that calls it (measured: the
 /// gust and impulse draws of an AVX2 step ran in SSE2 code, `pmulld` emulated by
-/// `pmuludq` and shuffles, in a call per draw).
+/// `pmuludq` and shuffles, in a call per draw). `f` itself is a closure, which cannot be
+/// forced inline: keep it small, and put a large body in an `#[inline(always)]` function.
 #[inline(always)]
 pub(crate) fn array_fn<T: Copy, const K: usize>(fill: T, mut f: impl FnMut(usize) -> T) -> [T; K] {
     let mut out = [fill; K];
