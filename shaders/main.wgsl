@@ -111,7 +111,7 @@ fn advance_batch(inv: SlabInvocation) {
         // (A frozen drone stops: the remaining steps would change nothing.)
         let st = slab_step(s, d.k.dt);
         var target_after = vec3_from_array(setpoint.pos);
-        if d.has_traj {
+        if TRAJECTORY {
             if st.control {
                 let sample = traj_cursor_sample(&cursor, st.time);
                 let half_yaw = 0.5 * sample.yaw;

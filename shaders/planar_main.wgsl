@@ -112,7 +112,7 @@ fn advance_planar_batch(inv: SlabInvocation) {
         let st = slab_step(s, d.k.dt);
         let run_controller = CONTROLLER != CONTROLLER_DIRECT && st.control;
         var target_after = vec2<f32>(setpoint.pos[0], setpoint.pos[1]);
-        if d.has_traj {
+        if TRAJECTORY {
             if run_controller {
                 reference = planar_trajectory_reference(traj_cursor_sample(&cursor, st.time));
             }

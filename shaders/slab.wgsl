@@ -248,8 +248,8 @@ fn traj_cursor_start(i: u32, t: f32) -> TrajCursor {
     c.index = 0u;
     if TRAJECTORY {
         c.header = traj_header(i % params.traj_len);
-        c.seg = traj_segment(c.header.first);
-        traj_cursor_seek(&c, t);
+        c.index = find_segment(c.header, 0u, t);
+        c.seg = traj_segment(c.header.first + c.index);
     }
     return c;
 }
@@ -340,15 +340,13 @@ fn slab_noise_key(i: u32, k: StepConstants) -> u32 {
 }
 
 /// What the loop of a drone reads through the dispatch besides its own data: the step
-/// constants, whether the batch flies trajectories, and the drone's noise key. (Its
+/// constants and the drone's noise key (whether it flies a trajectory is the pipeline
+/// constant `TRAJECTORY`). (Its
 /// trajectory cursor is a variable of its own, `traj_cursor_start`: a pointer argument
 /// must be a whole variable.)
 struct SlabDrone {
     /// The dispatch's step constants (`step_constants`).
     k: StepConstants,
-    /// True if the batch flies trajectories (the pipeline constant `TRAJECTORY`), else
-    /// setpoints.
-    has_traj: bool,
     /// The drone's noise key (`slab_noise_key`).
     key: u32,
 }
@@ -356,7 +354,7 @@ struct SlabDrone {
 /// The loop context of drone `i` of the slab.
 fn slab_drone(i: u32) -> SlabDrone {
     let k = step_constants();
-    return SlabDrone(k, TRAJECTORY, slab_noise_key(i, k));
+    return SlabDrone(k, slab_noise_key(i, k));
 }
 
 /// Step `s` of the dispatch: the global step `first + s`, as the CPU loop forms its times.
