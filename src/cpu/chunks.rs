@@ -16,18 +16,31 @@ use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
 
-/// A host SoA array set (`Vec<f32>` per component) that the chunk runner can split into
-/// per-task slices and load/store a lane group of drones at a time.
+/// A host SoA array set (`Vec<f32>` per component) whose drones the chunk runner hands
+/// to its tasks a chunk at a time, and loads and stores a lane group of drones at a time.
 pub trait LaneSoa: Send {
     /// The same components over one chunk's `&mut [f32]` slices.
     type Slice<'a>: Send
     where
         Self: 'a;
+    /// The same components as [`SharedMut`] views: what the tasks of one call cut their
+    /// chunks from.
+    type Shared<'a>: Sync
+    where
+        Self: 'a;
     /// The same components over [`Lanes`]: `W` drones in registers.
     type Group<const W: usize>;
-    /// Splits every component into `count` consecutive slices of `size` drones (the last
-    /// may be shorter).
-    fn split(&mut self, size: usize, count: usize) -> Vec<Self::Slice<'_>>;
+    /// Every component as a view that the tasks of one call share.
+    fn share(&mut self) -> Self::Shared<'_>;
+    /// The drones `start..start + len` of every component (clamped to each component's
+    /// length).
+    ///
+    /// # Safety
+    /// While the returned slices live, no other slice taken from the same `shared` may
+    /// overlap `start..start + len`.
+    unsafe fn chunk<'a>(shared: &Self::Shared<'a>, start: usize, len: usize) -> Self::Slice<'a>
+    where
+        Self: 'a;
     /// Loads the `W` drones at `off` of a slice (a short tail repeats its last drone).
     fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
     /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
@@ -35,6 +48,43 @@ pub trait LaneSoa: Send {
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
     /// Stores the `W` drones at `off` of a slice (a short tail stores only its own).
     fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
+}
+
+/// A mutable slice that the tasks of one call share, each taking its own disjoint range
+/// ([`SharedMut::range`]). Cutting chunks from it costs nothing per call, where a
+/// `Vec` of per-chunk slice sets (hundreds of bytes per chunk) was allocated, filled and
+/// freed on every `step`: at 65 536 drones a 140 KiB allocation that the C allocator
+/// served with a fresh memory mapping, page faults and all, each call.
+pub struct SharedMut<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _borrow: std::marker::PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: a `SharedMut` is an exclusive borrow of `[T]` whose parts are handed to other
+// threads only through `range`, whose contract keeps them disjoint: as `&mut [T]` split
+// with `chunks_mut`, which is `Send` when `T` is.
+unsafe impl<T: Send> Sync for SharedMut<'_, T> {}
+// SAFETY: as above.
+unsafe impl<T: Send> Send for SharedMut<'_, T> {}
+
+impl<'a, T> SharedMut<'a, T> {
+    /// Shares `values` for the lifetime of the borrow.
+    pub fn new(values: &'a mut [T]) -> Self {
+        SharedMut { ptr: values.as_mut_ptr(), len: values.len(), _borrow: std::marker::PhantomData }
+    }
+
+    /// The elements `start..start + len`, clamped to the slice.
+    ///
+    /// # Safety
+    /// While the returned slice lives, no other slice taken from `self` may overlap it.
+    pub unsafe fn range(&self, start: usize, len: usize) -> &'a mut [T] {
+        let end = start.saturating_add(len).min(self.len);
+        let start = start.min(end);
+        // SAFETY: `start..end` lies inside the borrowed slice, and the caller keeps the
+        // ranges it takes disjoint while they live.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), end - start) }
+    }
 }
 
 /// Implements [`LaneSoa`] for SoA structs generic over their component storage (with
@@ -45,9 +95,22 @@ macro_rules! impl_lane_soa {
             type Slice<'a> = $ty<&'a mut [f32]>;
             type Group<const W: usize> = $ty<$crate::math::Lanes<W>>;
 
-            fn split(&mut self, size: usize, count: usize) -> Vec<$ty<&mut [f32]>> {
-                let mut parts = self.map_mut(|v| v.chunks_mut(size));
-                (0..count).map(|_| parts.map_mut(|it| it.next().unwrap_or_default())).collect()
+            type Shared<'a> = $ty<$crate::cpu::chunks::SharedMut<'a, f32>>;
+
+            fn share(&mut self) -> $ty<$crate::cpu::chunks::SharedMut<'_, f32>> {
+                self.map_mut(|v| $crate::cpu::chunks::SharedMut::new(v))
+            }
+
+            unsafe fn chunk<'a>(
+                shared: &$ty<$crate::cpu::chunks::SharedMut<'a, f32>>,
+                start: usize,
+                len: usize,
+            ) -> $ty<&'a mut [f32]>
+            where
+                Self: 'a,
+            {
+                // SAFETY: the caller keeps the ranges it takes disjoint.
+                shared.map(|v| unsafe { v.range(start, len) })
             }
 
             #[inline(always)]
@@ -129,24 +192,32 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     metrics: &mut Metrics,
     status: &mut [u32],
 ) {
-    let count = status.len().div_ceil(CHUNK);
-    let states = state.split(CHUNK, count);
-    let metrics = metrics.split(CHUNK, count);
-    let mut chunks: Vec<Chunk<'_, K::State>> = status
-        .chunks_mut(CHUNK)
-        .zip(states)
-        .zip(metrics)
-        .enumerate()
-        .map(|(c, ((status, state), metrics))| Chunk { start: c * CHUNK, state, metrics, status })
-        .collect();
-    if let [chunk] = chunks.as_mut_slice() {
+    let drones = status.len();
+    let count = drones.div_ceil(CHUNK);
+    let (state, metrics, status) = (state.share(), metrics.share(), SharedMut::new(status));
+    let task = |c: usize| {
+        let start = c * CHUNK;
+        // SAFETY: chunk `c` is drones `c * CHUNK..(c + 1) * CHUNK` of every array, and
+        // each chunk index is handed to one task once: the ranges alive at once are
+        // disjoint.
+        let mut chunk = unsafe {
+            Chunk::<K::State> {
+                start,
+                state: K::State::chunk(&state, start, CHUNK),
+                metrics: <Metrics as LaneSoa>::chunk(&metrics, start, CHUNK),
+                status: status.range(start, CHUNK),
+            }
+        };
+        run_chunk::<K, W, S>(&mut chunk, kernel);
+    };
+    if count <= 1 {
         // One chunk (a batch of at most `CHUNK` drones): run it on the calling thread.
         // Handing it to the pool would cost a cross-thread wake-up per call, which is
         // most of a small batch's time in a learning loop's `step(1)`.
-        run_chunk::<K, W, S>(chunk, kernel);
+        (0..count).for_each(task);
         return;
     }
-    chunks.into_par_iter().for_each(|mut chunk| run_chunk::<K, W, S>(&mut chunk, kernel));
+    (0..count).into_par_iter().for_each(task);
 }
 
 /// The chunk loop of `W` lanes, compiled for instruction set `S`: the `const` conditions
