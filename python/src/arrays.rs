@@ -10,6 +10,7 @@ use numpy::{
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use quadbatch::batch::Column;
 
 /// `obj` as a read-only view of a C-contiguous `float32` array of shape `(rows, cols)`,
 /// without copying. Anything else (another dtype or byte order, another shape, a
@@ -105,7 +106,7 @@ pub fn matrix<'py, T: numpy::Element>(
 /// Structure-of-arrays components (`(name, values)`, `n` values each) stacked into an
 /// `(n, components)` matrix, one row per drone and one column per component in order,
 /// handed to numpy without a further copy.
-pub fn stacked<'py>(py: Python<'py>, n: usize, components: &[(String, &Vec<f32>)]) -> Bound<'py, PyArray2<f32>> {
+pub fn stacked<'py>(py: Python<'py>, n: usize, components: &[(String, &Column)]) -> Bound<'py, PyArray2<f32>> {
     let d = components.len();
     let mut data = vec![0.0f32; n * d];
     for (k, (_, values)) in components.iter().enumerate() {

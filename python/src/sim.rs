@@ -7,6 +7,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use quadbatch::batch::Column;
 use quadbatch::scenario::{Scenario, VehicleKind};
 use quadbatch::{BackendKind, InitialState, PerDrone, Preset, QuadState, Setpoint, SimConfig};
 use serde_json::Value;
@@ -192,7 +193,7 @@ impl PySim {
         let s = self.sim.state();
         let n = self.sim.drones();
         let out = PyDict::new(py);
-        let fields: [(&str, &[Vec<f32>]); 8] = [
+        let fields: [(&str, &[Column]); 8] = [
             ("pos", &s.pos),
             ("vel", &s.vel),
             ("quat", &s.quat),
@@ -203,7 +204,7 @@ impl PySim {
             ("gust", &s.gust),
         ];
         for (name, comps) in fields {
-            out.set_item(name, matrix(py, comps.concat(), comps.len(), n))?;
+            out.set_item(name, matrix(py, comps.iter().flat_map(|c| c.iter().copied()).collect(), comps.len(), n))?;
         }
         Ok(out)
     }
@@ -220,7 +221,7 @@ impl PySim {
         let m = self.sim.metrics();
         let out = PyDict::new(py);
         for (name, v) in m.components() {
-            out.set_item(name, vector(py, v.clone()))?;
+            out.set_item(name, vector(py, v.to_vec()))?;
         }
         let rms: Vec<f32> = (0..self.sim.drones()).map(|i| m.rms_error(i)).collect();
         out.set_item("rms_error", vector(py, rms))?;

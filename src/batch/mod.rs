@@ -2,6 +2,7 @@
 //! simulation settings, the vehicle-independent [`Batch`] (constants apart from data,
 //! each versioned) and the per-gain-set reduction ([`reduce`]).
 
+mod column;
 mod config;
 mod per_drone;
 pub mod reduce;
@@ -10,6 +11,7 @@ mod state;
 pub(crate) mod stats;
 mod vehicle;
 
+pub use column::Column;
 pub use config::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
 pub use per_drone::PerDrone;
 pub use rows::{RowEdit, RowEdits};

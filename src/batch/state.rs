@@ -1,10 +1,11 @@
 //! Structure-of-arrays state ([`QuadState`]), per-drone [`Metrics`] and [`Status`].
 //!
-//! Both structs are generic over the storage of one component: `Vec<f32>` on the host
+//! Both structs are generic over the storage of one component: [`Column`] on the host
 //! (the default: one contiguous array per component, what observations are read from),
 //! `&mut [f32]` for a chunk handed to a worker thread, [`Lanes`](crate::math::Lanes)
 //! for a lane group of drones in registers, `f32` for one drone.
 
+use super::Column;
 use crate::error::{check_finite, Result};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::RigidBody;
@@ -15,7 +16,7 @@ macro_rules! soa_struct {
         $(#[$m])*
         #[derive(Clone, Copy, Debug, PartialEq)]
         #[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
-        pub struct $name<S = Vec<f32>> {
+        pub struct $name<S = Column> {
             $( $(#[$fm])* pub $f: [S; $k], )*
         }
 
@@ -127,7 +128,11 @@ pub const METRIC_FLOATS: usize = 6;
 impl QuadState {
     /// `n` drones, all components zero (not a valid attitude: fill it in).
     pub fn zeros(n: usize) -> Self {
-        QuadState::<()>::shape().map(|_| vec![0.0; n])
+        let mut slot = 0;
+        QuadState::<()>::shape().map(|_| {
+            slot += 1;
+            Column::zeros(n, slot - 1)
+        })
     }
 
     /// Number of drones.
@@ -188,16 +193,19 @@ impl<R: Real> QuadState<R> {
     }
 }
 
+/// The [`Column`] slot of the first metric: after the 27 state components.
+const METRIC_SLOT: usize = 27;
+
 impl Metrics {
     /// Metrics of `n` drones, all zero.
     pub fn zeros(n: usize) -> Self {
         Metrics {
-            active_time: [vec![0.0; n]],
-            err_sq_int: [vec![0.0; n]],
-            err_max: [vec![0.0; n]],
-            effort: [vec![0.0; n]],
-            sat_time: [vec![0.0; n]],
-            settle_time: [vec![0.0; n]],
+            active_time: [Column::zeros(n, METRIC_SLOT)],
+            err_sq_int: [Column::zeros(n, METRIC_SLOT + 1)],
+            err_max: [Column::zeros(n, METRIC_SLOT + 2)],
+            effort: [Column::zeros(n, METRIC_SLOT + 3)],
+            sat_time: [Column::zeros(n, METRIC_SLOT + 4)],
+            settle_time: [Column::zeros(n, METRIC_SLOT + 5)],
         }
     }
 

@@ -16,7 +16,7 @@ use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
 
-/// A host SoA array set (`Vec<f32>` per component) whose drones the chunk runner hands
+/// A host SoA array set (a [`Column`](crate::batch::Column) per component) whose drones the chunk runner hands
 /// to its tasks a chunk at a time, and loads and stores a lane group of drones at a time.
 pub trait LaneSoa: Send {
     /// The same components over one chunk's `&mut [f32]` slices.
@@ -91,7 +91,7 @@ impl<'a, T> SharedMut<'a, T> {
 /// `map`, `map_mut` and `zip_with`, as `batch::state` generates them).
 macro_rules! impl_lane_soa {
     ($($ty:ident),*) => {$(
-        impl $crate::cpu::LaneSoa for $ty<Vec<f32>> {
+        impl $crate::cpu::LaneSoa for $ty<$crate::batch::Column> {
             type Slice<'a> = $ty<&'a mut [f32]>;
             type Group<const W: usize> = $ty<$crate::math::Lanes<W>>;
 

@@ -3,16 +3,17 @@
 //! Written by hand in the shape `soa_struct!` (src/batch/state.rs) generates — the same
 //! methods, one `[S; k]` per component — because that macro is private to `batch::state`
 //! and its `unroll!` has no arm for 2-component fields. Generic over the storage of one
-//! component: `Vec<f32>` on the host, `&mut [f32]` for a worker's chunk, `Lanes` in
+//! component: [`Column`] on the host, `&mut [f32]` for a worker's chunk, `Lanes` in
 //! registers, `f32` / `f64` for one drone.
 
 use super::{PlanarBody, PlanarParams};
+use crate::batch::Column;
 use crate::math::Real;
 
 /// The state of every planar drone, one array per component.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)] // one layout over `Lanes` and over the CPU backend's register types
-pub struct PlanarState<S = Vec<f32>> {
+pub struct PlanarState<S = Column> {
     /// Position, world frame (m): `pos[axis][drone]`.
     pub pos: [S; 2],
     /// Velocity, world frame (m/s).
@@ -174,7 +175,11 @@ impl<S> PlanarState<S> {
 impl PlanarState {
     /// `n` drones, all components zero (level, at the origin, rotors off).
     pub fn zeros(n: usize) -> Self {
-        PlanarState::<f32>::default().map(|_| vec![0.0; n])
+        let mut slot = 0;
+        PlanarState::<f32>::default().map(|_| {
+            slot += 1;
+            Column::zeros(n, slot - 1)
+        })
     }
 
     /// Number of drones.

@@ -13,6 +13,7 @@
 //! error in one term moves drones by centimetres to metres).
 
 use super::scenario::{compare, Scenario, Tolerance};
+use quadbatch::batch::Column;
 use quadbatch::{BackendKind, Integrator, Preset, Sim};
 
 /// Final positions (m): the closed loop contracts rounding differences.
@@ -164,7 +165,7 @@ pub struct Report {
 }
 
 /// A named group of component arrays of both sims and its tolerance.
-type Group<'a> = (&'static str, &'a [Vec<f32>], &'a [Vec<f32>], Tolerance);
+type Group<'a> = (&'static str, &'a [Column], &'a [Column], Tolerance);
 
 /// Compares every state component, metric and status of `actual` with `expected`
 /// within the [`PARITY`] tolerances.
