@@ -6,12 +6,15 @@ use std::ops::{Deref, DerefMut};
 /// Bytes between the starts of two consecutive components' data modulo 4 KiB: one
 /// cache line.
 const STAGGER_FLOATS: usize = 16;
+/// The shortest column that is staggered: 128 KiB, from where the C allocator maps each
+/// allocation at a page boundary.
+const STAGGER_FROM: usize = 32 * 1024;
 /// Distinct start offsets: one per L1 set of a 4 KiB way (64 lines of 64 bytes).
 const STAGGER_SLOTS: usize = 64;
 
 /// One component of a host structure-of-arrays (`pos[0]` of every drone, say): `len`
-/// values that read and write as a `[f32]` (`Deref`), kept in an allocation where they
-/// start `slot` cache lines in.
+/// values that read and write as a `[f32]` (`Deref`), kept in an allocation where a long
+/// column's data start `slot` cache lines in.
 ///
 /// Why the offset: the step reads and writes the same drones of every component at once
 /// (a lane group: one cache line of each of the ~35 arrays of state, metrics and
@@ -29,11 +32,13 @@ pub struct Column {
 }
 
 impl Column {
-    /// `len` zeros, starting `slot % 64` cache lines into the allocation (consecutive
-    /// slots for the components of one structure, so that their data fall in distinct
-    /// L1 sets).
+    /// `len` zeros; from 128 KiB on, starting `slot % 64` cache lines into the
+    /// allocation (consecutive slots for the components of one structure, so that their
+    /// data fall in distinct L1 sets). Shorter columns come from the allocator's heap,
+    /// already at staggered addresses, and staggering them as well measured slower
+    /// (Zen 5, 1 024–4 096 drones in lockstep, up to 15 %).
     pub fn zeros(len: usize, slot: usize) -> Self {
-        let start = (slot % STAGGER_SLOTS) * STAGGER_FLOATS;
+        let start = if len >= STAGGER_FROM { (slot % STAGGER_SLOTS) * STAGGER_FLOATS } else { 0 };
         Column { buf: vec![0.0; start + len], start }
     }
 
@@ -99,16 +104,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn columns_read_as_their_values_and_start_on_distinct_lines() {
-        let mut a = Column::zeros(1000, 0);
-        let mut b = Column::zeros(1000, 1);
-        a[999] = 2.0;
+    fn columns_read_as_their_values_and_long_ones_start_on_distinct_lines() {
+        let n = STAGGER_FROM;
+        let mut a = Column::zeros(n, 0);
+        let mut b = Column::zeros(n, 1);
+        a[n - 1] = 2.0;
         b[0] = 3.0;
-        assert_eq!((a.len(), b.len()), (1000, 1000));
-        assert_eq!((a[999], b[0], a.iter().sum::<f32>()), (2.0, 3.0, 2.0));
-        // The data start `slot` lines into their allocations.
+        assert_eq!((a.len(), b.len()), (n, n));
+        assert_eq!((a[n - 1], b[0], a.iter().sum::<f32>()), (2.0, 3.0, 2.0));
+        // Long columns start `slot % 64` lines into their allocations, short ones at 0.
         let line = |c: &Column| (c.as_ptr() as usize - c.buf.as_ptr() as usize) / 64;
-        assert_eq!((line(&a), line(&b), line(&Column::zeros(4, 65))), (0, 1, 1));
+        assert_eq!((line(&a), line(&b), line(&Column::zeros(n, 65))), (0, 1, 1));
+        assert_eq!(line(&Column::zeros(n - 1, 5)), 0);
         assert_eq!(Column::from(vec![1.0, 2.0]), {
             let mut c = Column::zeros(2, 7);
             c.copy_from_slice(&[1.0, 2.0]);
