@@ -136,8 +136,9 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
     }
 }
 
-/// A batch's size picks its lane groups (on AVX2 a batch of at most 8 drones steps in
-/// 4-lane groups, a larger one in 16-lane groups), never a drone's bits: the first drones
+/// A batch's size picks its lane groups (on AVX2 and AVX-512 machines a batch of at most
+/// 4 drones steps in 4-lane groups, one of 5–8 in an 8-lane group, a larger one in
+/// 16-lane groups), never a drone's bits: the first drones
 /// of batches of 1, 5, 8, 9 and 40, under gusts and impulses, fly exactly as in a
 /// 40-drone batch on the baseline code, on every instruction set.
 #[test]

@@ -3,8 +3,8 @@
 //! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
 //! requested step on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
-//! AVX-512 16, AVX2 16 (8 or 4 for a small batch), the baseline (SSE2) 4
-//! ([`SimdLevel::lanes_for`]).
+//! AVX-512 16, AVX2 16 (8 or 4 for a small batch, on AVX-512 machines too), the baseline
+//! (SSE2) 4 ([`SimdLevel::lanes_for`]).
 //!
 //! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
 //! nothing about chunks, threads or instruction sets.
@@ -233,7 +233,9 @@ fn run_chunk<K: GroupKernel<W>, const W: usize, const S: u8>(chunk: &mut Chunk<'
             return unsafe { run_chunk_avx512::<K, W>(chunk, kernel) };
         }
         if const { S == SimdLevel::Avx2 as u8 } {
-            // SAFETY: as above, for `SimdLevel::Avx2`.
+            // SAFETY: as above, for `SimdLevel::Avx2` or `SimdLevel::Avx512` (a small
+            // batch on AVX-512 runs the AVX2 code): `SimdLevel::detect` hands out AVX-512
+            // only where AVX2 and FMA were confirmed too.
             return unsafe { run_chunk_avx2::<K, W>(chunk, kernel) };
         }
     }

@@ -197,7 +197,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 }
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
-/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a small batch on AVX2). The cascaded
+/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a small batch on AVX2 and AVX-512). The cascaded
 /// controller gets a step loop of its own; the other kinds share one that reads the
 /// batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
@@ -207,7 +207,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
     match (simd, simd.lanes_for(batch.drones)) {
         #[cfg(target_arch = "x86_64")]
-        (SimdLevel::Avx512, _) => {
+        (SimdLevel::Avx512, AVX512_LANES) => {
             run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16>(batch, cache, steps)
         }
         #[cfg(target_arch = "x86_64")]
@@ -215,10 +215,11 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
             run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps)
         }
         // A learning loop's handful of drones would fill a 16-lane group mostly with
-        // padding: it steps in one 8-lane group, or in 4-lane groups of the baseline code
-        // (the same bits: every register type computes the same operations).
+        // padding: it steps in one 8-lane group of the AVX2 code (which an AVX-512
+        // processor runs too), or in 4-lane groups of the baseline code (the same bits:
+        // every register type computes the same operations).
         #[cfg(target_arch = "x86_64")]
-        (SimdLevel::Avx2, AVX2_SMALL_LANES) => {
+        (SimdLevel::Avx2 | SimdLevel::Avx512, AVX2_SMALL_LANES) => {
             run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
         }
         _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(

@@ -77,7 +77,10 @@ impl SimdLevel {
     fn best_supported() -> SimdLevel {
         #[cfg(target_arch = "x86_64")]
         {
-            if is_x86_feature_detected!("avx512f")
+            // AVX-512 includes the AVX2 level: its small batches run the AVX2 code.
+            if is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
+                && is_x86_feature_detected!("avx512f")
                 && is_x86_feature_detected!("avx512vl")
                 && is_x86_feature_detected!("avx512dq")
                 && is_x86_feature_detected!("avx512bw")
@@ -114,12 +117,15 @@ impl SimdLevel {
     }
 
     /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
-    /// except on AVX2 for small batches: [`PORTABLE_LANES`] up to [`AVX2_TINY_BATCH`]
-    /// drones, [`AVX2_SMALL_LANES`] up to that many.
+    /// except for small batches on AVX2 and AVX-512 machines: [`PORTABLE_LANES`] up to
+    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's
+    /// small groups, which an AVX-512 processor runs too: on a Zen 5, 8 drones stepped
+    /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against
+    /// 1.3e7 in a 16-lane one).
     pub fn lanes_for(self, drones: usize) -> usize {
         match self {
-            SimdLevel::Avx2 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
-            SimdLevel::Avx2 if drones <= AVX2_SMALL_LANES => AVX2_SMALL_LANES,
+            SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
+            SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_SMALL_LANES => AVX2_SMALL_LANES,
             level => level.lanes(),
         }
     }
