@@ -20,8 +20,11 @@
 //! };
 //! let size: Size = config_file::parse("drones = 4", Path::new("size.toml"), at_least_one)?;
 //! assert_eq!(size.drones, 4);
-//! let err = config_file::parse("drone = 4", Path::new("size.toml"), at_least_one).err().unwrap();
-//! assert!(err.to_string().contains("size.toml") && err.to_string().contains("drone"));
+//! let err = config_file::parse::<Size>("drone = 4", Path::new("size.toml"), at_least_one)
+//!     .err()
+//!     .map(|e| e.to_string())
+//!     .unwrap_or_default();
+//! assert!(err.contains("size.toml") && err.contains("drone"));
 //! # Ok::<(), quadbatch::Error>(())
 //! ```
 

@@ -41,11 +41,6 @@ impl Column {
         let start = if len >= STAGGER_FROM { (slot % STAGGER_SLOTS) * STAGGER_FLOATS } else { 0 };
         Column { buf: vec![0.0; start + len], start }
     }
-
-    /// The values as a `Vec` (a copy).
-    pub fn to_vec(&self) -> Vec<f32> {
-        self.deref().to_vec()
-    }
 }
 
 impl From<Vec<f32>> for Column {

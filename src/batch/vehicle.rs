@@ -13,7 +13,8 @@ use crate::trajectory::{find_segment, sample_position, seg_tau, TrajHeader, Traj
 /// The layout of a vehicle's batch: its structure-of-arrays state and its per-drone
 /// constants, and what the reduction and the observations read from them.
 pub trait BatchVehicle: Sized + Send + Sync + std::fmt::Debug + 'static {
-    /// The host state: one [`Column`](crate::batch::Column) per component (structure of arrays).
+    /// The host state: one [`Column`](crate::batch::Column) per component (structure of
+    /// arrays).
     type State: Clone + std::fmt::Debug + Send + Sync;
     /// The per-drone constant arrays (1 or N values each) the step reads.
     type Constants: Clone + std::fmt::Debug + Send + Sync;

@@ -16,8 +16,9 @@ use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
 
-/// A host SoA array set (a [`Column`](crate::batch::Column) per component) whose drones the chunk runner hands
-/// to its tasks a chunk at a time, and loads and stores a lane group of drones at a time.
+/// A host SoA array set (a [`Column`](crate::batch::Column) per component) whose drones
+/// the chunk runner hands to its tasks a chunk at a time, and loads and stores a lane
+/// group of drones at a time.
 pub trait LaneSoa: Send {
     /// The same components over one chunk's `&mut [f32]` slices.
     type Slice<'a>: Send
