@@ -126,6 +126,12 @@ fn attitude_control(
         - (omega - omega_r) * vec3_from_array(gains.kd_att)
         - vec3_cross(omega, omega_r)
         + quat_rotate_inv(q_e, omega_dot_d);
+    return body_torque(alpha, omega, model);
+}
+
+/// The body torque that gives angular acceleration `α` at body rates `ω`:
+/// `τ = J α − (J ω) × ω` (N·m).
+fn body_torque(alpha: vec3<f32>, omega: vec3<f32>, model: DroneModel) -> vec3<f32> {
     let j = vec3_from_array(model.inertia);
     return alpha * j - vec3_cross(omega * j, omega);
 }
@@ -150,6 +156,11 @@ fn allocate(thrust: f32, torque: vec3<f32>, model: DroneModel) -> Allocation {
 /// `ff_drag` (0 or 1) adds the drag the reference velocity meets to the desired force,
 /// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
 /// reference exactly needs no position error to overcome drag.
+///
+/// Unlike the Rust twin, this computes every term even where it is zero (no reference
+/// velocity, or no jerk, snap and yaw derivatives): on lavapipe, branching around them
+/// per drone made the step 4 % slower (65 536 drones, RK4, Zen 5 EPYC). The results are
+/// the same.
 fn cascaded_control(
     body: RigidBody,
     reference: Reference,
@@ -187,8 +198,7 @@ fn cascaded_control(
 fn rate_control(body: RigidBody, command: Reference, gains: Gains, model: DroneModel, pos_int: vec3<f32>) -> ControlOutput {
     let omega = body.omega;
     let alpha = (vec3_from_array(command.vel) - omega) * vec3_from_array(gains.kd_att);
-    let j = vec3_from_array(model.inertia);
-    let torque = alpha * j - vec3_cross(omega * j, omega);
+    let torque = body_torque(alpha, omega, model);
     let a = allocate(model.mass * command.acc[2], torque, model);
     return ControlOutput(a.thrusts, a.saturated, a.finite, pos_int);
 }

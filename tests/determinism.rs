@@ -4,6 +4,7 @@
 use crate::common::planar_batch;
 use crate::common::randomized;
 use quadbatch::batch::{ControllerKind, PerDrone, RandomDisturbance};
+use quadbatch::control::Reference;
 use quadbatch::cpu::{CpuBackend, SimdLevel};
 use quadbatch::trajectory::Trajectory;
 use quadbatch::{Integrator, Preset, Sim, SimConfig};
@@ -41,7 +42,7 @@ fn gusts_and_impulses() -> RandomDisturbance {
 fn run(threads: usize, simd: SimdLevel, integrator: Integrator, calls: &[u32]) -> Vec<u32> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        // 1003 drones: not a multiple of any lane count (16, 8, 4) nor of the 256-drone
+        // 1003 drones: not a multiple of any lane count (32, 16, 8, 4) nor of the 256-drone
         // chunks.
         let mut sim = randomized(Preset::Crazyflie, 1003, 42)
             .config(SimConfig { integrator, ctrl_decimation: 2, ..SimConfig::default() })
@@ -74,7 +75,7 @@ fn identical_bits_on_every_instruction_set() {
     }
 }
 
-/// The instruction sets step different lane counts (16 or 4 drones per group), so
+/// The instruction sets step different lane counts (32, 16 or 4 drones per group), so
 /// everything laid out or drawn per group must give each drone the same bits: per-drone
 /// trajectories (segment cursors per lane), gusts and impulses (keys per lane), per-drone
 /// LQR gains and the planar drone's step, with a short tail group on every lane count.
@@ -138,7 +139,8 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
 
 /// A batch's size picks its lane groups (on AVX2 and AVX-512 machines a batch of at most
 /// 4 drones steps in 4-lane groups, one of 5–8 in an 8-lane group, a larger one in
-/// 16-lane groups), never a drone's bits: the first drones
+/// 16-lane groups, and on AVX-512 one of 9–16 in a 16-lane group, a larger one in 32-lane
+/// groups), never a drone's bits: the first drones
 /// of batches of 1, 5, 8, 9 and 40, under gusts and impulses, fly exactly as in a
 /// 40-drone batch on the baseline code, on every instruction set.
 #[test]
@@ -172,6 +174,65 @@ fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
                 first(n, k, level) == reference,
                 "{level:?}, {n} drones: the first {k} differ from a 40-drone batch"
             );
+        }
+    }
+}
+
+/// The cascaded controller skips the feed-forward terms that are zero for a whole lane
+/// group (drag without reference velocity; the flatness map's rates without jerk, snap
+/// and yaw derivatives). That must not change any drone's bits: a drone with a static
+/// reference flies the same in a group where a neighbour's reference moves (the whole
+/// formula runs) as in a group where none does, and a drone with a moving reference flies
+/// the same whether its neighbours' references move or not, on every instruction set.
+#[test]
+fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
+    let n = 70; // two 32-lane groups and part of a third on AVX-512
+                // Drone 5 gets a reference velocity only, 20 jerk, snap and yaw derivatives only
+                // (the second register of a 32-lane group), 45 both.
+    let moving = |i: usize, r: &mut Reference| {
+        if i == 5 || i == 45 {
+            r.vel = [0.3, -0.2, 0.1];
+        }
+        if i == 20 || i == 45 {
+            r.jerk = [0.5, 0.2, -0.1];
+            r.snap = [-1.0, 0.4, 0.3];
+            r.yaw_rate = 0.2;
+            r.yaw_acc = -0.1;
+        }
+    };
+    let run = |simd: SimdLevel, move_these: &dyn Fn(usize) -> bool| -> Vec<Vec<u32>> {
+        let mut sim = randomized(Preset::Crazyflie, n, 8)
+            .config(SimConfig { integrator: Integrator::Rk4, ..SimConfig::default() })
+            .cpu_backend(CpuBackend::with_simd(simd))
+            .build()
+            .unwrap();
+        let mut refs: Vec<Reference> = sim.batch().references().to_vec();
+        for (i, r) in refs.iter_mut().enumerate() {
+            if move_these(i) {
+                moving(i, r);
+            }
+        }
+        sim.set_references(&refs).unwrap();
+        sim.step(120).unwrap();
+        (0..n)
+            .map(|i| {
+                let state = sim.state().components().into_iter().map(|(_, v)| v[i].to_bits());
+                state.chain(sim.metrics().components().into_iter().map(|(_, v)| v[i].to_bits())).collect()
+            })
+            .collect()
+    };
+    let is_moving = |i: usize| [5, 20, 45].contains(&i);
+    for level in supported_levels() {
+        let none = run(level, &|_| false);
+        let some = run(level, &is_moving);
+        let all = run(level, &|_| true);
+        for i in 0..n {
+            if is_moving(i) {
+                assert!(some[i] == all[i], "{level:?}: moving drone {i} depends on its neighbours");
+                assert!(some[i] != none[i], "{level:?}: drone {i}'s moving reference changed nothing");
+            } else {
+                assert!(some[i] == none[i], "{level:?}: static drone {i} depends on its neighbours");
+            }
         }
     }
 }

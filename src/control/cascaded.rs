@@ -9,7 +9,7 @@
 //! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
 //! `J ω̇ = (J ω) × ω + τ`.
 
-use super::flatness::attitude_reference;
+use super::flatness::{attitude_reference, thrust_direction};
 use crate::error::{check_finite, check_non_negative, Result};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, RigidBody, GRAVITY};
@@ -234,8 +234,34 @@ pub fn attitude_control<R: Real>(
         - (omega - omega_r).mul_elem(Vec3::from_array(gains.kd_att))
         - omega.cross(omega_r)
         + q_e.rotate_inv(omega_dot_d);
+    body_torque(alpha, omega, model)
+}
+
+/// [`attitude_control`] without body-rate and angular-acceleration feed-forward
+/// (`ω_d = ω̇_d = 0`): `α = −K_P,τ e_R − K_D,τ ω`, `τ = J α − (J ω) × ω`.
+#[inline(always)]
+pub fn attitude_hold<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
+    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att)) - omega.mul_elem(Vec3::from_array(gains.kd_att));
+    body_torque(alpha, omega, model)
+}
+
+/// The body torque that gives angular acceleration `α` at body rates `ω`:
+/// `τ = J α − (J ω) × ω` (N·m), the inverse of `J ω̇ = (J ω) × ω + τ`.
+#[inline(always)]
+pub fn body_torque<R: Real>(alpha: Vec3<R>, omega: Vec3<R>, model: &DroneModel<R>) -> Vec3<R> {
     let j = Vec3::from_array(model.inertia);
     alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
+}
+
+/// True if any element of any of `values` is non-zero: a lane group's test for
+/// feed-forward terms that it can skip because they are zero for every drone in it.
+#[inline(always)]
+fn any_nonzero<R: Real, const N: usize>(values: [R; N]) -> bool {
+    let mut nonzero = R::mask_splat(false);
+    for v in values {
+        nonzero = nonzero | v.abs().gt(R::zero());
+    }
+    R::any(nonzero)
 }
 
 /// Allocation: rotor thrusts `B⁻¹ [T, τ]`, clamped to the per-rotor limits. Returns the
@@ -262,6 +288,13 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 /// `ff_drag` (0 or 1) adds the drag the reference velocity meets to the desired force,
 /// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
 /// reference exactly needs no position error to overcome drag.
+///
+/// Terms that are zero for every drone of a lane group are not computed: the drag
+/// feed-forward without a reference velocity, and the flatness map's rates
+/// ([`attitude_hold`] instead of [`attitude_control`]) without jerk, snap and yaw
+/// derivatives, as for a setpoint. The results are those of the whole formula (up to the
+/// sign of a zero that no later operation reads), so a drone's trajectory does not
+/// depend on its neighbours in the group.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn cascaded_control<R: Real>(
@@ -275,21 +308,32 @@ pub fn cascaded_control<R: Real>(
 ) -> ControlOutput<R> {
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
     let q = body.quat;
-    let drag = q.rotate(q.rotate_inv(Vec3::from_array(reference.vel)).mul_elem(Vec3::from_array(model.drag)));
-    let f_d = f_d + drag.scale(model.inv_mass * ff_drag);
-    let thrust = model.mass * f_d.dot(body.quat.body_z());
-    let att = attitude_reference(
-        f_d,
-        Vec3::from_array(reference.jerk),
-        Vec3::from_array(reference.snap),
-        reference.yaw_cos_half,
-        reference.yaw_sin_half,
-        reference.yaw_rate,
-        reference.yaw_acc,
-    );
-    let q_e = att.quat.conjugate().mul(body.quat);
-    let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
-    let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
+    let r = reference;
+    let f_d = if any_nonzero(r.vel) {
+        let drag = q.rotate(q.rotate_inv(Vec3::from_array(r.vel)).mul_elem(Vec3::from_array(model.drag)));
+        f_d + drag.scale(model.inv_mass * ff_drag)
+    } else {
+        f_d
+    };
+    let thrust = model.mass * f_d.dot(q.body_z());
+    let rates = [r.jerk[0], r.jerk[1], r.jerk[2], r.snap[0], r.snap[1], r.snap[2], r.yaw_rate, r.yaw_acc];
+    let torque = if any_nonzero(rates) {
+        let att = attitude_reference(
+            f_d,
+            Vec3::from_array(r.jerk),
+            Vec3::from_array(r.snap),
+            r.yaw_cos_half,
+            r.yaw_sin_half,
+            r.yaw_rate,
+            r.yaw_acc,
+        );
+        let q_e = att.quat.conjugate().mul(q);
+        let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
+        attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model)
+    } else {
+        let q_d = desired_attitude(thrust_direction(f_d).0, r.yaw_cos_half, r.yaw_sin_half);
+        attitude_hold(attitude_error(q, q_d), body.omega, gains, model)
+    };
     let (thrusts, saturated, finite) = allocate(thrust, torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
 }
@@ -311,8 +355,7 @@ pub fn rate_control<R: Real>(
 ) -> ControlOutput<R> {
     let omega = body.omega;
     let alpha = (Vec3::from_array(command.vel) - omega).mul_elem(Vec3::from_array(gains.kd_att));
-    let j = Vec3::from_array(model.inertia);
-    let torque = alpha.mul_elem(j) - omega.mul_elem(j).cross(omega);
+    let torque = body_torque(alpha, omega, model);
     let (thrusts, saturated, finite) = allocate(model.mass * command.acc[2], torque, model);
     ControlOutput { thrusts, saturated, finite, pos_int }
 }

@@ -32,6 +32,16 @@ pub struct AttitudeReference<R> {
     pub omega_dot: Vec3<R>,
 }
 
+/// The unit direction `z = f / ‖f‖` of the specific force and `1/‖f‖`; `(e3, 0)` where
+/// `‖f‖ ≈ 0`.
+#[inline(always)]
+pub fn thrust_direction<R: Real>(f: Vec3<R>) -> (Vec3<R>, R) {
+    let n = f.norm();
+    let has_dir = n.gt(R::splat(1e-6));
+    let inv_n = R::select(has_dir, R::one() / R::select(has_dir, n, R::one()), R::zero());
+    (Vec3::select(has_dir, f.scale(inv_n), Vec3::new(R::zero(), R::zero(), R::one())), inv_n)
+}
+
 /// The attitude that points body z along the specific force `f` (m/s², gravity
 /// included) with yaw `ψ` (given as `cos(ψ/2)`, `sin(ψ/2)`), and the body rates and
 /// angular acceleration that follow from `ḟ` (jerk), `f̈` (snap), `ψ̇` and `ψ̈`.
@@ -49,10 +59,7 @@ pub fn attitude_reference<R: Real>(
     yaw_rate: R,
     yaw_acc: R,
 ) -> AttitudeReference<R> {
-    let n = f.norm();
-    let has_dir = n.gt(R::splat(1e-6));
-    let inv_n = R::select(has_dir, R::one() / R::select(has_dir, n, R::one()), R::zero());
-    let z = Vec3::select(has_dir, f.scale(inv_n), Vec3::new(R::zero(), R::zero(), R::one()));
+    let (z, inv_n) = thrust_direction(f);
     let quat = desired_attitude(z, yaw_cos_half, yaw_sin_half);
 
     let n_dot = z.dot(f_dot);

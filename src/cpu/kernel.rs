@@ -13,7 +13,7 @@ use super::chunks::{advance_chunks, GroupKernel, LaneSoa};
 use super::trajectory::{LaneSample, LaneTrajectory};
 use super::{draw_noise, NoiseAxes, SimdLevel};
 #[cfg(target_arch = "x86_64")]
-use super::{AVX2_LANES, AVX2_SMALL_LANES, AVX512_LANES};
+use super::{AVX2_LANES, AVX2_SMALL_LANES, AVX512_LANES, AVX512_SMALL_LANES};
 use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, TrajTables};
 #[cfg(target_arch = "x86_64")]
 use crate::math::simd;
@@ -208,7 +208,11 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
     match (simd, simd.lanes_for(batch.drones)) {
         #[cfg(target_arch = "x86_64")]
         (SimdLevel::Avx512, AVX512_LANES) => {
-            run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16>(batch, cache, steps)
+            run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16x2>(batch, cache, steps)
+        }
+        #[cfg(target_arch = "x86_64")]
+        (SimdLevel::Avx512, AVX512_SMALL_LANES) => {
+            run_lanes::<V, AVX512_SMALL_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16>(batch, cache, steps)
         }
         #[cfg(target_arch = "x86_64")]
         (SimdLevel::Avx2, AVX2_LANES) => {

@@ -31,8 +31,15 @@ pub use trajectory::LaneSample;
 /// Drones per rayon task (a multiple of every lane count).
 pub(crate) const CHUNK: usize = 256;
 
-/// Lanes per group on the AVX-512 path: one `zmm` register of `f32`.
-pub const AVX512_LANES: usize = 16;
+/// Lanes per group on the AVX-512 path: two `zmm` registers per value, two independent
+/// dependency chains. On a Zen 5 EPYC, batches of 32 drones and more step 3–10 % faster
+/// in these groups than in groups of one register ([`AVX512_SMALL_LANES`]; 65 536
+/// drones, cascaded, RK4: 2.45e8 against 2.23e8 drone-steps/s).
+pub const AVX512_LANES: usize = 32;
+/// Lanes per group on the AVX-512 path for a batch of at most this many drones (and more
+/// than [`AVX2_SMALL_LANES`]): one `zmm` register per value. 16 drones step twice as fast
+/// in one such group as in a half-empty 32-lane one (Zen 5 EPYC).
+pub const AVX512_SMALL_LANES: usize = 16;
 /// Lanes per group on the AVX2 path: two `ymm` registers per value. On a Zen 3 EPYC,
 /// 65 536 drones step 1.3× faster with Euler (and 1.05× with RK4) in these groups than in
 /// groups of one register ([`AVX2_SMALL_LANES`]).
@@ -118,7 +125,8 @@ impl SimdLevel {
 
     /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
     /// except for small batches on AVX2 and AVX-512 machines: [`PORTABLE_LANES`] up to
-    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's
+    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many, and on AVX-512
+    /// [`AVX512_SMALL_LANES`] up to that many (the AVX2 path's
     /// small groups, which an AVX-512 processor runs too: on a Zen 5, 8 drones stepped
     /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against
     /// 1.3e7 in a 16-lane one).
@@ -126,6 +134,7 @@ impl SimdLevel {
         match self {
             SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
             SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_SMALL_LANES => AVX2_SMALL_LANES,
+            SimdLevel::Avx512 if drones <= AVX512_SMALL_LANES => AVX512_SMALL_LANES,
             level => level.lanes(),
         }
     }

@@ -272,6 +272,10 @@ impl<const W: usize> Real for Lanes<W> {
         LaneMask([value; W])
     }
     #[inline(always)]
+    fn any(mask: LaneMask<W>) -> bool {
+        mask.0.iter().any(|&m| m)
+    }
+    #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         let (mut s, mut c) = ([0.0f32; W], [0.0f32; W]);
         for i in 0..W {

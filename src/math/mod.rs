@@ -81,6 +81,9 @@ pub trait Real:
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
     /// A mask with every element set to `value`.
     fn mask_splat(value: bool) -> Self::Mask;
+    /// True if any element of `mask` is set (a reduction: the one branch the step takes
+    /// on values, to skip terms that are zero in every element).
+    fn any(mask: Self::Mask) -> bool;
     /// Element-wise `(sin x, cos x)` (the platform's `f32`/`f64` functions; not used in
     /// the hot path except for a trajectory's yaw).
     fn sin_cos(self) -> (Self, Self);
@@ -197,6 +200,10 @@ macro_rules! impl_real_for_float {
             #[inline(always)]
             fn mask_splat(value: bool) -> bool {
                 value
+            }
+            #[inline(always)]
+            fn any(mask: bool) -> bool {
+                mask
             }
             #[inline(always)]
             fn sin_cos(self) -> (Self, Self) {

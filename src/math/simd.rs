@@ -10,6 +10,7 @@
 //!
 //! | type | lanes | registers | instruction set |
 //! |---|---:|---|---|
+//! | [`F32x16x2`] | 32 | two `zmm` | AVX-512 F + DQ |
 //! | [`F32x16`] | 16 | one `zmm` | AVX-512 F + DQ |
 //! | [`F32x8x2`] | 16 | two `ymm` | AVX |
 //! | [`F32x8`] | 8 | one `ymm` | AVX |
@@ -24,7 +25,7 @@
 //! A value of these types may only exist on a processor with its instruction set: the
 //! types are crate-private, and the CPU backend makes them only by [`recast`]ing its
 //! [`Lanes`] inside the chunk loop it dispatched to that instruction set after run-time
-//! detection. Each type has the size and alignment of `Lanes<W>` (64 bytes), so a
+//! detection. Each type has the size and alignment of `Lanes<W>` (aligned to 64 bytes), so a
 //! `#[repr(C)]` struct generic over its scalar has one layout for both.
 
 use super::{LaneReal, Lanes, Real};
@@ -68,6 +69,7 @@ mod isa {
         op!(or(m: M, n: M) -> M = m | n);
         op!(not(m: M) -> M = !m);
         op!(mask_splat(v: bool) -> M = if v { !0 } else { 0 });
+        op!(any(m: M) -> bool = m != 0);
     }
 
     /// AVX: 8 lanes, masks as all-ones lanes.
@@ -92,6 +94,7 @@ mod isa {
         op!(or(m: M, n: M) -> M = _mm256_or_ps(m, n));
         op!(not(m: M) -> M = _mm256_xor_ps(m, mask_splat(true)));
         op!(mask_splat(v: bool) -> M = _mm256_castsi256_ps(_mm256_set1_epi32(-(v as i32))));
+        op!(any(m: M) -> bool = _mm256_movemask_ps(m) != 0);
     }
 
     /// SSE2: 4 lanes, masks as all-ones lanes.
@@ -116,6 +119,7 @@ mod isa {
         op!(or(m: M, n: M) -> M = _mm_or_ps(m, n));
         op!(not(m: M) -> M = _mm_xor_ps(m, mask_splat(true)));
         op!(mask_splat(v: bool) -> M = _mm_castsi128_ps(_mm_set1_epi32(-(v as i32))));
+        op!(any(m: M) -> bool = _mm_movemask_ps(m) != 0);
     }
 }
 
@@ -240,6 +244,14 @@ macro_rules! register_type {
                 $mask([isa::$isa::mask_splat(value); $parts])
             }
             #[inline(always)]
+            fn any(mask: $mask) -> bool {
+                let mut any = false;
+                for m in mask.0 {
+                    any |= isa::$isa::any(m);
+                }
+                any
+            }
+            #[inline(always)]
             fn sin_cos(self) -> (Self, Self) {
                 let (s, c) = Lanes(self.to_array()).sin_cos();
                 ($t::from_array(s.0), $t::from_array(c.0))
@@ -279,6 +291,15 @@ register_type!(
     avx512,
     lanes = 16,
     parts = 1
+);
+register_type!(
+    /// 32 lanes in two AVX-512 registers.
+    F32x16x2,
+    /// The mask of [`F32x16x2`]: two `k` registers.
+    M16x2,
+    avx512,
+    lanes = 32,
+    parts = 2
 );
 register_type!(
     /// 16 lanes in two AVX registers.
@@ -395,6 +416,9 @@ mod tests {
                         },
                     ),
                 ];
+                for (want, got) in [(la.lt(lb), ra.lt(rb)), (la.is_finite(), ra.is_finite())] {
+                    assert_eq!(<Lanes<$w> as Real>::any(want), <$t as Real>::any(got), "{} any", stringify!($t));
+                }
                 for (op, want, got) in pairs {
                     let got = got.to_array();
                     for l in 0..$w {
@@ -409,6 +433,13 @@ mod tests {
                         );
                     }
                 }
+            }
+            // `any` sees every lane of every register, and nothing where no lane is set.
+            assert!(!<$t as Real>::any($t::zero().gt($t::zero())), "{} any of none", stringify!($t));
+            for l in 0..$w {
+                let mut one = [0.0f32; $w];
+                one[l] = 1.0;
+                assert!(<$t as Real>::any($t::from_array(one).gt($t::zero())), "{} any of lane {l}", stringify!($t));
             }
         }};
     }
@@ -435,6 +466,7 @@ mod tests {
             return;
         }
         check_against_lanes!(F32x16, 16);
+        check_against_lanes!(F32x16x2, 32);
     }
 
     #[test]
@@ -443,6 +475,7 @@ mod tests {
         assert_eq!((size_of::<F32x8>(), align_of::<F32x8>()), (size_of::<Lanes<8>>(), align_of::<Lanes<8>>()));
         assert_eq!((size_of::<F32x8x2>(), align_of::<F32x8x2>()), (size_of::<Lanes<16>>(), align_of::<Lanes<16>>()));
         assert_eq!((size_of::<F32x16>(), align_of::<F32x16>()), (size_of::<Lanes<16>>(), align_of::<Lanes<16>>()));
+        assert_eq!((size_of::<F32x16x2>(), align_of::<F32x16x2>()), (size_of::<Lanes<32>>(), align_of::<Lanes<32>>()));
         let lanes = Lanes::<16>::from_fn(|i| i as f32 * 1.5 - 4.0);
         // SAFETY: the same layout (asserted above); AVX only checked for when used.
         let r: &F32x8x2 = unsafe { recast(&lanes) };
