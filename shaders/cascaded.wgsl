@@ -97,8 +97,13 @@ fn desired_attitude(z_d: vec3<f32>, yaw_cos_half: f32, yaw_sin_half: f32) -> vec
     let upright = one_plus > 1e-6;
     let safe = select(1.0, one_plus, upright);
     let inv = 1.0 / sqrt(2.0 * safe);
-    let tilt = select(vec4<f32>(1.0, 0.0, 0.0, 0.0), vec4<f32>(-z_d.y * inv, z_d.x * inv, 0.0, one_plus * inv), upright);
-    return quat_mul(tilt, vec4<f32>(0.0, 0.0, yaw_sin_half, yaw_cos_half));
+    // The tilt (x, y, 0, w) times the yaw quaternion, without the zero products.
+    let tx = select(1.0, -z_d.y * inv, upright);
+    let ty = select(0.0, z_d.x * inv, upright);
+    let tw = select(0.0, one_plus * inv, upright);
+    let c = yaw_cos_half;
+    let s = yaw_sin_half;
+    return vec4<f32>(tx * c + ty * s, ty * c - tx * s, tw * s, tw * c);
 }
 
 /// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:

@@ -52,14 +52,28 @@ struct Wrench {
 /// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {
-    let q = body.quat;
-    let drag_body = -(quat_rotate_inv(q, body.vel) * vec3_from_array(model.drag));
-    let force = quat_body_z(q) * wrench.thrust + quat_rotate(q, drag_body) + vec3_from_array(model.ext_force) + wrench.force;
-    let accel = force * model.inv_mass + vec3<f32>(0.0, 0.0, -GRAVITY);
-    let j = vec3_from_array(model.inertia);
-    let j_omega = body.omega * j;
-    let torque = vec3_cross(j_omega, body.omega) + wrench.torque + vec3_from_array(model.ext_torque);
-    return BodyDerivative(body.vel, accel, quat_derivative(q, body.omega), torque * vec3_from_array(model.inv_inertia));
+    return total_derivative(body, wrench_with_external(wrench, model), model);
+}
+
+/// The wrench with what stays constant over a step added in: the model's external force
+/// and torque, and gravity as the force `m g` (Rust: `Wrench::with_external`).
+fn wrench_with_external(w: Wrench, model: DroneModel) -> Wrench {
+    let weight = vec3<f32>(0.0, 0.0, model.mass * -GRAVITY);
+    return Wrench(w.thrust, w.torque + vec3_from_array(model.ext_torque), w.force + vec3_from_array(model.ext_force) + weight);
+}
+
+/// `derivative` of a wrench that already holds the external force and torque and the
+/// weight; the rotation matrix serves the thrust direction and both drag rotations
+/// (Rust: `total_derivative`).
+fn total_derivative(body: RigidBody, total: Wrench, model: DroneModel) -> BodyDerivative {
+    let m = quat_to_matrix(body.quat);
+    let v = body.vel;
+    let d = -(vec3<f32>(vec3_dot(m[0], v), vec3_dot(m[1], v), vec3_dot(m[2], v)) * vec3_from_array(model.drag));
+    let drag = m[0] * d.x + m[1] * d.y + m[2] * d.z;
+    let force = m[2] * total.thrust + drag + total.force;
+    let j_omega = body.omega * vec3_from_array(model.inertia);
+    let torque = vec3_cross(j_omega, body.omega) + total.torque;
+    return BodyDerivative(body.vel, force * model.inv_mass, quat_derivative(body.quat, body.omega), torque * vec3_from_array(model.inv_inertia));
 }
 
 /// `body + h · d`, component by component (the Euler update inside every integrator).
@@ -78,19 +92,20 @@ fn rk4_sum(two: f32, sixth: f32, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: ve
 /// pipeline is compiled, never per drone.
 fn integrate(body: RigidBody, wrench: Wrench, model: DroneModel, dt: f32, integrator: u32) -> RigidBody {
     var next: RigidBody;
+    let w = wrench_with_external(wrench, model);
     if integrator == INTEGRATOR_EULER {
-        next = advance(body, derivative(body, wrench, model), dt);
+        next = advance(body, total_derivative(body, w, model), dt);
     } else if integrator == INTEGRATOR_SEMI_IMPLICIT_EULER {
-        let d = derivative(body, wrench, model);
+        let d = total_derivative(body, w, model);
         let vel = body.vel + d.vel * dt;
         let omega = body.omega + d.omega * dt;
         next = RigidBody(body.pos + vel * dt, vel, quat_add(body.quat, quat_scale(quat_derivative(body.quat, omega), dt)), omega);
     } else {
         let half = dt * 0.5;
-        let k1 = derivative(body, wrench, model);
-        let k2 = derivative(advance(body, k1, half), wrench, model);
-        let k3 = derivative(advance(body, k2, half), wrench, model);
-        let k4 = derivative(advance(body, k3, dt), wrench, model);
+        let k1 = total_derivative(body, w, model);
+        let k2 = total_derivative(advance(body, k1, half), w, model);
+        let k3 = total_derivative(advance(body, k2, half), w, model);
+        let k4 = total_derivative(advance(body, k3, dt), w, model);
         let two = 2.0;
         let sixth = dt * (1.0 / 6.0);
         let qsum = quat_add(quat_add(quat_add(k1.quat, quat_scale(k2.quat, two)), quat_scale(k3.quat, two)), k4.quat);

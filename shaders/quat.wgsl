@@ -72,8 +72,29 @@ fn quat_body_z(q: vec4<f32>) -> vec3<f32> {
     );
 }
 
+/// The rotation matrix of `q`; WGSL matrices are column-major, so `m[c]` is column `c`
+/// of `R` (`Quat::to_matrix`, which is rows first).
+fn quat_to_matrix(q: vec4<f32>) -> mat3x3<f32> {
+    let x = q.x;
+    let y = q.y;
+    let z = q.z;
+    let w = q.w;
+    return mat3x3<f32>(
+        vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)),
+        vec3<f32>(2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x)),
+        vec3<f32>(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)),
+    );
+}
+
 /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
 /// (the quaternion form of `Ṙ = R S(ω)`) (`Quat::derivative`).
 fn quat_derivative(q: vec4<f32>, omega: vec3<f32>) -> vec4<f32> {
-    return quat_scale(quat_mul(q, vec4<f32>(omega, 0.0)), 0.5);
+    // q ⊗ (ω, 0) without the products of the zero component.
+    let d = vec4<f32>(
+        q.w * omega.x + q.y * omega.z - q.z * omega.y,
+        q.w * omega.y - q.x * omega.z + q.z * omega.x,
+        q.w * omega.z + q.x * omega.y - q.y * omega.x,
+        -(q.x * omega.x) - q.y * omega.y - q.z * omega.z,
+    );
+    return quat_scale(d, 0.5);
 }

@@ -199,12 +199,14 @@ pub fn desired_attitude<R: Real>(z_d: Vec3<R>, yaw_cos_half: R, yaw_sin_half: R)
     let upright = one_plus.gt(R::splat(1e-6));
     let safe = R::select(upright, one_plus, R::one());
     let inv = R::one() / (R::splat(2.0) * safe).sqrt();
-    let tilt = Quat::select(
-        upright,
-        Quat::new(-z_d.y * inv, z_d.x * inv, R::zero(), one_plus * inv),
-        Quat::new(R::one(), R::zero(), R::zero(), R::zero()),
-    );
-    tilt.mul(Quat::new(R::zero(), R::zero(), yaw_sin_half, yaw_cos_half))
+    // The tilt (x, y, 0, w), times the yaw quaternion written out without the products
+    // of their zero components (the same operations on the others, so the same bits as
+    // the general product).
+    let tx = R::select(upright, -z_d.y * inv, R::one());
+    let ty = R::select(upright, z_d.x * inv, R::zero());
+    let tw = R::select(upright, one_plus * inv, R::zero());
+    let (c, s) = (yaw_cos_half, yaw_sin_half);
+    Quat::new(tx * c + ty * s, ty * c - tx * s, tw * s, tw * c)
 }
 
 /// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:

@@ -112,7 +112,16 @@ impl<R: Real> Quat<R> {
     /// (the quaternion form of `Ṙ = R S(ω)`).
     #[inline(always)]
     pub fn derivative(self, omega: Vec3<R>) -> Self {
-        self.mul(Quat::new(omega.x, omega.y, omega.z, R::zero())).scale(R::splat(0.5))
+        // q ⊗ (ω, 0) written out without the products of the zero component (the same
+        // operations on the others, so the same bits as the general product).
+        let (x, y, z, w) = (self.x, self.y, self.z, self.w);
+        Quat::new(
+            w * omega.x + y * omega.z - z * omega.y,
+            w * omega.y - x * omega.z + z * omega.x,
+            w * omega.z + x * omega.y - y * omega.x,
+            -(x * omega.x) - y * omega.y - z * omega.z,
+        )
+        .scale(R::splat(0.5))
     }
     /// Component-wise `if mask { a } else { b }`.
     #[inline(always)]

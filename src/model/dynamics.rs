@@ -83,18 +83,51 @@ impl Integrator {
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`.
 #[inline(always)]
 pub fn derivative<R: Real>(body: &RigidBody<R>, wrench: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
-    let q = body.quat;
-    let drag_body = -q.rotate_inv(body.vel).mul_elem(Vec3::from_array(model.drag));
-    let force =
-        q.body_z().scale(wrench.thrust) + q.rotate(drag_body) + Vec3::from_array(model.ext_force) + wrench.force;
-    let accel = force.scale(model.inv_mass) + Vec3::new(R::zero(), R::zero(), R::splat(-GRAVITY));
-    let j = Vec3::from_array(model.inertia);
-    let j_omega = body.omega.mul_elem(j);
-    let torque = j_omega.cross(body.omega) + wrench.torque + Vec3::from_array(model.ext_torque);
+    total_derivative(body, &wrench.with_external(model), model)
+}
+
+impl<R: Real> Wrench<R> {
+    /// The wrench with what stays constant over a step added in: the model's external
+    /// force and torque, and gravity as the force `m g`. The integrators add it once per
+    /// step, not once per stage.
+    #[inline(always)]
+    pub fn with_external(&self, model: &DroneModel<R>) -> Wrench<R> {
+        let weight = Vec3::new(R::zero(), R::zero(), model.mass * R::splat(-GRAVITY));
+        Wrench {
+            thrust: self.thrust,
+            torque: self.torque + Vec3::from_array(model.ext_torque),
+            force: self.force + Vec3::from_array(model.ext_force) + weight,
+        }
+    }
+}
+
+/// [`derivative`] of a wrench that already holds the external force and torque and the
+/// weight ([`Wrench::with_external`]). The attitude's rotation matrix serves the thrust
+/// direction (its third column) and both rotations of the drag.
+#[inline(always)]
+fn total_derivative<R: Real>(body: &RigidBody<R>, total: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
+    let m = body.quat.to_matrix();
+    let v = body.vel;
+    // Rᵀ v (the columns of R dotted with v), times −c, then R times that.
+    let v_body = Vec3::new(
+        m[0][0] * v.x + m[1][0] * v.y + m[2][0] * v.z,
+        m[0][1] * v.x + m[1][1] * v.y + m[2][1] * v.z,
+        m[0][2] * v.x + m[1][2] * v.y + m[2][2] * v.z,
+    );
+    let d = -v_body.mul_elem(Vec3::from_array(model.drag));
+    let drag = Vec3::new(
+        m[0][0] * d.x + m[0][1] * d.y + m[0][2] * d.z,
+        m[1][0] * d.x + m[1][1] * d.y + m[1][2] * d.z,
+        m[2][0] * d.x + m[2][1] * d.y + m[2][2] * d.z,
+    );
+    let body_z = Vec3::new(m[0][2], m[1][2], m[2][2]);
+    let force = body_z.scale(total.thrust) + drag + total.force;
+    let j_omega = body.omega.mul_elem(Vec3::from_array(model.inertia));
+    let torque = j_omega.cross(body.omega) + total.torque;
     BodyDerivative {
         pos: body.vel,
-        vel: accel,
-        quat: q.derivative(body.omega),
+        vel: force.scale(model.inv_mass),
+        quat: body.quat.derivative(body.omega),
         omega: torque.mul_elem(Vec3::from_array(model.inv_inertia)),
     }
 }
@@ -119,10 +152,11 @@ pub fn integrate<R: Real>(
     dt: R,
     integrator: Integrator,
 ) -> RigidBody<R> {
+    let w = wrench.with_external(model);
     let mut next = match integrator {
-        Integrator::Euler => advance(body, &derivative(body, wrench, model), dt),
+        Integrator::Euler => advance(body, &total_derivative(body, &w, model), dt),
         Integrator::SemiImplicitEuler => {
-            let d = derivative(body, wrench, model);
+            let d = total_derivative(body, &w, model);
             let vel = body.vel + d.vel.scale(dt);
             let omega = body.omega + d.omega.scale(dt);
             RigidBody {
@@ -134,10 +168,10 @@ pub fn integrate<R: Real>(
         }
         Integrator::Rk4 => {
             let half = dt * R::splat(0.5);
-            let k1 = derivative(body, wrench, model);
-            let k2 = derivative(&advance(body, &k1, half), wrench, model);
-            let k3 = derivative(&advance(body, &k2, half), wrench, model);
-            let k4 = derivative(&advance(body, &k3, dt), wrench, model);
+            let k1 = total_derivative(body, &w, model);
+            let k2 = total_derivative(&advance(body, &k1, half), &w, model);
+            let k3 = total_derivative(&advance(body, &k2, half), &w, model);
+            let k4 = total_derivative(&advance(body, &k3, dt), &w, model);
             let two = R::splat(2.0);
             let sixth = dt * R::splat(1.0 / 6.0);
             let qsum = k1.quat.add(k2.quat.scale(two)).add(k3.quat.scale(two)).add(k4.quat);
