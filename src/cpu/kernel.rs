@@ -198,7 +198,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
 /// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a
-/// small batch on AVX2 and AVX-512). The cascaded controller gets a step loop of its own;
+/// small batch on AVX2 and AVX-512, 16 for a batch of 9–16 drones on AVX-512). The cascaded controller gets a step loop of its own;
 /// the other kinds share one that reads the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
 /// cascaded controller's own loop is 8.0–8.3e7 against 7.0–7.3e7 in the shared one (the
@@ -218,7 +218,7 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
         (SimdLevel::Avx2, AVX2_LANES) => {
             run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps)
         }
-        // A learning loop's handful of drones would fill a 16-lane group mostly with
+        // A learning loop's handful of drones would fill a wide group mostly with
         // padding: it steps in one 8-lane group of the AVX2 code (which an AVX-512
         // processor runs too), or in 4-lane groups of the baseline code (the same bits:
         // every register type computes the same operations).

@@ -59,7 +59,8 @@ pub const PORTABLE_LANES: usize = 4;
 /// Instruction set the CPU backend's inner loops are compiled for, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SimdLevel {
-    /// AVX-512 (F, VL, DQ, BW): one 16-lane group per instruction.
+    /// AVX-512 (F, VL, DQ, BW): groups of 32 lanes, two `zmm` registers per value (16
+    /// lanes, one register, for a batch of 9–16 drones).
     Avx512,
     /// AVX2 + FMA, in groups of 16 lanes (FMA is enabled for the target but never used
     /// for contraction).
