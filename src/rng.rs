@@ -170,9 +170,8 @@ pub fn normal_fast_lanes<const W: usize>(drone_keys: &[u32; W], step: u32, strea
 }
 
 /// The random streams of the step. A `normal` stream `k` is
-/// [`normal_fast_keyed`](crate::rng::normal_fast_keyed)`(key, step, k)` (hash streams
-/// `2k`, `2k + 1`); a `hash` stream is [`hash_step`](crate::rng::hash_step)`(key, step, k)`.
-/// The key is [`drone_key`](crate::rng::drone_key)`(seed, id_offset + drone)`.
+/// [`normal_fast_keyed`]`(key, step, k)` (hash streams `2k`, `2k + 1`); a `hash` stream
+/// is [`hash_step`]`(key, step, k)`. The key is [`drone_key`]`(seed, id_offset + drone)`.
 pub mod streams {
     /// Normal streams of the gust innovations, x, y, z.
     pub const GUST: u32 = 0;

@@ -9,7 +9,7 @@
 //! `q_e = q_d* ⊗ q = (v, w)` equals `2 w v`; and `τ = J α − (J ω) × ω`, the inverse of
 //! `J ω̇ = (J ω) × ω + τ`.
 
-use super::flatness::{attitude_reference, thrust_direction};
+use super::flatness::{attitude_reference, thrust_direction, AttitudeReference};
 use crate::error::{check_finite, check_non_negative, Result};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{DroneModel, RigidBody, GRAVITY};
@@ -255,6 +255,22 @@ pub fn body_torque<R: Real>(alpha: Vec3<R>, omega: Vec3<R>, model: &DroneModel<R
     alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
 }
 
+/// The flatness map ([`attitude_reference`]) of the specific force `f` with the
+/// reference's jerk, snap and yaw (`ḟ ≈ j_ref`, `f̈ ≈ s_ref`).
+#[inline(always)]
+pub fn reference_attitude<R: Real>(f: Vec3<R>, reference: &Reference<R>) -> AttitudeReference<R> {
+    let r = reference;
+    attitude_reference(
+        f,
+        Vec3::from_array(r.jerk),
+        Vec3::from_array(r.snap),
+        r.yaw_cos_half,
+        r.yaw_sin_half,
+        r.yaw_rate,
+        r.yaw_acc,
+    )
+}
+
 /// True if any element of any of `values` is non-zero: a lane group's test for
 /// feed-forward terms that it can skip because they are zero for every drone in it.
 #[inline(always)]
@@ -320,15 +336,7 @@ pub fn cascaded_control<R: Real>(
     let thrust = model.mass * f_d.dot(q.body_z());
     let rates = [r.jerk[0], r.jerk[1], r.jerk[2], r.snap[0], r.snap[1], r.snap[2], r.yaw_rate, r.yaw_acc];
     let torque = if any_nonzero(rates) {
-        let att = attitude_reference(
-            f_d,
-            Vec3::from_array(r.jerk),
-            Vec3::from_array(r.snap),
-            r.yaw_cos_half,
-            r.yaw_sin_half,
-            r.yaw_rate,
-            r.yaw_acc,
-        );
+        let att = reference_attitude(f_d, r);
         let q_e = att.quat.conjugate().mul(q);
         let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);
         attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model)

@@ -9,8 +9,7 @@
 //! form; the sizes here are at most 12 states).
 #![allow(clippy::needless_range_loop)] // index loops read like the textbook algorithms
 
-use crate::control::flatness::attitude_reference;
-use crate::control::{allocate, ControlOutput, Reference};
+use crate::control::{allocate, reference_attitude, ControlOutput, Reference};
 use crate::error::{Error, Result};
 use crate::linalg::Matrix;
 use crate::math::{Quat, Real, Vec3};
@@ -366,7 +365,7 @@ fn lqr_row<R: Real>(k: &[R; QUAD_STATES], x: &[R; QUAD_STATES]) -> R {
 ///
 /// The reference's specific force `f = g e3 + a_d` (+ `ff_drag` × the drag its velocity
 /// meets, `R (c ∘ Rᵀ v_d) / m` at the current attitude, as in the cascaded controller)
-/// gives, through the flatness map [`attitude_reference`] (with `ḟ = j_d`, `f̈ = s_d`),
+/// gives, through the flatness map [`attitude_reference`](crate::control::attitude_reference) (with `ḟ = j_d`, `f̈ = s_d`),
 /// the reference attitude `q_d`, body rates `ω_d` and angular acceleration `ω̇_d`. Then
 /// thrust `T = m ‖f‖ + u₀` and torque
 /// `τ = u₁..₃ + J (R_eᵀ ω̇_d − ω × R_eᵀ ω_d) + ω × J ω` (the rotational feed-forward
@@ -387,15 +386,7 @@ pub fn lqr_control<R: Real>(
     let f = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY))
         + Vec3::from_array(reference.acc)
         + drag.scale(model.inv_mass * ff_drag);
-    let att = attitude_reference(
-        f,
-        Vec3::from_array(reference.jerk),
-        Vec3::from_array(reference.snap),
-        reference.yaw_cos_half,
-        reference.yaw_sin_half,
-        reference.yaw_rate,
-        reference.yaw_acc,
-    );
+    let att = reference_attitude(f, reference);
     let x = lqr_state_error(body, reference, att.quat, att.omega);
     let thrust = model.mass * f.norm() + lqr_row(&gain.k[0], &x);
     let q_e = att.quat.conjugate().mul(q);

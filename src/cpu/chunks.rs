@@ -24,7 +24,7 @@ pub trait LaneSoa: Send {
     type Slice<'a>: Send
     where
         Self: 'a;
-    /// The same components as [`SharedMut`] views: what the tasks of one call cut their
+    /// The same components as `SharedMut` views: what the tasks of one call cut their
     /// chunks from.
     type Shared<'a>: Sync
     where

@@ -1,8 +1,9 @@
 //! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
-//! at a time in [`Lanes`] (16 on AVX-512 and AVX2, 4 on the baseline), advanced through
-//! all requested steps while they sit in registers and L1. The step runs on the
-//! instruction set's register types (`math::simd`: one `zmm`, two `ymm`, one `xmm` per
-//! value), one vector instruction per operation.
+//! at a time in [`Lanes`](crate::math::Lanes) (32 on AVX-512, 16 on AVX2, 4 on the
+//! baseline; fewer for small batches), advanced through all requested steps while they
+//! sit in registers and L1. The step runs on the instruction set's register types
+//! (`math::simd`: two `zmm`, two `ymm`, one `xmm` per value), one vector instruction per
+//! operation.
 //!
 //! Results are bit-identical whatever the thread count (each drone's arithmetic does
 //! not depend on the split) and whatever instruction set and lane count is dispatched
@@ -11,8 +12,9 @@
 //!
 //! The backend is vehicle-independent: a vehicle implements [`CpuVehicle`] (gather a
 //! lane group's constants, turn a trajectory sample into its reference, run one step
-//! on [`Lanes`](crate::math::Lanes)); [`kernel`] runs the step loop (trajectory sampling,
-//! noise draws, control decimation) and [`chunks`] the threads and instruction sets.
+//! on [`Lanes`](crate::math::Lanes)); the `kernel` module runs the step loop (trajectory
+//! sampling, noise draws, control decimation) and `chunks` the threads and instruction
+//! sets.
 
 use crate::batch::Batch;
 

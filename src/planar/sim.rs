@@ -107,7 +107,7 @@ pub struct Planar;
 ///
 /// # Trajectories
 ///
-/// A [`Trajectory`] is three-dimensional; the planar drone flies its **x and y axes** as
+/// A [`Trajectory`](crate::trajectory::Trajectory) is three-dimensional; the planar drone flies its **x and y axes** as
 /// `(px, py)` and ignores z and yaw. The trajectory's x–y plane is the planar drone's
 /// vertical plane (world y up): a figure-8 centred at `(0, 1, 0)`, e.g.
 /// `Trajectory::figure8([0.0, 1.0, 0.0], 1.0, 0.5, 5.0, 1)`, is flown 1 m above the
