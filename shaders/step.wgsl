@@ -284,10 +284,8 @@ fn step_drone(
     let om = new_body.omega;
     let q = new_body.quat;
     let pos_sq = vec3_norm_sq(new_body.pos);
-    let finite = command_finite
-        & real_is_finite(pos_sq)
-        & real_is_finite(vec3_norm_sq(new_body.vel))
-        & real_is_finite(quat_norm_sq(q) + vec3_norm_sq(om));
+    // The bounds hold only for finite positions and body rates; these cover the rest.
+    let finite = command_finite & real_is_finite(vec3_norm_sq(new_body.vel)) & real_is_finite(quat_norm_sq(q));
     let in_bounds = (pos_sq < k.max_position_sq) & (abs(om.x) < k.max_rate) & (abs(om.y) < k.max_rate) & (abs(om.z) < k.max_rate);
     let diverged = !(finite & in_bounds);
     let crashed = (new_body.pos.z < k.ground_z) & !diverged;

@@ -239,10 +239,9 @@ pub fn step_drone<R: Real>(
     let t_sq = thrusts[0] * thrusts[0] + thrusts[1] * thrusts[1] + thrusts[2] * thrusts[2] + thrusts[3] * thrusts[3];
     let w = new_body.omega;
     let q = new_body.quat;
-    let finite = command_finite
-        & new_body.pos.norm_sq().is_finite()
-        & new_body.vel.norm_sq().is_finite()
-        & (q.norm_sq() + w.norm_sq()).is_finite();
+    // The bounds below hold only for finite positions and body rates (the bounds are
+    // finite, and a comparison with NaN is false), so the finite checks cover the rest.
+    let finite = command_finite & new_body.vel.norm_sq().is_finite() & q.norm_sq().is_finite();
     let in_bounds = new_body.pos.norm_sq().lt(k.max_position_sq)
         & w.x.abs().lt(k.max_rate)
         & w.y.abs().lt(k.max_rate)
