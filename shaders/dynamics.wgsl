@@ -48,13 +48,6 @@ struct Wrench {
     force: vec3<f32>,
 }
 
-/// The Newton–Euler right-hand side with linear body drag and disturbances:
-/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
-/// `J ω̇ = (J ω) × ω + τ + τ_ext`.
-fn derivative(body: RigidBody, wrench: Wrench, model: DroneModel) -> BodyDerivative {
-    return total_derivative(body, wrench_with_external(wrench, model), model);
-}
-
 /// The wrench with what stays constant over a step added in: the model's external force
 /// and torque, and gravity as the force `m g` (Rust: `Wrench::with_external`).
 fn wrench_with_external(w: Wrench, model: DroneModel) -> Wrench {
@@ -62,9 +55,12 @@ fn wrench_with_external(w: Wrench, model: DroneModel) -> Wrench {
     return Wrench(w.thrust, w.torque + vec3_from_array(model.ext_torque), w.force + vec3_from_array(model.ext_force) + weight);
 }
 
-/// `derivative` of a wrench that already holds the external force and torque and the
-/// weight; the rotation matrix serves the thrust direction and both drag rotations
-/// (Rust: `total_derivative`).
+/// The Newton–Euler right-hand side with linear body drag and disturbances:
+/// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
+/// `J ω̇ = (J ω) × ω + τ + τ_ext`, of a wrench that already holds the external force and
+/// torque and the weight (`wrench_with_external`); the rotation matrix serves the thrust
+/// direction and both drag rotations (Rust: `total_derivative`, which the public
+/// `derivative` calls with `Wrench::with_external`).
 fn total_derivative(body: RigidBody, total: Wrench, model: DroneModel) -> BodyDerivative {
     let m = quat_to_matrix(body.quat);
     let v = body.vel;

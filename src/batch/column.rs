@@ -41,6 +41,16 @@ impl Column {
         let start = if len >= STAGGER_FROM { (slot % STAGGER_SLOTS) * STAGGER_FLOATS } else { 0 };
         Column { buf: vec![0.0; start + len], start }
     }
+
+    /// The zero columns of one structure's components, in order: each call gives the next
+    /// slot, from `first` on.
+    pub(crate) fn zeros_in_slots(len: usize, first: usize) -> impl FnMut() -> Column {
+        let mut slot = first;
+        move || {
+            slot += 1;
+            Column::zeros(len, slot - 1)
+        }
+    }
 }
 
 impl From<Vec<f32>> for Column {
@@ -117,5 +127,9 @@ mod tests {
             c
         });
         assert_eq!(format!("{:?}", Column::from(vec![1.0])), "[1.0]");
+        // A structure's columns take consecutive slots.
+        let mut next = Column::zeros_in_slots(n, 62);
+        let lines: Vec<usize> = (0..3).map(|_| line(&next())).collect();
+        assert_eq!(lines, [62, 63, 0]);
     }
 }

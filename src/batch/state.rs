@@ -128,11 +128,8 @@ pub const METRIC_FLOATS: usize = 6;
 impl QuadState {
     /// `n` drones, all components zero (not a valid attitude: fill it in).
     pub fn zeros(n: usize) -> Self {
-        let mut slot = 0;
-        QuadState::<()>::shape().map(|_| {
-            slot += 1;
-            Column::zeros(n, slot - 1)
-        })
+        let mut column = Column::zeros_in_slots(n, 0);
+        QuadState::<()>::shape().map(|_| column())
     }
 
     /// Number of drones.
@@ -199,13 +196,14 @@ const METRIC_SLOT: usize = 27;
 impl Metrics {
     /// Metrics of `n` drones, all zero.
     pub fn zeros(n: usize) -> Self {
+        let mut column = Column::zeros_in_slots(n, METRIC_SLOT);
         Metrics {
-            active_time: [Column::zeros(n, METRIC_SLOT)],
-            err_sq_int: [Column::zeros(n, METRIC_SLOT + 1)],
-            err_max: [Column::zeros(n, METRIC_SLOT + 2)],
-            effort: [Column::zeros(n, METRIC_SLOT + 3)],
-            sat_time: [Column::zeros(n, METRIC_SLOT + 4)],
-            settle_time: [Column::zeros(n, METRIC_SLOT + 5)],
+            active_time: [column()],
+            err_sq_int: [column()],
+            err_max: [column()],
+            effort: [column()],
+            sat_time: [column()],
+            settle_time: [column()],
         }
     }
 

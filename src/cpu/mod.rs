@@ -128,11 +128,10 @@ impl SimdLevel {
 
     /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
     /// except for small batches on AVX2 and AVX-512 machines: [`PORTABLE_LANES`] up to
-    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many, and on AVX-512
-    /// [`AVX512_SMALL_LANES`] up to that many (the AVX2 path's
+    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's
     /// small groups, which an AVX-512 processor runs too: on a Zen 5, 8 drones stepped
-    /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against
-    /// 1.3e7 in a 16-lane one).
+    /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against 1.3e7
+    /// in a 16-lane one), and on AVX-512 [`AVX512_SMALL_LANES`] up to that many.
     pub fn lanes_for(self, drones: usize) -> usize {
         match self {
             SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,

@@ -175,11 +175,8 @@ impl<S> PlanarState<S> {
 impl PlanarState {
     /// `n` drones, all components zero (level, at the origin, rotors off).
     pub fn zeros(n: usize) -> Self {
-        let mut slot = 0;
-        PlanarState::<f32>::default().map(|_| {
-            slot += 1;
-            Column::zeros(n, slot - 1)
-        })
+        let mut column = Column::zeros_in_slots(n, 0);
+        PlanarState::<f32>::default().map(|_| column())
     }
 
     /// Number of drones.
