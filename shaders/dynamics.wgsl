@@ -58,15 +58,21 @@ fn wrench_with_external(w: Wrench, model: DroneModel) -> Wrench {
 /// The Newton–Euler right-hand side with linear body drag and disturbances:
 /// `ṗ = v`, `m v̇ = m g + R e3 T + R(−c ∘ Rᵀv) + f_ext + f_random`, `q̇ = ½ q ⊗ ω`,
 /// `J ω̇ = (J ω) × ω + τ + τ_ext`, of a wrench that already holds the external force and
-/// torque and the weight (`wrench_with_external`); the rotation matrix serves the thrust
-/// direction and both drag rotations (Rust: `total_derivative`, which the public
-/// `derivative` calls with `Wrench::with_external`).
+/// torque and the weight (`wrench_with_external`). The drag `R (c ∘ Rᵀ v)` is computed as
+/// `c_x v + (c_z − c_x)(b₃·v) b₃ + (c_y − c_x)(b₂·v) b₂` (`bᵢ` the columns of `R`, which
+/// sum `bᵢ bᵢᵀ` to the identity), the `b₂` term only where `c_x ≠ c_y` (Rust:
+/// `total_derivative`, which the public `derivative` calls with `Wrench::with_external`).
 fn total_derivative(body: RigidBody, total: Wrench, model: DroneModel) -> BodyDerivative {
     let m = quat_to_matrix(body.quat);
     let v = body.vel;
-    let d = -(vec3<f32>(vec3_dot(m[0], v), vec3_dot(m[1], v), vec3_dot(m[2], v)) * vec3_from_array(model.drag));
-    let drag = m[0] * d.x + m[1] * d.y + m[2] * d.z;
-    let force = m[2] * total.thrust + drag + total.force;
+    let cx = model.drag[0];
+    let cy = model.drag[1];
+    let cz = model.drag[2];
+    var drag = v * cx + m[2] * ((cz - cx) * vec3_dot(m[2], v));
+    if cy != cx {
+        drag = drag + m[1] * ((cy - cx) * vec3_dot(m[1], v));
+    }
+    let force = m[2] * total.thrust - drag + total.force;
     let j_omega = body.omega * vec3_from_array(model.inertia);
     let torque = vec3_cross(j_omega, body.omega) + total.torque;
     return BodyDerivative(body.vel, force * model.inv_mass, quat_derivative(body.quat, body.omega), torque * vec3_from_array(model.inv_inertia));

@@ -7,7 +7,7 @@ use quadbatch::batch::{ControllerKind, PerDrone, RandomDisturbance};
 use quadbatch::control::Reference;
 use quadbatch::cpu::{CpuBackend, SimdLevel};
 use quadbatch::trajectory::Trajectory;
-use quadbatch::{Integrator, Preset, Sim, SimConfig};
+use quadbatch::{Disturbance, Integrator, Preset, QuadParams, Sim, SimConfig};
 
 /// Every bit of state, metrics and status.
 fn fingerprint(sim: &Sim) -> Vec<u32> {
@@ -259,4 +259,44 @@ fn different_seeds_give_different_batches() {
     assert_eq!(a.len(), b.len());
     assert!(a.len() > 64 * 30);
     assert_ne!(a, b);
+}
+
+/// The derivative adds the drag along the body y axis only in lane groups where some
+/// drone's drag has `c_x ≠ c_y`. A drone with `c_x = c_y` must fly the same bits beside
+/// such a neighbour as without one, and the neighbour the same as among its like.
+#[test]
+fn anisotropic_drag_of_a_neighbour_does_not_change_a_drones_bits() {
+    let n = 70; // two 32-lane groups and part of a third on AVX-512
+    let changed = [5usize, 20, 45];
+    let anisotropic = QuadParams { drag: [0.02, 0.05, 0.01], ..Preset::Crazyflie.params() };
+    let run = |simd: SimdLevel, change: &dyn Fn(usize) -> bool| -> Vec<Vec<u32>> {
+        let mut sim = randomized(Preset::Crazyflie, n, 8)
+            .config(SimConfig { integrator: Integrator::Rk4, ..SimConfig::default() })
+            .cpu_backend(CpuBackend::with_simd(simd))
+            .build()
+            .unwrap();
+        for i in (0..n).filter(|&i| change(i)) {
+            sim.set_drone_params(i, &anisotropic, &Disturbance::default()).unwrap();
+        }
+        sim.step(150).unwrap();
+        (0..n)
+            .map(|i| {
+                let state = sim.state().components().into_iter().map(|(_, v)| v[i].to_bits());
+                state.chain(sim.metrics().components().into_iter().map(|(_, v)| v[i].to_bits())).collect()
+            })
+            .collect()
+    };
+    for level in supported_levels() {
+        let none = run(level, &|_| false);
+        let some = run(level, &|i| changed.contains(&i));
+        let all = run(level, &|_| true);
+        for i in 0..n {
+            if changed.contains(&i) {
+                assert!(some[i] == all[i], "{level:?}: anisotropic drone {i} depends on its neighbours");
+                assert!(some[i] != none[i], "{level:?}: drone {i}'s drag changed nothing");
+            } else {
+                assert!(some[i] == none[i], "{level:?}: drone {i} depends on its neighbours' drag");
+            }
+        }
+    }
 }

@@ -168,3 +168,81 @@ fn mixer_round_trip_and_clamping() {
     // The scalar and lane versions of a primitive agree (they are the same generic code).
     assert_eq!(<f32 as Real>::splat(0.5).sqrt(), 0.5f32.sqrt());
 }
+
+/// Rotors off and no body rate: the attitude stays fixed, and in body coordinates
+/// `u = Rᵀ v` the linear drag decouples, `u̇_k = (Rᵀ g)_k − (c_k / m) u_k`, an exponential
+/// approach to a terminal velocity on each body axis. The batch mixes drones with
+/// `c_x ≠ c_y` and with `c_x = c_y` in every lane group (the engine treats the two
+/// differently), on every instruction set.
+#[test]
+fn drag_at_a_fixed_tilt_matches_the_closed_form_on_body_axes() {
+    use quadbatch::cpu::{CpuBackend, SimdLevel};
+    let n = 40;
+    let base = ideal(Preset::Crazyflie);
+    let drag = |i: usize| if i % 3 == 0 { [0.03, 0.03, 0.012] } else { [0.02 + 0.001 * i as f32, 0.045, 0.008] };
+    let params: Vec<QuadParams> = (0..n).map(|i| QuadParams { drag: drag(i), ..base }).collect();
+    let init: Vec<InitialState> = (0..n)
+        .map(|i| {
+            let r = |k: u32, lo: f32, hi: f32| uniform_range(7, i as u32, 0, k, lo, hi);
+            let q = Quat::<f64>::from_axis_angle(
+                [r(0, -1.0, 1.0) as f64, r(1, -1.0, 1.0) as f64, r(2, 0.1, 1.0) as f64],
+                r(3, 0.0, 1.2) as f64,
+            );
+            InitialState {
+                position: [0.0, 0.0, 500.0],
+                velocity: [r(4, -5.0, 5.0), r(5, -5.0, 5.0), r(6, -2.0, 2.0)],
+                attitude: [q.x as f32, q.y as f32, q.z as f32, q.w as f32],
+                omega: [0.0; 3],
+            }
+        })
+        .collect();
+    let (dt, steps) = (0.005f32, 200u32);
+    let t = dt as f64 * steps as f64;
+    let levels = [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable];
+    for level in levels.into_iter().filter(|l| l.is_supported()) {
+        let config = SimConfig {
+            dt,
+            integrator: Integrator::Rk4,
+            controller: ControllerKind::Direct,
+            max_position: 1e6,
+            ..SimConfig::default()
+        };
+        let mut sim = Sim::builder(n)
+            .params(params.clone())
+            .initial(init.clone())
+            .config(config)
+            .cpu_backend(CpuBackend::with_simd(level))
+            .build()
+            .unwrap();
+        sim.set_rotor_thrusts(&vec![0.0; 4 * n]).unwrap();
+        sim.step(steps).unwrap();
+        for i in 0..n {
+            let s = sim.state().drone(i);
+            let a = init[i].attitude;
+            let q = Quat::new(a[0] as f64, a[1] as f64, a[2] as f64, a[3] as f64).normalize();
+            let r = q.to_matrix();
+            let v0 = init[i].velocity.map(|x| x as f64);
+            let m = base.mass as f64;
+            let (mut v, mut p) = ([0.0f64; 3], [0.0f64, 0.0, 500.0]);
+            for k in 0..3 {
+                // Body axis k: u0, gravity's component, rate c_k/m, terminal velocity.
+                let u0: f64 = (0..3).map(|j| r[j][k] * v0[j]).sum();
+                let g = -GRAVITY * r[2][k];
+                let rate = drag(i)[k] as f64 / m;
+                let term = g / rate;
+                let u = term + (u0 - term) * (-rate * t).exp();
+                let travel = term * t + (u0 - term) * (1.0 - (-rate * t).exp()) / rate;
+                for j in 0..3 {
+                    v[j] += r[j][k] * u;
+                    p[j] += r[j][k] * travel;
+                }
+            }
+            for j in 0..3 {
+                // RK4 at c dt / m ≤ 0.01 is exact to ~1e-12; the bounds cover f32 rounding.
+                let (ev, ep) = ((s.vel[j] as f64 - v[j]).abs(), (s.pos[j] as f64 - p[j]).abs());
+                assert!(ev < 2e-4, "{level:?} drone {i} v[{j}]: {} vs {} (err {ev})", s.vel[j], v[j]);
+                assert!(ep < 1e-3, "{level:?} drone {i} p[{j}]: {} vs {} (err {ep})", s.pos[j], p[j]);
+            }
+        }
+    }
+}

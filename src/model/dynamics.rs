@@ -102,26 +102,26 @@ impl<R: Real> Wrench<R> {
 }
 
 /// [`derivative`] of a wrench that already holds the external force and torque and the
-/// weight ([`Wrench::with_external`]). The attitude's rotation matrix serves the thrust
-/// direction (its third column) and both rotations of the drag.
+/// weight ([`Wrench::with_external`]).
+///
+/// The drag `R (c ∘ Rᵀ v) = Σᵢ cᵢ (bᵢ·v) bᵢ`, with `bᵢ` the columns of `R`, is computed
+/// through `Σᵢ bᵢ bᵢᵀ = I` as `c_x v + (c_z − c_x)(b₃·v) b₃ + (c_y − c_x)(b₂·v) b₂`: the
+/// thrust direction `b₃` serves both, and the `b₂` term, zero for the usual drag with
+/// `c_x = c_y`, is computed only in lane groups where some drone has `c_x ≠ c_y` (and
+/// taken only for those drones, so a drone's bits do not depend on its neighbours).
 #[inline(always)]
 fn total_derivative<R: Real>(body: &RigidBody<R>, total: &Wrench<R>, model: &DroneModel<R>) -> BodyDerivative<R> {
     let m = body.quat.to_matrix();
     let v = body.vel;
-    // Rᵀ v (the columns of R dotted with v), times −c, then R times that.
-    let v_body = Vec3::new(
-        m[0][0] * v.x + m[1][0] * v.y + m[2][0] * v.z,
-        m[0][1] * v.x + m[1][1] * v.y + m[2][1] * v.z,
-        m[0][2] * v.x + m[1][2] * v.y + m[2][2] * v.z,
-    );
-    let d = -v_body.mul_elem(Vec3::from_array(model.drag));
-    let drag = Vec3::new(
-        m[0][0] * d.x + m[0][1] * d.y + m[0][2] * d.z,
-        m[1][0] * d.x + m[1][1] * d.y + m[1][2] * d.z,
-        m[2][0] * d.x + m[2][1] * d.y + m[2][2] * d.z,
-    );
-    let body_z = Vec3::new(m[0][2], m[1][2], m[2][2]);
-    let force = body_z.scale(total.thrust) + drag + total.force;
+    let [cx, cy, cz] = model.drag;
+    let b3 = Vec3::new(m[0][2], m[1][2], m[2][2]);
+    let mut drag = v.scale(cx) + b3.scale((cz - cx) * b3.dot(v));
+    let anisotropic = cy.lt(cx) | cy.gt(cx);
+    if R::any(anisotropic) {
+        let b2 = Vec3::new(m[0][1], m[1][1], m[2][1]);
+        drag = Vec3::select(anisotropic, drag + b2.scale((cy - cx) * b2.dot(v)), drag);
+    }
+    let force = b3.scale(total.thrust) - drag + total.force;
     let j_omega = body.omega.mul_elem(Vec3::from_array(model.inertia));
     let torque = j_omega.cross(body.omega) + total.torque;
     BodyDerivative {
