@@ -1,5 +1,7 @@
-//! The CPU backend gives identical bits whatever the thread count, the instruction set
-//! it dispatches to, and however the steps are grouped into calls.
+//! The CPU backend gives identical bits whatever the thread count, the lane count, the
+//! FMA instruction set it dispatches to (AVX2 or AVX-512), and however the steps are
+//! grouped into calls; the baseline level, which rounds products and sums apart, stays
+//! within named tolerances of the FMA levels.
 
 use crate::common::planar_batch;
 use crate::common::randomized;
@@ -25,6 +27,41 @@ fn fingerprint(sim: &Sim) -> Vec<u32> {
 /// Every instruction set this processor runs.
 fn supported_levels() -> Vec<SimdLevel> {
     [SimdLevel::Avx512, SimdLevel::Avx2, SimdLevel::Portable].into_iter().filter(|l| l.is_supported()).collect()
+}
+
+/// The supported levels that fuse multiply-adds (AVX2 and AVX-512): bit-identical to
+/// each other.
+fn fma_levels() -> Vec<SimdLevel> {
+    supported_levels().into_iter().filter(|&l| l != SimdLevel::Portable).collect()
+}
+
+/// How far a quadrotor batch's state and metrics on the baseline level (a product and a
+/// sum where the FMA levels fuse them) may lie from the FMA levels' after a few hundred
+/// closed-loop steps, as `|a − b| ≤ UNFUSED_ABS + UNFUSED_REL · max(|a|, |b|)`: the
+/// rounding differences (one unit in the last place per operation) that the stable
+/// closed loop keeps from growing, with margin. Statuses must be equal.
+const UNFUSED_ABS: f32 = 5e-5;
+/// See [`UNFUSED_ABS`].
+const UNFUSED_REL: f32 = 1e-4;
+
+/// Checks a baseline-level [`fingerprint`] of `drones` drones against an FMA level's
+/// within [`UNFUSED_ABS`] and [`UNFUSED_REL`] (statuses, the last `drones` words,
+/// exactly), and that the two differ at all (else the baseline would not be unfused).
+fn assert_close_to_fused(fused: &[u32], unfused: &[u32], drones: usize, what: &str) {
+    assert_eq!(fused.len(), unfused.len(), "{what}");
+    let split = fused.len() - drones;
+    assert_eq!(&fused[split..], &unfused[split..], "{what}: statuses differ");
+    let mut worst = (0.0f32, 0usize);
+    for (i, (&a, &b)) in fused[..split].iter().zip(&unfused[..split]).enumerate() {
+        let (a, b) = (f32::from_bits(a), f32::from_bits(b));
+        let excess = (a - b).abs() / (UNFUSED_ABS + UNFUSED_REL * a.abs().max(b.abs()));
+        assert!(excess <= 1.0, "{what}: word {i} is {a} fused, {b} unfused");
+        if excess > worst.0 {
+            worst = (excess, i);
+        }
+    }
+    eprintln!("{what}: largest unfused difference {:.3} of the tolerance (word {})", worst.0, worst.1);
+    assert!(fused != unfused, "{what}: the baseline level computed the FMA levels' bits");
 }
 
 /// Gusts and impulses on every axis: noise drawn per drone and step.
@@ -66,13 +103,19 @@ fn identical_bits_at_1_and_2_threads() {
 }
 
 #[test]
-fn identical_bits_on_every_instruction_set() {
-    let levels = supported_levels();
-    eprintln!("comparing instruction sets: {levels:?}");
-    let reference = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
-    for level in levels {
-        assert!(run(2, level, Integrator::Rk4, &[300]) == reference, "{level:?} differs from the portable build");
+fn identical_bits_on_every_fma_instruction_set_and_close_on_the_baseline() {
+    let levels = fma_levels();
+    eprintln!("comparing instruction sets: {levels:?} and the baseline");
+    let unfused = run(2, SimdLevel::Portable, Integrator::Rk4, &[300]);
+    let Some(&first) = levels.first() else {
+        eprintln!("skipped the FMA comparison: this processor has no AVX2 and FMA");
+        return;
+    };
+    let reference = run(2, first, Integrator::Rk4, &[300]);
+    for &level in &levels[1..] {
+        assert!(run(2, level, Integrator::Rk4, &[300]) == reference, "{level:?} differs from {first:?}");
     }
+    assert_close_to_fused(&reference, &unfused, 1003, "baseline against FMA, RK4");
 }
 
 /// The instruction sets step different lane counts (32, 16 or 4 drones per group), so
@@ -123,14 +166,17 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
     for (controller, integrator) in
         [(ControllerKind::Cascaded, Integrator::Rk4), (ControllerKind::Lqr, Integrator::Euler)]
     {
-        let reference = quad(SimdLevel::Portable, controller, integrator);
-        for &level in &levels {
-            assert!(
-                quad(level, controller, integrator) == reference,
-                "{controller:?}, {integrator:?}: {level:?} differs"
-            );
+        let unfused = quad(SimdLevel::Portable, controller, integrator);
+        let fused: Vec<_> =
+            fma_levels().into_iter().map(|level| (level, quad(level, controller, integrator))).collect();
+        for (level, bits) in &fused {
+            assert!(*bits == fused[0].1, "{controller:?}, {integrator:?}: {level:?} differs from {:?}", fused[0].0);
+        }
+        if let Some((_, bits)) = fused.first() {
+            assert_close_to_fused(bits, &unfused, n, &format!("{controller:?}, {integrator:?}: baseline against FMA"));
         }
     }
+    // The planar step has no fused operations: every level computes the same bits.
     let reference = planar(SimdLevel::Portable);
     for &level in &levels {
         assert!(planar(level) == reference, "planar: {level:?} differs from the portable build");
@@ -140,9 +186,9 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
 /// A batch's size picks its lane groups (on AVX2 and AVX-512 machines a batch of at most
 /// 4 drones steps in 4-lane groups, one of 5–8 in an 8-lane group, a larger one in
 /// 16-lane groups, and on AVX-512 one of 9–16 in a 16-lane group, a larger one in 32-lane
-/// groups), never a drone's bits: the first drones
-/// of batches of 1, 5, 8, 9 and 40, under gusts and impulses, fly exactly as in a
-/// 40-drone batch on the baseline code, on every instruction set.
+/// groups), never a drone's bits: the first drones of batches of 1, 5, 8, 9 and 40, under
+/// gusts and impulses, fly exactly as in a 40-drone batch, on every instruction set, and
+/// the FMA levels' 40-drone batches agree bit for bit.
 #[test]
 fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
     let levels = supported_levels();
@@ -166,16 +212,17 @@ fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
         out.extend_from_slice(&sim.status_codes()[..k]);
         out
     };
-    for n in [1, 5, 8, 9, 40] {
+    for n in [1, 5, 8, 9] {
         let k = n.min(8);
-        let reference = first(40, k, SimdLevel::Portable);
         for &level in &levels {
             assert!(
-                first(n, k, level) == reference,
+                first(n, k, level) == first(40, k, level),
                 "{level:?}, {n} drones: the first {k} differ from a 40-drone batch"
             );
         }
     }
+    let fused: Vec<_> = fma_levels().into_iter().map(|level| first(40, 8, level)).collect();
+    assert!(fused.windows(2).all(|w| w[0] == w[1]), "the FMA levels differ on a 40-drone batch");
 }
 
 /// The cascaded controller skips the feed-forward terms that are zero for a whole lane

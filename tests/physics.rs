@@ -179,7 +179,8 @@ fn drag_at_a_fixed_tilt_matches_the_closed_form_on_body_axes() {
     use quadbatch::cpu::{CpuBackend, SimdLevel};
     let n = 40;
     let base = ideal(Preset::Crazyflie);
-    let drag = |i: usize| if i % 3 == 0 { [0.03, 0.03, 0.012] } else { [0.02 + 0.001 * i as f32, 0.045, 0.008] };
+    let drag =
+        |i: usize| if i.is_multiple_of(3) { [0.03, 0.03, 0.012] } else { [0.02 + 0.001 * i as f32, 0.045, 0.008] };
     let params: Vec<QuadParams> = (0..n).map(|i| QuadParams { drag: drag(i), ..base }).collect();
     let init: Vec<InitialState> = (0..n)
         .map(|i| {

@@ -180,12 +180,12 @@ pub fn position_control<R: Real>(
 ) -> (Vec3<R>, Vec3<R>) {
     let e_p = body.pos - Vec3::from_array(reference.pos);
     let e_v = body.vel - Vec3::from_array(reference.vel);
-    let pos_int = (pos_int + e_p.scale(dt_ctrl)).clamp_abs(Vec3::from_array(gains.i_limit));
-    let f_d = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY))
-        - e_p.mul_elem(Vec3::from_array(gains.kp_pos))
-        - e_v.mul_elem(Vec3::from_array(gains.kd_pos))
-        - pos_int.mul_elem(Vec3::from_array(gains.ki_pos))
-        + Vec3::from_array(reference.acc);
+    let pos_int = e_p.mul_add(dt_ctrl, pos_int).clamp_abs(Vec3::from_array(gains.i_limit));
+    let g = Vec3::new(R::zero(), R::zero(), R::splat(GRAVITY));
+    let f_d = (-pos_int).mul_elem_add(
+        Vec3::from_array(gains.ki_pos),
+        (-e_v).mul_elem_add(Vec3::from_array(gains.kd_pos), (-e_p).mul_elem_add(Vec3::from_array(gains.kp_pos), g)),
+    ) + Vec3::from_array(reference.acc);
     (f_d, pos_int)
 }
 
@@ -206,7 +206,7 @@ pub fn desired_attitude<R: Real>(z_d: Vec3<R>, yaw_cos_half: R, yaw_sin_half: R)
     let ty = R::select(upright, z_d.x * inv, R::zero());
     let tw = R::select(upright, one_plus * inv, R::zero());
     let (c, s) = (yaw_cos_half, yaw_sin_half);
-    Quat::new(tx * c + ty * s, ty * c - tx * s, tw * s, tw * c)
+    Quat::new(ty.mul_add(s, tx * c), (-tx).mul_add(s, ty * c), tw * s, tw * c)
 }
 
 /// Attitude error on SO(3), `e_R = ½ vee(R_dᵀ R − Rᵀ R_d)`, computed from quaternions:
@@ -232,8 +232,10 @@ pub fn attitude_control<R: Real>(
     model: &DroneModel<R>,
 ) -> Vec3<R> {
     let omega_r = q_e.rotate_inv(omega_d);
-    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att))
-        - (omega - omega_r).mul_elem(Vec3::from_array(gains.kd_att))
+    // The terms of `attitude_hold` in its order and fusion, so that zero feed-forward
+    // gives its bits.
+    let alpha = (-(omega - omega_r))
+        .mul_elem_add(Vec3::from_array(gains.kd_att), -e_r.mul_elem(Vec3::from_array(gains.kp_att)))
         - omega.cross(omega_r)
         + q_e.rotate_inv(omega_dot_d);
     body_torque(alpha, omega, model)
@@ -243,7 +245,7 @@ pub fn attitude_control<R: Real>(
 /// (`ω_d = ω̇_d = 0`): `α = −K_P,τ e_R − K_D,τ ω`, `τ = J α − (J ω) × ω`.
 #[inline(always)]
 pub fn attitude_hold<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
-    let alpha = -e_r.mul_elem(Vec3::from_array(gains.kp_att)) - omega.mul_elem(Vec3::from_array(gains.kd_att));
+    let alpha = (-omega).mul_elem_add(Vec3::from_array(gains.kd_att), -e_r.mul_elem(Vec3::from_array(gains.kp_att)));
     body_torque(alpha, omega, model)
 }
 
@@ -252,7 +254,7 @@ pub fn attitude_hold<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, mo
 #[inline(always)]
 pub fn body_torque<R: Real>(alpha: Vec3<R>, omega: Vec3<R>, model: &DroneModel<R>) -> Vec3<R> {
     let j = Vec3::from_array(model.inertia);
-    alpha.mul_elem(j) - omega.mul_elem(j).cross(omega)
+    alpha.mul_elem_add(j, -omega.mul_elem(j).cross(omega))
 }
 
 /// The flatness map ([`attitude_reference`]) of the specific force `f` with the
@@ -329,7 +331,7 @@ pub fn cascaded_control<R: Real>(
     let r = reference;
     let f_d = if any_nonzero(r.vel) {
         let drag = q.rotate(q.rotate_inv(Vec3::from_array(r.vel)).mul_elem(Vec3::from_array(model.drag)));
-        f_d + drag.scale(model.inv_mass * ff_drag)
+        drag.mul_add(model.inv_mass * ff_drag, f_d)
     } else {
         f_d
     };

@@ -244,7 +244,7 @@ fn run_chunk<K: GroupKernel<W>, const W: usize, const S: u8>(chunk: &mut Chunk<'
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
 fn run_chunk_avx512<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
     run_chunk_generic::<K, W>(chunk, kernel)
 }

@@ -221,11 +221,15 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
         }
         // A learning loop's handful of drones would fill a wide group mostly with
         // padding: it steps in one 8-lane group of the AVX2 code (which an AVX-512
-        // processor runs too), or in 4-lane groups of the baseline code (the same bits:
-        // every register type computes the same operations).
+        // processor runs too), or in 4-lane groups of `xmm` registers compiled for AVX2
+        // and FMA (the same bits: every FMA register type computes the same operations).
         #[cfg(target_arch = "x86_64")]
         (SimdLevel::Avx2 | SimdLevel::Avx512, AVX2_SMALL_LANES) => {
             run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
+        }
+        #[cfg(target_arch = "x86_64")]
+        (SimdLevel::Avx2 | SimdLevel::Avx512, super::PORTABLE_LANES) => {
+            run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Avx2 as u8 }, simd::F32x4Fma>(batch, cache, steps)
         }
         _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(
             batch, cache, steps,

@@ -6,9 +6,12 @@
 //! operation.
 //!
 //! Results are bit-identical whatever the thread count (each drone's arithmetic does
-//! not depend on the split) and whatever instruction set and lane count is dispatched
-//! to (no operation is fused or mixes lanes; see [`SimdLevel`]).
-
+//! not depend on the split), whatever lane count is dispatched to (no operation mixes
+//! lanes), and between the AVX2 and AVX-512 levels, whose every batch size runs fused
+//! multiply-adds ([`Real::mul_add`](crate::math::Real::mul_add)). The baseline level
+//! (x86-64 without AVX2 + FMA, other architectures, `QUADBATCH_SIMD=portable`) rounds
+//! products and sums apart: its results agree with the FMA levels' to rounding, not bit
+//! for bit (see [`SimdLevel`]).
 //!
 //! The backend is vehicle-independent: a vehicle implements [`CpuVehicle`] (gather a
 //! lane group's constants, turn a trajectory sample into its reference, run one step
@@ -64,8 +67,8 @@ pub enum SimdLevel {
     /// AVX-512 (F, VL, DQ, BW): groups of 32 lanes, two `zmm` registers per value (16
     /// lanes, one register, for a batch of 9–16 drones).
     Avx512,
-    /// AVX2 + FMA, in groups of 16 lanes (FMA is enabled for the target but never used
-    /// for contraction).
+    /// AVX2 + FMA, in groups of 16 lanes ([`Real::mul_add`](crate::math::Real::mul_add)
+    /// fused, as on AVX-512; nothing else contracted).
     Avx2,
     /// Whatever the binary was compiled for (SSE2 on a portable x86-64 build), in groups
     /// of 4 lanes.

@@ -45,8 +45,11 @@ pub(crate) fn array_fn<T: Copy, const K: usize>(fill: T, mut f: impl FnMut(usize
 /// A real number type, or a fixed-width vector of them, that the physics is generic over.
 ///
 /// All operations are element-wise. Implementations must not contract `a * b + c` into a
-/// fused multiply-add behind the caller's back: results must be bit-identical whatever
-/// instruction set the CPU backend dispatches to.
+/// fused multiply-add behind the caller's back: the only fused operation is
+/// [`Real::mul_add`], and it is fused exactly on the register types of processors with
+/// FMA (the CPU backend's AVX2 and AVX-512 levels), so that results are bit-identical
+/// among those levels, and among the unfused ones (`f32`, `f64`, [`Lanes`], the baseline
+/// level).
 pub trait Real:
     Copy
     + Add<Output = Self>
@@ -84,6 +87,14 @@ pub trait Real:
     /// True if any element of `mask` is set (a reduction: the one branch the step takes
     /// on values, to skip terms that are zero in every element).
     fn any(mask: Self::Mask) -> bool;
+    /// Element-wise `self · a + b`: one fused multiply-add (a single rounding) on the
+    /// register types of processors with FMA, a product and a sum (two roundings) on
+    /// `f32`, `f64`, [`Lanes`] and the baseline level. The step's dot products,
+    /// rotations, integrator updates and control laws are written with it.
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        self * a + b
+    }
     /// Element-wise `(sin x, cos x)` (the platform's `f32`/`f64` functions; not used in
     /// the hot path except for a trajectory's yaw).
     fn sin_cos(self) -> (Self, Self);

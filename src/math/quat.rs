@@ -43,17 +43,18 @@ impl<R: Real> Quat<R> {
     #[allow(clippy::should_implement_trait)] // a named method, like its WGSL twin
     #[inline(always)]
     pub fn mul(self, o: Self) -> Self {
+        let (x, y, z, w) = (self.x, self.y, self.z, self.w);
         Quat::new(
-            self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
-            self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
-            self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
-            self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            (-z).mul_add(o.y, y.mul_add(o.z, x.mul_add(o.w, w * o.x))),
+            z.mul_add(o.x, y.mul_add(o.w, (-x).mul_add(o.z, w * o.y))),
+            z.mul_add(o.w, (-y).mul_add(o.x, x.mul_add(o.y, w * o.z))),
+            (-z).mul_add(o.z, (-y).mul_add(o.y, (-x).mul_add(o.x, w * o.w))),
         )
     }
     /// Squared norm.
     #[inline(always)]
     pub fn norm_sq(self) -> R {
-        self.x * self.x + self.y * self.y + self.z * self.z + self.w * self.w
+        self.w.mul_add(self.w, self.z.mul_add(self.z, self.y.mul_add(self.y, self.x * self.x)))
     }
     /// The quaternion scaled to unit norm.
     #[inline(always)]
@@ -65,6 +66,11 @@ impl<R: Real> Quat<R> {
     #[inline(always)]
     pub fn scale(self, s: R) -> Self {
         Quat::new(self.x * s, self.y * s, self.z * s, self.w * s)
+    }
+    /// `self · s + o` with [`Real::mul_add`] per component (an integrator's update).
+    #[inline(always)]
+    pub fn mul_add(self, s: R, o: Self) -> Self {
+        Quat::new(self.x.mul_add(s, o.x), self.y.mul_add(s, o.y), self.z.mul_add(s, o.z), self.w.mul_add(s, o.w))
     }
     /// Component-wise sum (for integrators; the result is not a rotation until normalized).
     /// WGSL twin: `quat_add`.
@@ -79,7 +85,7 @@ impl<R: Real> Quat<R> {
         // v' = v + 2 w (u × v) + 2 u × (u × v), with u the vector part.
         let u = self.vector();
         let t = u.cross(v).scale(R::splat(2.0));
-        v + t.scale(self.w) + u.cross(t)
+        t.mul_add(self.w, v) + u.cross(t)
     }
     /// `Rᵀ v`: rotates a world-frame vector into the body frame.
     #[inline(always)]
@@ -89,23 +95,19 @@ impl<R: Real> Quat<R> {
     /// `R e3`: the body z axis (thrust direction) in the world frame.
     #[inline(always)]
     pub fn body_z(self) -> Vec3<R> {
-        let two = R::splat(2.0);
-        Vec3::new(
-            two * (self.x * self.z + self.w * self.y),
-            two * (self.y * self.z - self.w * self.x),
-            R::one() - two * (self.x * self.x + self.y * self.y),
-        )
+        let m = self.to_matrix();
+        Vec3::new(m[0][2], m[1][2], m[2][2])
     }
     /// The rotation matrix, rows first: `m[r][c] = R_rc`.
     #[inline(always)]
     pub fn to_matrix(self) -> [[R; 3]; 3] {
         let (x, y, z, w) = (self.x, self.y, self.z, self.w);
-        let one = R::one();
-        let two = R::splat(2.0);
+        let (two, minus_two) = (R::splat(2.0), R::splat(-2.0));
+        // 1 − 2 (a² + b²) and 2 (a b ± c d), each product pair with one mul_add.
         [
-            [one - two * (y * y + z * z), two * (x * y - w * z), two * (x * z + w * y)],
-            [two * (x * y + w * z), one - two * (x * x + z * z), two * (y * z - w * x)],
-            [two * (x * z - w * y), two * (y * z + w * x), one - two * (x * x + y * y)],
+            [diagonal(minus_two, y, z), two * x.mul_add(y, -(w * z)), two * x.mul_add(z, w * y)],
+            [two * x.mul_add(y, w * z), diagonal(minus_two, x, z), two * y.mul_add(z, -(w * x))],
+            [two * x.mul_add(z, -(w * y)), two * y.mul_add(z, w * x), diagonal(minus_two, x, y)],
         ]
     }
     /// Time derivative `q̇ = ½ q ⊗ (ω, 0)` for a body-frame angular velocity `ω`
@@ -115,11 +117,12 @@ impl<R: Real> Quat<R> {
         // q ⊗ (ω, 0) written out without the products of the zero component (the same
         // operations on the others, so the same bits as the general product).
         let (x, y, z, w) = (self.x, self.y, self.z, self.w);
+        let (ox, oy, oz) = (omega.x, omega.y, omega.z);
         Quat::new(
-            w * omega.x + y * omega.z - z * omega.y,
-            w * omega.y - x * omega.z + z * omega.x,
-            w * omega.z + x * omega.y - y * omega.x,
-            -(x * omega.x) - y * omega.y - z * omega.z,
+            (-z).mul_add(oy, y.mul_add(oz, w * ox)),
+            z.mul_add(ox, (-x).mul_add(oz, w * oy)),
+            (-y).mul_add(ox, x.mul_add(oy, w * oz)),
+            (-z).mul_add(oz, (-y).mul_add(oy, -(x * ox))),
         )
         .scale(R::splat(0.5))
     }
@@ -133,6 +136,12 @@ impl<R: Real> Quat<R> {
             R::select(mask, a.w, b.w),
         )
     }
+}
+
+/// A diagonal entry of the rotation matrix, `1 − 2 (a² + b²)` (`minus_two` = −2).
+#[inline(always)]
+fn diagonal<R: Real>(minus_two: R, a: R, b: R) -> R {
+    minus_two.mul_add(a.mul_add(a, b * b), R::one())
 }
 
 impl Quat<f64> {

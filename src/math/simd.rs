@@ -8,19 +8,23 @@
 //! SLP vectorizer's choice (it split an 8-lane AVX2 step into 128-bit halves and scalar
 //! moves). These types name the vector operation instead:
 //!
-//! | type | lanes | registers | instruction set |
-//! |---|---:|---|---|
-//! | [`F32x16x2`] | 32 | two `zmm` | AVX-512 F + DQ |
-//! | [`F32x16`] | 16 | one `zmm` | AVX-512 F + DQ |
-//! | [`F32x8x2`] | 16 | two `ymm` | AVX |
-//! | [`F32x8`] | 8 | one `ymm` | AVX |
-//! | [`F32x4`] | 4 | one `xmm` | SSE2 (the x86-64 baseline) |
+//! | type | lanes | registers | instruction set | `mul_add` |
+//! |---|---:|---|---|---|
+//! | [`F32x16x2`] | 32 | two `zmm` | AVX-512 F + DQ | fused |
+//! | [`F32x16`] | 16 | one `zmm` | AVX-512 F + DQ | fused |
+//! | [`F32x8x2`] | 16 | two `ymm` | AVX + FMA | fused |
+//! | [`F32x8`] | 8 | one `ymm` | AVX + FMA | fused |
+//! | [`F32x4Fma`] | 4 | one `xmm` | SSE, VEX-encoded + FMA | fused |
+//! | [`F32x4`] | 4 | one `xmm` | SSE2 (the x86-64 baseline) | two roundings |
 //!
-//! Every operation is the IEEE operation of the loop it replaces, so the bits are those
-//! of [`Lanes`] and of the scalar `f32` step: `min`/`max` are `minps`/`maxps`
+//! Every other operation is the IEEE operation of the loop it replaces, so the bits are
+//! those of [`Lanes`] and of the scalar `f32` step: `min`/`max` are `minps`/`maxps`
 //! (`if a < b { a } else { b }`: the second operand where either is NaN, as
 //! [`Lanes::min`](Real::min) is written), comparisons are ordered and quiet, negation
-//! and absolute value only touch the sign bit, and nothing is fused.
+//! and absolute value only touch the sign bit. [`Real::mul_add`] is one fused
+//! multiply-add (one rounding) on the types of processors with FMA, and a product and a
+//! sum on [`F32x4`], as on [`Lanes`] and `f32`: every FMA type computes the same bits as
+//! every other, and the unfused ones the same as each other.
 //!
 //! A value of these types may only exist on a processor with its instruction set: the
 //! types are crate-private, and the CPU backend makes them only by [`recast`]ing its
@@ -55,6 +59,7 @@ mod isa {
         op!(add(a: V, b: V) -> V = _mm512_add_ps(a, b));
         op!(sub(a: V, b: V) -> V = _mm512_sub_ps(a, b));
         op!(mul(a: V, b: V) -> V = _mm512_mul_ps(a, b));
+        op!(mul_add(a: V, b: V, c: V) -> V = _mm512_fmadd_ps(a, b, c));
         op!(div(a: V, b: V) -> V = _mm512_div_ps(a, b));
         op!(min(a: V, b: V) -> V = _mm512_min_ps(a, b));
         op!(max(a: V, b: V) -> V = _mm512_max_ps(a, b));
@@ -72,7 +77,7 @@ mod isa {
         op!(any(m: M) -> bool = m != 0);
     }
 
-    /// AVX: 8 lanes, masks as all-ones lanes.
+    /// AVX with FMA: 8 lanes, masks as all-ones lanes.
     pub(crate) mod avx {
         use std::arch::x86_64::*;
         pub(crate) type V = __m256;
@@ -80,6 +85,7 @@ mod isa {
         op!(add(a: V, b: V) -> V = _mm256_add_ps(a, b));
         op!(sub(a: V, b: V) -> V = _mm256_sub_ps(a, b));
         op!(mul(a: V, b: V) -> V = _mm256_mul_ps(a, b));
+        op!(mul_add(a: V, b: V, c: V) -> V = _mm256_fmadd_ps(a, b, c));
         op!(div(a: V, b: V) -> V = _mm256_div_ps(a, b));
         op!(min(a: V, b: V) -> V = _mm256_min_ps(a, b));
         op!(max(a: V, b: V) -> V = _mm256_max_ps(a, b));
@@ -105,6 +111,7 @@ mod isa {
         op!(add(a: V, b: V) -> V = _mm_add_ps(a, b));
         op!(sub(a: V, b: V) -> V = _mm_sub_ps(a, b));
         op!(mul(a: V, b: V) -> V = _mm_mul_ps(a, b));
+        op!(mul_add(a: V, b: V, c: V) -> V = _mm_add_ps(_mm_mul_ps(a, b), c));
         op!(div(a: V, b: V) -> V = _mm_div_ps(a, b));
         op!(min(a: V, b: V) -> V = _mm_min_ps(a, b));
         op!(max(a: V, b: V) -> V = _mm_max_ps(a, b));
@@ -120,6 +127,14 @@ mod isa {
         op!(not(m: M) -> M = _mm_xor_ps(m, mask_splat(true)));
         op!(mask_splat(v: bool) -> M = _mm_castsi128_ps(_mm_set1_epi32(-(v as i32))));
         op!(any(m: M) -> bool = _mm_movemask_ps(m) != 0);
+    }
+
+    /// SSE registers with FMA (VEX-encoded, on processors with AVX2 and FMA): the `sse`
+    /// operations, but `mul_add` fused.
+    pub(crate) mod sse_fma {
+        pub(crate) use super::sse::*;
+        use std::arch::x86_64::*;
+        op!(mul_add(a: V, b: V, c: V) -> V = _mm_fmadd_ps(a, b, c));
     }
 }
 
@@ -252,6 +267,10 @@ macro_rules! register_type {
                 any
             }
             #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                register_type!(@parts $t, $isa, $parts, mul_add(self, a, b))
+            }
+            #[inline(always)]
             fn sin_cos(self) -> (Self, Self) {
                 let (s, c) = Lanes(self.to_array()).sin_cos();
                 ($t::from_array(s.0), $t::from_array(c.0))
@@ -328,6 +347,15 @@ register_type!(
     lanes = 4,
     parts = 1
 );
+register_type!(
+    /// 4 lanes in one SSE register, `mul_add` fused (AVX2 + FMA processors).
+    F32x4Fma,
+    /// The mask of [`F32x4Fma`].
+    M4Fma,
+    sse_fma,
+    lanes = 4,
+    parts = 1
+);
 
 #[cfg(test)]
 mod tests {
@@ -359,9 +387,10 @@ mod tests {
     }
 
     /// Every `Real` operation of a register type against the same on `Lanes`, lane by
-    /// lane, on many inputs.
+    /// lane, on many inputs; `mul_add` against `f32::mul_add` (one rounding) where the
+    /// type is `fused`, against a product and a sum where not.
     macro_rules! check_against_lanes {
-        ($t:ident, $w:literal) => {{
+        ($t:ident, $w:literal, fused = $fused:literal) => {{
             for round in 0..200u32 {
                 let [a, b, c] = [0, 1, 2].map(|k| {
                     let v = values($w, round * 3 + k);
@@ -416,6 +445,19 @@ mod tests {
                         },
                     ),
                 ];
+                let fma = ra.mul_add(rb, rc).to_array();
+                for l in 0..$w {
+                    let want = if $fused { a[l].mul_add(b[l], c[l]) } else { a[l] * b[l] + c[l] };
+                    assert!(
+                        same(want, fma[l]),
+                        "{} mul_add lane {l}: {} vs {want} for {}, {}, {}",
+                        stringify!($t),
+                        fma[l],
+                        a[l],
+                        b[l],
+                        c[l]
+                    );
+                }
                 for (want, got) in [(la.lt(lb), ra.lt(rb)), (la.is_finite(), ra.is_finite())] {
                     assert_eq!(<Lanes<$w> as Real>::any(want), <$t as Real>::any(got), "{} any", stringify!($t));
                 }
@@ -446,17 +488,26 @@ mod tests {
 
     #[test]
     fn sse_registers_compute_the_bits_of_lanes() {
-        check_against_lanes!(F32x4, 4);
+        check_against_lanes!(F32x4, 4, fused = false);
+    }
+
+    #[test]
+    fn sse_registers_with_fma_compute_the_bits_of_lanes_and_fuse() {
+        if !is_x86_feature_detected!("fma") {
+            eprintln!("skipped: this processor has no FMA");
+            return;
+        }
+        check_against_lanes!(F32x4Fma, 4, fused = true);
     }
 
     #[test]
     fn avx_registers_compute_the_bits_of_lanes() {
-        if !is_x86_feature_detected!("avx") {
-            eprintln!("skipped: this processor has no AVX");
+        if !(is_x86_feature_detected!("avx") && is_x86_feature_detected!("fma")) {
+            eprintln!("skipped: this processor has no AVX and FMA");
             return;
         }
-        check_against_lanes!(F32x8, 8);
-        check_against_lanes!(F32x8x2, 16);
+        check_against_lanes!(F32x8, 8, fused = true);
+        check_against_lanes!(F32x8x2, 16, fused = true);
     }
 
     #[test]
@@ -465,13 +516,14 @@ mod tests {
             eprintln!("skipped: this processor has no AVX-512");
             return;
         }
-        check_against_lanes!(F32x16, 16);
-        check_against_lanes!(F32x16x2, 32);
+        check_against_lanes!(F32x16, 16, fused = true);
+        check_against_lanes!(F32x16x2, 32, fused = true);
     }
 
     #[test]
     fn register_types_have_the_layout_of_lanes() {
         assert_eq!((size_of::<F32x4>(), align_of::<F32x4>()), (size_of::<Lanes<4>>(), align_of::<Lanes<4>>()));
+        assert_eq!((size_of::<F32x4Fma>(), align_of::<F32x4Fma>()), (size_of::<Lanes<4>>(), align_of::<Lanes<4>>()));
         assert_eq!((size_of::<F32x8>(), align_of::<F32x8>()), (size_of::<Lanes<8>>(), align_of::<Lanes<8>>()));
         assert_eq!((size_of::<F32x8x2>(), align_of::<F32x8x2>()), (size_of::<Lanes<16>>(), align_of::<Lanes<16>>()));
         assert_eq!((size_of::<F32x16>(), align_of::<F32x16>()), (size_of::<Lanes<16>>(), align_of::<Lanes<16>>()));

@@ -43,12 +43,16 @@ impl<R: Real> Vec3<R> {
     /// Dot product.
     #[inline(always)]
     pub fn dot(self, o: Self) -> R {
-        self.x * o.x + self.y * o.y + self.z * o.z
+        self.z.mul_add(o.z, self.y.mul_add(o.y, self.x * o.x))
     }
     /// Cross product `self × o`.
     #[inline(always)]
     pub fn cross(self, o: Self) -> Self {
-        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
+        Vec3::new(
+            self.y.mul_add(o.z, -(self.z * o.y)),
+            self.z.mul_add(o.x, -(self.x * o.z)),
+            self.x.mul_add(o.y, -(self.y * o.x)),
+        )
     }
     /// Squared Euclidean norm.
     #[inline(always)]
@@ -64,6 +68,16 @@ impl<R: Real> Vec3<R> {
     #[inline(always)]
     pub fn scale(self, s: R) -> Self {
         Vec3::new(self.x * s, self.y * s, self.z * s)
+    }
+    /// `self · s + o` with [`Real::mul_add`] per component.
+    #[inline(always)]
+    pub fn mul_add(self, s: R, o: Self) -> Self {
+        Vec3::new(self.x.mul_add(s, o.x), self.y.mul_add(s, o.y), self.z.mul_add(s, o.z))
+    }
+    /// `self ∘ m + o` (component-wise product, then sum) with [`Real::mul_add`].
+    #[inline(always)]
+    pub fn mul_elem_add(self, m: Self, o: Self) -> Self {
+        Vec3::new(self.x.mul_add(m.x, o.x), self.y.mul_add(m.y, o.y), self.z.mul_add(m.z, o.z))
     }
     /// Component-wise product (a diagonal matrix times a vector).
     #[inline(always)]

@@ -85,6 +85,9 @@ impl<R: Real> DroneModel<R> {
     #[inline(always)]
     pub fn wrench_from_thrusts(&self, t: [R; 4]) -> (R, [R; 3]) {
         let b = &self.mix;
+        // Products and sums, not fused: a fused multiply-add would keep the rounding
+        // error of one rotor's torque where an opposite rotor's equal torque cancels it,
+        // and a symmetric drone at hover would feel a spurious torque.
         (
             b[0] * t[0] + b[1] * t[1] + b[2] * t[2] + b[3] * t[3],
             [
@@ -100,11 +103,14 @@ impl<R: Real> DroneModel<R> {
     pub fn thrusts_from_wrench(&self, thrust: R, torque: [R; 3]) -> [R; 4] {
         let b = &self.mix_inv;
         let [tx, ty, tz] = torque;
-        [
-            b[0] * thrust + b[1] * tx + b[2] * ty + b[3] * tz,
-            b[4] * thrust + b[5] * tx + b[6] * ty + b[7] * tz,
-            b[8] * thrust + b[9] * tx + b[10] * ty + b[11] * tz,
-            b[12] * thrust + b[13] * tx + b[14] * ty + b[15] * tz,
-        ]
+        let u = [thrust, tx, ty, tz];
+        [row4(b, 0, u), row4(b, 4, u), row4(b, 8, u), row4(b, 12, u)]
     }
+}
+
+/// Row `r / 4` of the row-major 4×4 matrix `m` (`m[r..r + 4]`) times `u`, summed from the
+/// first column on with [`Real::mul_add`].
+#[inline(always)]
+fn row4<R: Real>(m: &[R; 16], r: usize, u: [R; 4]) -> R {
+    m[r + 3].mul_add(u[3], m[r + 2].mul_add(u[2], m[r + 1].mul_add(u[1], m[r] * u[0])))
 }

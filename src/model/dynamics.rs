@@ -115,13 +115,13 @@ fn total_derivative<R: Real>(body: &RigidBody<R>, total: &Wrench<R>, model: &Dro
     let v = body.vel;
     let [cx, cy, cz] = model.drag;
     let b3 = Vec3::new(m[0][2], m[1][2], m[2][2]);
-    let mut drag = v.scale(cx) + b3.scale((cz - cx) * b3.dot(v));
+    let mut drag = b3.mul_add((cz - cx) * b3.dot(v), v.scale(cx));
     let anisotropic = cy.lt(cx) | cy.gt(cx);
     if R::any(anisotropic) {
         let b2 = Vec3::new(m[0][1], m[1][1], m[2][1]);
-        drag = Vec3::select(anisotropic, drag + b2.scale((cy - cx) * b2.dot(v)), drag);
+        drag = Vec3::select(anisotropic, b2.mul_add((cy - cx) * b2.dot(v), drag), drag);
     }
-    let force = b3.scale(total.thrust) - drag + total.force;
+    let force = b3.mul_add(total.thrust, -drag) + total.force;
     let j_omega = body.omega.mul_elem(Vec3::from_array(model.inertia));
     let torque = j_omega.cross(body.omega) + total.torque;
     BodyDerivative {
@@ -135,10 +135,10 @@ fn total_derivative<R: Real>(body: &RigidBody<R>, total: &Wrench<R>, model: &Dro
 #[inline(always)]
 fn advance<R: Real>(body: &RigidBody<R>, d: &BodyDerivative<R>, h: R) -> RigidBody<R> {
     RigidBody {
-        pos: body.pos + d.pos.scale(h),
-        vel: body.vel + d.vel.scale(h),
-        quat: body.quat.add(d.quat.scale(h)),
-        omega: body.omega + d.omega.scale(h),
+        pos: d.pos.mul_add(h, body.pos),
+        vel: d.vel.mul_add(h, body.vel),
+        quat: d.quat.mul_add(h, body.quat),
+        omega: d.omega.mul_add(h, body.omega),
     }
 }
 
@@ -157,12 +157,12 @@ pub fn integrate<R: Real>(
         Integrator::Euler => advance(body, &total_derivative(body, &w, model), dt),
         Integrator::SemiImplicitEuler => {
             let d = total_derivative(body, &w, model);
-            let vel = body.vel + d.vel.scale(dt);
-            let omega = body.omega + d.omega.scale(dt);
+            let vel = d.vel.mul_add(dt, body.vel);
+            let omega = d.omega.mul_add(dt, body.omega);
             RigidBody {
-                pos: body.pos + vel.scale(dt),
+                pos: vel.mul_add(dt, body.pos),
                 vel,
-                quat: body.quat.add(body.quat.derivative(omega).scale(dt)),
+                quat: body.quat.derivative(omega).mul_add(dt, body.quat),
                 omega,
             }
         }
@@ -174,12 +174,12 @@ pub fn integrate<R: Real>(
             let k4 = total_derivative(&advance(body, &k3, dt), &w, model);
             let two = R::splat(2.0);
             let sixth = dt * R::splat(1.0 / 6.0);
-            let qsum = k1.quat.add(k2.quat.scale(two)).add(k3.quat.scale(two)).add(k4.quat);
+            let qsum = k3.quat.mul_add(two, k2.quat.mul_add(two, k1.quat)).add(k4.quat);
             RigidBody {
-                pos: body.pos + rk4_sum(two, sixth, k1.pos, k2.pos, k3.pos, k4.pos),
-                vel: body.vel + rk4_sum(two, sixth, k1.vel, k2.vel, k3.vel, k4.vel),
-                quat: body.quat.add(qsum.scale(sixth)),
-                omega: body.omega + rk4_sum(two, sixth, k1.omega, k2.omega, k3.omega, k4.omega),
+                pos: rk4_sum(two, k1.pos, k2.pos, k3.pos, k4.pos).mul_add(sixth, body.pos),
+                vel: rk4_sum(two, k1.vel, k2.vel, k3.vel, k4.vel).mul_add(sixth, body.vel),
+                quat: qsum.mul_add(sixth, body.quat),
+                omega: rk4_sum(two, k1.omega, k2.omega, k3.omega, k4.omega).mul_add(sixth, body.omega),
             }
         }
     };
@@ -187,8 +187,8 @@ pub fn integrate<R: Real>(
     next
 }
 
-/// `(a + 2b + 2c + d) · dt/6`, the RK4 combination.
+/// `a + 2b + 2c + d`, the RK4 combination (the step scales it by `dt/6`).
 #[inline(always)]
-fn rk4_sum<R: Real>(two: R, sixth: R, a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>) -> Vec3<R> {
-    (a + b.scale(two) + c.scale(two) + d).scale(sixth)
+fn rk4_sum<R: Real>(two: R, a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>) -> Vec3<R> {
+    c.mul_add(two, b.mul_add(two, a)) + d
 }
