@@ -261,12 +261,14 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
     let len = chunk.status.len();
     for off in (0..len).step_by(W) {
         // The next group's state, metrics and status, fetched while this one steps (one
-        // hint per 16-drone line).
+        // hint per 16-drone line: two per component for a 32-lane group).
         let next = off + W;
         if next < len && next.is_multiple_of(LANES) {
-            K::State::prefetch(&chunk.state, next);
-            <Metrics as LaneSoa>::prefetch(&chunk.metrics, next);
-            prefetch(chunk.status, next);
+            for line in (next..next + W).step_by(LANES) {
+                K::State::prefetch(&chunk.state, line);
+                <Metrics as LaneSoa>::prefetch(&chunk.metrics, line);
+                prefetch(chunk.status, line);
+            }
         }
         let mut state = K::State::load::<W>(&chunk.state, off);
         let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
