@@ -83,9 +83,9 @@ fn advance(body: RigidBody, d: BodyDerivative, h: f32) -> RigidBody {
     return RigidBody(body.pos + d.pos * h, body.vel + d.vel * h, quat_add(body.quat, quat_scale(d.quat, h)), body.omega + d.omega * h);
 }
 
-/// `(a + 2b + 2c + d) · dt/6`, the RK4 combination.
-fn rk4_sum(two: f32, sixth: f32, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
-    return (a + b * two + c * two + d) * sixth;
+/// `a + 2b + 2c + d`, the RK4 combination; the step scales it by `dt/6`.
+fn rk4_sum(two: f32, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+    return a + b * two + c * two + d;
 }
 
 /// Advances the rigid body by `dt` (s) under a wrench held constant over the step, then
@@ -112,10 +112,10 @@ fn integrate(body: RigidBody, wrench: Wrench, model: DroneModel, dt: f32, integr
         let sixth = dt * (1.0 / 6.0);
         let qsum = quat_add(quat_add(quat_add(k1.quat, quat_scale(k2.quat, two)), quat_scale(k3.quat, two)), k4.quat);
         next = RigidBody(
-            body.pos + rk4_sum(two, sixth, k1.pos, k2.pos, k3.pos, k4.pos),
-            body.vel + rk4_sum(two, sixth, k1.vel, k2.vel, k3.vel, k4.vel),
+            body.pos + rk4_sum(two, k1.pos, k2.pos, k3.pos, k4.pos) * sixth,
+            body.vel + rk4_sum(two, k1.vel, k2.vel, k3.vel, k4.vel) * sixth,
             quat_add(body.quat, quat_scale(qsum, sixth)),
-            body.omega + rk4_sum(two, sixth, k1.omega, k2.omega, k3.omega, k4.omega),
+            body.omega + rk4_sum(two, k1.omega, k2.omega, k3.omega, k4.omega) * sixth,
         );
     }
     next.quat = quat_normalize(next.quat);

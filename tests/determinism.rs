@@ -233,9 +233,10 @@ fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
 /// the same whether its neighbours' references move or not, on every instruction set.
 #[test]
 fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
-    let n = 70; // two 32-lane groups and part of a third on AVX-512
-                // Drone 5 gets a reference velocity only, 20 jerk, snap and yaw derivatives only
-                // (the second register of a 32-lane group), 45 both.
+    // Two 32-lane groups and part of a third on AVX-512. Drone 5 gets a reference velocity
+    // only, 20 jerk, snap and yaw derivatives only (the second register of a 32-lane
+    // group), 45 both.
+    let n = 70;
     let moving = |i: usize, r: &mut Reference| {
         if i == 5 || i == 45 {
             r.vel = [0.3, -0.2, 0.1];
@@ -261,27 +262,9 @@ fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
         }
         sim.set_references(&refs).unwrap();
         sim.step(120).unwrap();
-        (0..n)
-            .map(|i| {
-                let state = sim.state().components().into_iter().map(|(_, v)| v[i].to_bits());
-                state.chain(sim.metrics().components().into_iter().map(|(_, v)| v[i].to_bits())).collect()
-            })
-            .collect()
+        drone_bits(&sim)
     };
-    let is_moving = |i: usize| [5, 20, 45].contains(&i);
-    for level in supported_levels() {
-        let none = run(level, &|_| false);
-        let some = run(level, &is_moving);
-        let all = run(level, &|_| true);
-        for i in 0..n {
-            if is_moving(i) {
-                assert!(some[i] == all[i], "{level:?}: moving drone {i} depends on its neighbours");
-                assert!(some[i] != none[i], "{level:?}: drone {i}'s moving reference changed nothing");
-            } else {
-                assert!(some[i] == none[i], "{level:?}: static drone {i} depends on its neighbours");
-            }
-        }
-    }
+    assert_independent_of_neighbours(&[5, 20, 45], "a moving reference", run);
 }
 
 #[test]
@@ -326,23 +309,40 @@ fn anisotropic_drag_of_a_neighbour_does_not_change_a_drones_bits() {
             sim.set_drone_params(i, &anisotropic, &Disturbance::default()).unwrap();
         }
         sim.step(150).unwrap();
-        (0..n)
-            .map(|i| {
-                let state = sim.state().components().into_iter().map(|(_, v)| v[i].to_bits());
-                state.chain(sim.metrics().components().into_iter().map(|(_, v)| v[i].to_bits())).collect()
-            })
-            .collect()
+        drone_bits(&sim)
     };
+    assert_independent_of_neighbours(&changed, "anisotropic drag", run);
+}
+
+/// Every drone's state and metrics bits, one vector per drone.
+fn drone_bits(sim: &Sim) -> Vec<Vec<u32>> {
+    (0..sim.batch().drones())
+        .map(|i| {
+            let state = sim.state().components().into_iter().map(|(_, v)| v[i].to_bits());
+            state.chain(sim.metrics().components().into_iter().map(|(_, v)| v[i].to_bits())).collect()
+        })
+        .collect()
+}
+
+/// On every instruction set, with `run(level, change)` flying a batch in which the drones
+/// `change` selects get `what` ([`drone_bits`] after): a changed drone flies the same
+/// beside unchanged neighbours as beside changed ones, and not as an unchanged one; an
+/// unchanged drone flies the same whatever its neighbours.
+fn assert_independent_of_neighbours(
+    changed: &[usize],
+    what: &str,
+    run: impl Fn(SimdLevel, &dyn Fn(usize) -> bool) -> Vec<Vec<u32>>,
+) {
     for level in supported_levels() {
         let none = run(level, &|_| false);
         let some = run(level, &|i| changed.contains(&i));
         let all = run(level, &|_| true);
-        for i in 0..n {
+        for i in 0..none.len() {
             if changed.contains(&i) {
-                assert!(some[i] == all[i], "{level:?}: anisotropic drone {i} depends on its neighbours");
-                assert!(some[i] != none[i], "{level:?}: drone {i}'s drag changed nothing");
+                assert!(some[i] == all[i], "{level:?}: drone {i} with {what} depends on its neighbours");
+                assert!(some[i] != none[i], "{level:?}: {what} changed nothing for drone {i}");
             } else {
-                assert!(some[i] == none[i], "{level:?}: drone {i} depends on its neighbours' drag");
+                assert!(some[i] == none[i], "{level:?}: drone {i} depends on its neighbours' {what}");
             }
         }
     }
