@@ -274,3 +274,24 @@ fn bench_env_reports_env_and_physics_rates() {
     assert_eq!(code, 2);
     assert!(err.contains("unknown env task `loiter`"), "{err}");
 }
+
+/// A reader that stops early (`quadbatch bench --json | head -1`) must end the tool
+/// quietly: no panic message from printing to the closed pipe.
+#[test]
+fn a_closed_stdout_ends_the_tool_without_a_panic() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadbatch"))
+        .args(["bench", "--drones", "8,16,32", "--min-time", "0.2", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run quadbatch");
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().expect("piped stdout")).read_line(&mut first).unwrap();
+    assert!(first.contains("drone_steps_per_s"), "{first}");
+    // The reader is gone; the next rows are printed at least 0.2 s later, into nothing.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
