@@ -83,9 +83,10 @@ fn advance(body: RigidBody, d: BodyDerivative, h: f32) -> RigidBody {
     return RigidBody(body.pos + d.pos * h, body.vel + d.vel * h, quat_add(body.quat, quat_scale(d.quat, h)), body.omega + d.omega * h);
 }
 
-/// `a + 2b + 2c + d`, the RK4 combination; the step scales it by `dt/6`.
-fn rk4_sum(two: f32, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
-    return a + b * two + c * two + d;
+/// `sum + weight · k`, component by component: one term of the RK4 combination
+/// `k₁ + 2k₂ + 2k₃ + k₄`, summed as the stages come (Rust: the private `weigh`).
+fn weigh(sum: BodyDerivative, k: BodyDerivative, weight: f32) -> BodyDerivative {
+    return BodyDerivative(sum.pos + k.pos * weight, sum.vel + k.vel * weight, quat_add(sum.quat, quat_scale(k.quat, weight)), sum.omega + k.omega * weight);
 }
 
 /// Advances the rigid body by `dt` (s) under a wrench held constant over the step, then
@@ -106,17 +107,12 @@ fn integrate(body: RigidBody, wrench: Wrench, model: DroneModel, dt: f32, integr
         let half = dt * 0.5;
         let k1 = total_derivative(body, w, model);
         let k2 = total_derivative(advance(body, k1, half), w, model);
+        var sum = weigh(k1, k2, 2.0);
         let k3 = total_derivative(advance(body, k2, half), w, model);
+        sum = weigh(sum, k3, 2.0);
         let k4 = total_derivative(advance(body, k3, dt), w, model);
-        let two = 2.0;
-        let sixth = dt * (1.0 / 6.0);
-        let qsum = quat_add(quat_add(quat_add(k1.quat, quat_scale(k2.quat, two)), quat_scale(k3.quat, two)), k4.quat);
-        next = RigidBody(
-            body.pos + rk4_sum(two, k1.pos, k2.pos, k3.pos, k4.pos) * sixth,
-            body.vel + rk4_sum(two, k1.vel, k2.vel, k3.vel, k4.vel) * sixth,
-            quat_add(body.quat, quat_scale(qsum, sixth)),
-            body.omega + rk4_sum(two, k1.omega, k2.omega, k3.omega, k4.omega) * sixth,
-        );
+        sum = weigh(sum, k4, 1.0);
+        next = advance(body, sum, dt * (1.0 / 6.0));
     }
     next.quat = quat_normalize(next.quat);
     return next;

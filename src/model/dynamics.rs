@@ -167,28 +167,32 @@ pub fn integrate<R: Real>(
             }
         }
         Integrator::Rk4 => {
-            let half = dt * R::splat(0.5);
+            // `k₁ + 2k₂ + 2k₃ + k₄` summed as the stages come, so that each stage's
+            // derivative dies with it instead of staying live to the end of the step (the
+            // same operations in the same order as summing at the end).
+            let (half, two) = (dt * R::splat(0.5), R::splat(2.0));
             let k1 = total_derivative(body, &w, model);
             let k2 = total_derivative(&advance(body, &k1, half), &w, model);
+            let sum = weigh(&k1, &k2, two);
             let k3 = total_derivative(&advance(body, &k2, half), &w, model);
+            let sum = weigh(&sum, &k3, two);
             let k4 = total_derivative(&advance(body, &k3, dt), &w, model);
-            let two = R::splat(2.0);
-            let sixth = dt * R::splat(1.0 / 6.0);
-            let qsum = k3.quat.mul_add(two, k2.quat.mul_add(two, k1.quat)).add(k4.quat);
-            RigidBody {
-                pos: rk4_sum(two, k1.pos, k2.pos, k3.pos, k4.pos).mul_add(sixth, body.pos),
-                vel: rk4_sum(two, k1.vel, k2.vel, k3.vel, k4.vel).mul_add(sixth, body.vel),
-                quat: qsum.mul_add(sixth, body.quat),
-                omega: rk4_sum(two, k1.omega, k2.omega, k3.omega, k4.omega).mul_add(sixth, body.omega),
-            }
+            let sum = weigh(&sum, &k4, R::one());
+            advance(body, &sum, dt * R::splat(1.0 / 6.0))
         }
     };
     next.quat = next.quat.normalize();
     next
 }
 
-/// `a + 2b + 2c + d`, the RK4 combination (the step scales it by `dt/6`).
+/// `sum + weight · k`, component by component: one term of the RK4 combination
+/// `k₁ + 2k₂ + 2k₃ + k₄` (the last with weight 1, a plain sum).
 #[inline(always)]
-fn rk4_sum<R: Real>(two: R, a: Vec3<R>, b: Vec3<R>, c: Vec3<R>, d: Vec3<R>) -> Vec3<R> {
-    c.mul_add(two, b.mul_add(two, a)) + d
+fn weigh<R: Real>(sum: &BodyDerivative<R>, k: &BodyDerivative<R>, weight: R) -> BodyDerivative<R> {
+    BodyDerivative {
+        pos: k.pos.mul_add(weight, sum.pos),
+        vel: k.vel.mul_add(weight, sum.vel),
+        quat: k.quat.mul_add(weight, sum.quat),
+        omega: k.omega.mul_add(weight, sum.omega),
+    }
 }
