@@ -249,11 +249,7 @@ fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
         }
     };
     let run = |simd: SimdLevel, move_these: &dyn Fn(usize) -> bool| -> Vec<Vec<u32>> {
-        let mut sim = randomized(Preset::Crazyflie, n, 8)
-            .config(SimConfig { integrator: Integrator::Rk4, ..SimConfig::default() })
-            .cpu_backend(CpuBackend::with_simd(simd))
-            .build()
-            .unwrap();
+        let mut sim = neighbours_batch(simd, n);
         let mut refs: Vec<Reference> = sim.batch().references().to_vec();
         for (i, r) in refs.iter_mut().enumerate() {
             if move_these(i) {
@@ -300,11 +296,7 @@ fn anisotropic_drag_of_a_neighbour_does_not_change_a_drones_bits() {
     let changed = [5usize, 20, 45];
     let anisotropic = QuadParams { drag: [0.02, 0.05, 0.01], ..Preset::Crazyflie.params() };
     let run = |simd: SimdLevel, change: &dyn Fn(usize) -> bool| -> Vec<Vec<u32>> {
-        let mut sim = randomized(Preset::Crazyflie, n, 8)
-            .config(SimConfig { integrator: Integrator::Rk4, ..SimConfig::default() })
-            .cpu_backend(CpuBackend::with_simd(simd))
-            .build()
-            .unwrap();
+        let mut sim = neighbours_batch(simd, n);
         for i in (0..n).filter(|&i| change(i)) {
             sim.set_drone_params(i, &anisotropic, &Disturbance::default()).unwrap();
         }
@@ -312,6 +304,15 @@ fn anisotropic_drag_of_a_neighbour_does_not_change_a_drones_bits() {
         drone_bits(&sim)
     };
     assert_independent_of_neighbours(&changed, "anisotropic drag", run);
+}
+
+/// The randomized RK4 batch of `n` drones the neighbour-independence tests change.
+fn neighbours_batch(simd: SimdLevel, n: usize) -> Sim {
+    randomized(Preset::Crazyflie, n, 8)
+        .config(SimConfig { integrator: Integrator::Rk4, ..SimConfig::default() })
+        .cpu_backend(CpuBackend::with_simd(simd))
+        .build()
+        .unwrap()
 }
 
 /// Every drone's state and metrics bits, one vector per drone.

@@ -232,12 +232,7 @@ pub fn attitude_control<R: Real>(
     model: &DroneModel<R>,
 ) -> Vec3<R> {
     let omega_r = q_e.rotate_inv(omega_d);
-    // The terms of `attitude_hold` in its order and fusion, so that zero feed-forward
-    // gives its bits.
-    let alpha = (-(omega - omega_r))
-        .mul_elem_add(Vec3::from_array(gains.kd_att), -e_r.mul_elem(Vec3::from_array(gains.kp_att)))
-        - omega.cross(omega_r)
-        + q_e.rotate_inv(omega_dot_d);
+    let alpha = attitude_pd(e_r, omega - omega_r, gains) - omega.cross(omega_r) + q_e.rotate_inv(omega_dot_d);
     body_torque(alpha, omega, model)
 }
 
@@ -245,8 +240,15 @@ pub fn attitude_control<R: Real>(
 /// (`ω_d = ω̇_d = 0`): `α = −K_P,τ e_R − K_D,τ ω`, `τ = J α − (J ω) × ω`.
 #[inline(always)]
 pub fn attitude_hold<R: Real>(e_r: Vec3<R>, omega: Vec3<R>, gains: &Gains<R>, model: &DroneModel<R>) -> Vec3<R> {
-    let alpha = (-omega).mul_elem_add(Vec3::from_array(gains.kd_att), -e_r.mul_elem(Vec3::from_array(gains.kp_att)));
-    body_torque(alpha, omega, model)
+    body_torque(attitude_pd(e_r, omega, gains), omega, model)
+}
+
+/// The feedback term of both attitude laws, `−K_P,τ e_R − K_D,τ e_ω`: one function, so
+/// that [`attitude_control`] with zero feed-forward (`e_ω = ω − 0`) computes
+/// [`attitude_hold`]'s bits on every level, fused or not.
+#[inline(always)]
+fn attitude_pd<R: Real>(e_r: Vec3<R>, e_omega: Vec3<R>, gains: &Gains<R>) -> Vec3<R> {
+    (-e_omega).mul_elem_add(Vec3::from_array(gains.kd_att), -e_r.mul_elem(Vec3::from_array(gains.kp_att)))
 }
 
 /// The body torque that gives angular acceleration `α` at body rates `ω`:
