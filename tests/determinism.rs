@@ -265,7 +265,9 @@ fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
 
 #[test]
 fn step_grouping_does_not_change_results() {
-    // 300 steps in one call (chunks stay in cache for all of them) or in many calls.
+    // 300 steps in one call (chunks stay in cache for all of them) or in many calls; a
+    // single step of these 1003 drones runs on the calling thread, longer calls in the
+    // thread pool.
     let one_call = run(2, SimdLevel::detect(), Integrator::Rk4, &[300]);
     let many = run(2, SimdLevel::detect(), Integrator::Rk4, &[1, 2, 97, 100, 50, 50]);
     assert!(one_call == many);

@@ -11,7 +11,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::SimdLevel;
-use super::CHUNK;
+use super::{CHUNK, INLINE_DRONE_STEPS};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
@@ -184,7 +184,8 @@ struct Chunk<'a, S: LaneSoa + 'a> {
     status: &'a mut [u32],
 }
 
-/// Runs `kernel` over every drone: chunks of [`CHUNK`] drones in parallel, `W` at a time
+/// Runs `kernel` (`steps` steps) over every drone: chunks of [`CHUNK`] drones in parallel
+/// (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at a time
 /// inside a chunk, with the chunk loop compiled for instruction set `S` (a [`SimdLevel`]
 /// as `u8`, which `cpu::kernel::run` hands out only when the processor supports it).
 pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
@@ -192,6 +193,7 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     state: &mut K::State,
     metrics: &mut Metrics,
     status: &mut [u32],
+    steps: u32,
 ) {
     let drones = status.len();
     let count = drones.div_ceil(CHUNK);
@@ -211,10 +213,10 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         };
         run_chunk::<K, W, S>(&mut chunk, kernel);
     };
-    if count <= 1 {
-        // One chunk (a batch of at most `CHUNK` drones): run it on the calling thread.
-        // Handing it to the pool would cost a cross-thread wake-up per call, which is
-        // most of a small batch's time in a learning loop's `step(1)`.
+    if count <= 1 || drones.saturating_mul(steps as usize) <= INLINE_DRONE_STEPS {
+        // One chunk, or too little work to share: run it on the calling thread. Handing
+        // it to the pool would cost a cross-thread wake-up per call, which is most of a
+        // small batch's time in a learning loop's `step(1)`.
         (0..count).for_each(task);
         return;
     }
@@ -272,17 +274,57 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         }
         let mut state = K::State::load::<W>(&chunk.state, off);
         let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
-        // A plain loop: `from_fn`'s closure was left out of line (a call per lane).
-        let codes = &chunk.status[off..];
-        let mut status = Lanes::<W>([0.0; W]);
-        for (l, code) in status.0.iter_mut().enumerate() {
-            *code = codes.get(l).or(codes.last()).copied().unwrap_or(0) as f32;
-        }
+        let mut status = load_status::<W>(&chunk.status[off..]);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
         K::State::store::<W>(&mut chunk.state, off, &state);
         <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
-        for (dst, code) in chunk.status[off..].iter_mut().zip(status.0) {
-            *dst = code as u32;
+        store_status(&status, &mut chunk.status[off..]);
+    }
+}
+
+/// The status codes of the `W` drones at the start of `codes` as lanes (a short tail
+/// repeats its last drone). A whole group converts in vector instructions; the lane loop
+/// with a per-lane fallback it replaces was scalar, a tenth of a learning loop's
+/// `step(1)`.
+#[inline(always)]
+fn load_status<const W: usize>(codes: &[u32]) -> Lanes<W> {
+    match codes.first_chunk::<W>() {
+        Some(codes) => {
+            let mut out = [0.0; W];
+            for (o, &c) in out.iter_mut().zip(codes) {
+                *o = c as f32;
+            }
+            Lanes(out)
         }
+        None => load_status_tail(codes),
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn load_status_tail<const W: usize>(codes: &[u32]) -> Lanes<W> {
+    let last = codes.last().copied().unwrap_or(0);
+    Lanes::from_fn(|l| codes.get(l).copied().unwrap_or(last) as f32)
+}
+
+/// Stores the status lanes into `codes` (only as many as `codes` holds). Codes are small
+/// whole numbers, so the conversion is exact.
+#[inline(always)]
+fn store_status<const W: usize>(status: &Lanes<W>, codes: &mut [u32]) {
+    match codes.first_chunk_mut::<W>() {
+        Some(codes) => {
+            for (c, &s) in codes.iter_mut().zip(&status.0) {
+                *c = s as u32;
+            }
+        }
+        None => store_status_tail(&status.0, codes),
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn store_status_tail(status: &[f32], codes: &mut [u32]) {
+    for (c, &s) in codes.iter_mut().zip(status) {
+        *c = s as u32;
     }
 }

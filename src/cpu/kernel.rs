@@ -285,7 +285,7 @@ fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8, R: Lane
         dt: batch.config.dt as f64,
         registers: std::marker::PhantomData,
     };
-    advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
+    advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status, steps);
 }
 
 /// What the step loop of one call reads.

@@ -36,6 +36,15 @@ pub use trajectory::LaneSample;
 /// Drones per rayon task (a multiple of every lane count).
 pub(crate) const CHUNK: usize = 256;
 
+/// A call of at most this many drone-steps (drones × steps) runs on the calling thread:
+/// handing it to the thread pool costs a wake-up of a worker and of the caller, which on
+/// a 2-vCPU Zen 5 EPYC virtual machine is about 35 µs a call, longer than stepping
+/// 1 024 drones once on one core. Measured there in a learning loop's `step(1)`
+/// (cascaded, drone-steps/s, Euler / RK4): 512 drones 1.5–2.8e7 / 1.5–2.0e7 in the pool
+/// against 5.9–6.2e7 / 5.1–5.4e7 on the calling thread; 2 048 drones about even; from
+/// 4 096 on the pool's two cores win.
+pub(crate) const INLINE_DRONE_STEPS: usize = 1024;
+
 /// Lanes per group on the AVX-512 path: two `zmm` registers per value, two independent
 /// dependency chains. On a Zen 5 EPYC, batches of 32 drones and more step 3–10 % faster
 /// in these groups than in groups of one register ([`AVX512_SMALL_LANES`]; 65 536
