@@ -1,5 +1,5 @@
 //! The vehicle-independent half of the CPU backend: split the SoA arrays into chunks of
-//! [`CHUNK`] drones, one rayon task per chunk; inside a chunk, load a group of `W` drones
+//! [`chunk_len`](super::chunk_len) drones, one rayon task per chunk; inside a chunk, load a group of `W` drones
 //! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
 //! requested step on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
@@ -11,7 +11,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::SimdLevel;
-use super::{CHUNK, INLINE_DRONE_STEPS};
+use super::{chunk_len, INLINE_DRONE_STEPS};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
 use rayon::prelude::*;
@@ -184,7 +184,7 @@ struct Chunk<'a, S: LaneSoa + 'a> {
     status: &'a mut [u32],
 }
 
-/// Runs `kernel` (`steps` steps) over every drone: chunks of [`CHUNK`] drones in parallel
+/// Runs `kernel` (`steps` steps) over every drone: chunks of [`chunk_len`] drones in parallel
 /// (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at a time
 /// inside a chunk, with the chunk loop compiled for instruction set `S` (a [`SimdLevel`]
 /// as `u8`, which `cpu::kernel::run` hands out only when the processor supports it).
@@ -196,19 +196,20 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     steps: u32,
 ) {
     let drones = status.len();
-    let count = drones.div_ceil(CHUNK);
+    let len = chunk_len(drones);
+    let count = drones.div_ceil(len);
     let (state, metrics, status) = (state.share(), metrics.share(), SharedMut::new(status));
     let task = |c: usize| {
-        let start = c * CHUNK;
-        // SAFETY: chunk `c` is drones `c * CHUNK..(c + 1) * CHUNK` of every array, and
+        let start = c * len;
+        // SAFETY: chunk `c` is drones `c * len..(c + 1) * len` of every array, and
         // each chunk index is handed to one task once: the ranges alive at once are
         // disjoint.
         let mut chunk = unsafe {
             Chunk::<K::State> {
                 start,
-                state: K::State::chunk(&state, start, CHUNK),
-                metrics: <Metrics as LaneSoa>::chunk(&metrics, start, CHUNK),
-                status: status.range(start, CHUNK),
+                state: K::State::chunk(&state, start, len),
+                metrics: <Metrics as LaneSoa>::chunk(&metrics, start, len),
+                status: status.range(start, len),
             }
         };
         run_chunk::<K, W, S>(&mut chunk, kernel);

@@ -33,8 +33,24 @@ pub(crate) use noise::draw_noise;
 pub use noise::NoiseAxes;
 pub use trajectory::LaneSample;
 
-/// Drones per rayon task (a multiple of every lane count).
+/// The fewest drones per rayon task (a multiple of every lane count): what a chunk holds
+/// in a small batch.
 pub(crate) const CHUNK: usize = 256;
+
+/// The most drones per rayon task.
+pub(crate) const MAX_CHUNK: usize = 2048;
+
+/// Drones per rayon task for a batch of `drones`: about eight tasks per thread of the
+/// pool (so that a core slowed down by other work is balanced by the others), a multiple
+/// of [`CHUNK`] from [`CHUNK`] to [`MAX_CHUNK`]. Fewer, longer tasks cost the pool less per
+/// call: 65 536 drones in a learning loop's `step(1)` on a 2-vCPU Zen 5 EPYC (cascaded,
+/// RK4, AVX-512) run 1.21e8 drone-steps/s in 64 tasks of 1 024 against 1.14e8 in 256
+/// tasks of 256. Any size gives the same bits: lane groups start at multiples of their
+/// width in the whole batch.
+pub(crate) fn chunk_len(drones: usize) -> usize {
+    let per_task = drones.div_ceil(8 * rayon::current_num_threads().max(1));
+    per_task.next_multiple_of(CHUNK).clamp(CHUNK, MAX_CHUNK)
+}
 
 /// A call of at most this many drone-steps (drones × steps) runs on the calling thread:
 /// handing it to the thread pool costs a wake-up of a worker and of the caller, which on
