@@ -325,6 +325,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
             drone_key_lanes(sh.config.disturbance.seed, &ids)
         });
         let mut reference = setpoint;
+        let calm = StepNoise::zero();
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::<W>::splat((step + 1) as f64 * sh.dt);
@@ -339,9 +340,13 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
                     V::trajectory_target(tr.position(((step + 1) as f64 * sh.dt) as f32))
                 }
             };
+            let drawn;
             let noise = match &keys {
-                None => StepNoise::zero(),
-                Some(keys) => draw_noise(keys, step as u32, &sh.k, V::NOISE_AXES),
+                None => &calm,
+                Some(keys) => {
+                    drawn = draw_noise(keys, step as u32, &sh.k, V::NOISE_AXES);
+                    &drawn
+                }
             };
             V::step::<W, R>(
                 state,
@@ -350,7 +355,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
                 &group,
                 &reference,
                 target_after,
-                &noise,
+                noise,
                 &sh.k,
                 run_controller,
                 time_after,
