@@ -1,7 +1,8 @@
 //! The vehicle-independent half of the CPU backend: split the SoA arrays into chunks of
-//! [`chunk_len`](super::chunk_len) drones, one rayon task per chunk; inside a chunk, load a group of `W` drones
-//! at a time into [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every
-//! requested step on them while they sit in registers and L1) and store them back. The
+//! [`chunk_len`](super::chunk_len) drones, one rayon task per chunk (or all on the calling
+//! thread for a small call); inside a chunk, load a group of `W` drones at a time into
+//! [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every requested step
+//! on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
 //! AVX-512 32 (16 for a batch of 9–16 drones), AVX2 16 (8 or 4 for a small batch, on
 //! AVX-512 machines too), the baseline (SSE2) 4 ([`SimdLevel::lanes_for`]).
@@ -184,10 +185,11 @@ struct Chunk<'a, S: LaneSoa + 'a> {
     status: &'a mut [u32],
 }
 
-/// Runs `kernel` (`steps` steps) over every drone: chunks of [`chunk_len`] drones in parallel
-/// (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at a time
-/// inside a chunk, with the chunk loop compiled for instruction set `S` (a [`SimdLevel`]
-/// as `u8`, which `cpu::kernel::run` hands out only when the processor supports it).
+/// Runs `kernel` (`steps` steps) over every drone: chunks of [`chunk_len`] drones in
+/// parallel (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at
+/// a time inside a chunk, with the chunk loop compiled for instruction set `S` (a
+/// [`SimdLevel`] as `u8`, which `cpu::kernel::run` hands out only when the processor
+/// supports it).
 pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     kernel: &K,
     state: &mut K::State,

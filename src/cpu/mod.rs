@@ -44,9 +44,9 @@ pub(crate) const MAX_CHUNK: usize = 2048;
 /// pool (so that a core slowed down by other work is balanced by the others), a multiple
 /// of [`CHUNK`] from [`CHUNK`] to [`MAX_CHUNK`]. Fewer, longer tasks cost the pool less per
 /// call: 65 536 drones in a learning loop's `step(1)` on a 2-vCPU Zen 5 EPYC (cascaded,
-/// RK4, AVX-512) run 1.21e8 drone-steps/s in 64 tasks of 1 024 against 1.14e8 in 256
-/// tasks of 256. Any size gives the same bits: lane groups start at multiples of their
-/// width in the whole batch.
+/// RK4, AVX-512) ran 1.21e8 drone-steps/s in 64 tasks of 1 024 and 1.20e8 in 16 of
+/// 4 096 against 1.14e8 in 256 tasks of 256 (medians of six interleaved runs). Any size
+/// gives the same bits: lane groups start at multiples of their width in the whole batch.
 pub(crate) fn chunk_len(drones: usize) -> usize {
     let per_task = drones.div_ceil(8 * rayon::current_num_threads().max(1));
     per_task.next_multiple_of(CHUNK).clamp(CHUNK, MAX_CHUNK)
