@@ -140,8 +140,8 @@ pub(crate) use impl_lane_soa;
 
 /// Hints the processor to fetch the cache line holding `values[off]` (16 drones of one
 /// component). A learning loop's `step(1)` reads each group's component lines once per
-/// call, one line from each of the 34 arrays of state, metrics and status: more streams
-/// than the hardware prefetcher follows.
+/// call, one line (two for a 32-lane group) from each of the 34 arrays of state, metrics
+/// and status: more streams than the hardware prefetcher follows.
 #[inline(always)]
 pub(crate) fn prefetch<T>(values: &[T], off: usize) {
     if let Some(v) = values.get(off) {
@@ -165,6 +165,9 @@ pub(crate) fn prefetch<T>(values: &[T], off: usize) {
 pub(crate) trait GroupKernel<const W: usize>: Sync {
     /// The vehicle's host state.
     type State: LaneSoa;
+    /// The steps each group runs in this call (what decides whether the call is worth
+    /// sharing with the thread pool).
+    fn steps(&self) -> u32;
     /// Advances the `W` drones whose first global index is `start` through every
     /// requested step. Lanes past the end of the batch repeat the last drone and are
     /// discarded on store.
@@ -185,7 +188,7 @@ struct Chunk<'a, S: LaneSoa + 'a> {
     status: &'a mut [u32],
 }
 
-/// Runs `kernel` (`steps` steps) over every drone: chunks of [`chunk_len`] drones in
+/// Runs `kernel` over every drone: chunks of [`chunk_len`] drones in
 /// parallel (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at
 /// a time inside a chunk, with the chunk loop compiled for instruction set `S` (a
 /// [`SimdLevel`] as `u8`, which `cpu::kernel::run` hands out only when the processor
@@ -195,7 +198,6 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     state: &mut K::State,
     metrics: &mut Metrics,
     status: &mut [u32],
-    steps: u32,
 ) {
     let drones = status.len();
     let len = chunk_len(drones);
@@ -216,7 +218,7 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         };
         run_chunk::<K, W, S>(&mut chunk, kernel);
     };
-    if count <= 1 || drones.saturating_mul(steps as usize) <= INLINE_DRONE_STEPS {
+    if count <= 1 || drones.saturating_mul(kernel.steps() as usize) <= INLINE_DRONE_STEPS {
         // One chunk, or too little work to share: run it on the calling thread. Handing
         // it to the pool would cost a cross-thread wake-up per call, which is most of a
         // small batch's time in a learning loop's `step(1)`.

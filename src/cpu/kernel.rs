@@ -285,7 +285,7 @@ fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8, R: Lane
         dt: batch.config.dt as f64,
         registers: std::marker::PhantomData,
     };
-    advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status, steps);
+    advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
 }
 
 /// What the step loop of one call reads.
@@ -305,6 +305,10 @@ struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize, R> {
 
 impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> for StepLoop<'_, V, C, W, R> {
     type State = V::State;
+
+    fn steps(&self) -> u32 {
+        self.steps
+    }
 
     /// Gathers the group's per-drone constants once, then runs every step.
     #[inline(always)]
