@@ -1,6 +1,7 @@
 //! The vehicle-independent half of the CPU backend: split the SoA arrays into chunks of
-//! [`chunk_len`](super::chunk_len) drones, one rayon task per chunk (or all on the calling
-//! thread for a small call); inside a chunk, load a group of `W` drones at a time into
+//! [`chunk_len`](super::chunk_len) drones, which the calling thread and the pool's other
+//! threads take one after the other (all on the calling thread for a small call); inside
+//! a chunk, load a group of `W` drones at a time into
 //! [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every requested step
 //! on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
@@ -15,7 +16,6 @@ use super::SimdLevel;
 use super::{chunk_len, INLINE_DRONE_STEPS};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
-use rayon::prelude::*;
 
 /// A host SoA array set (a [`Column`](crate::batch::Column) per component) whose drones
 /// the chunk runner hands to its tasks a chunk at a time, and loads and stores a lane
@@ -180,7 +180,7 @@ pub(crate) trait GroupKernel<const W: usize>: Sync {
     );
 }
 
-/// The drones one rayon task advances.
+/// The drones of one chunk: what one thread advances at a time.
 struct Chunk<'a, S: LaneSoa + 'a> {
     start: usize,
     state: S::Slice<'a>,
@@ -189,7 +189,7 @@ struct Chunk<'a, S: LaneSoa + 'a> {
 }
 
 /// Runs `kernel` over every drone: chunks of [`chunk_len`] drones in
-/// parallel (on the calling thread when the call is at most [`INLINE_DRONE_STEPS`]), `W` at
+/// parallel (on the calling thread alone when the call is at most [`INLINE_DRONE_STEPS`]), `W` at
 /// a time inside a chunk, with the chunk loop compiled for instruction set `S` (a
 /// [`SimdLevel`] as `u8`, which `cpu::kernel::run` hands out only when the processor
 /// supports it).
@@ -225,7 +225,24 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         (0..count).for_each(task);
         return;
     }
-    (0..count).into_par_iter().for_each(task);
+    // The calling thread works through the chunks from the start of the call, and the
+    // pool's other threads join it as they wake, each taking the next chunk not yet
+    // taken. (Handing the whole call to the pool put the caller to sleep until the pool
+    // was done: two wake-ups a call, one of them on the critical path at its end.)
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || loop {
+        let c = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if c >= count {
+            break;
+        }
+        task(c);
+    };
+    rayon::in_place_scope(|scope| {
+        for _ in 1..rayon::current_num_threads().min(count) {
+            scope.spawn(|_| work());
+        }
+        work();
+    });
 }
 
 /// The chunk loop of `W` lanes, compiled for instruction set `S`: the `const` conditions

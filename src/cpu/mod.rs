@@ -33,14 +33,14 @@ pub(crate) use noise::draw_noise;
 pub use noise::NoiseAxes;
 pub use trajectory::LaneSample;
 
-/// The fewest drones per rayon task (a multiple of every lane count): what a chunk holds
+/// The fewest drones per chunk (a multiple of every lane count): what a chunk holds
 /// in a small batch.
 pub(crate) const CHUNK: usize = 256;
 
-/// The most drones per rayon task.
+/// The most drones per chunk.
 pub(crate) const MAX_CHUNK: usize = 2048;
 
-/// Drones per rayon task for a batch of `drones`: about eight tasks per thread of the
+/// Drones per chunk for a batch of `drones`: about eight chunks per thread of the
 /// pool (so that a core slowed down by other work is balanced by the others), a multiple
 /// of [`CHUNK`] from [`CHUNK`] to [`MAX_CHUNK`]. Fewer, longer tasks cost the pool less per
 /// call: 65 536 drones in a learning loop's `step(1)` on a 2-vCPU Zen 5 EPYC (cascaded,
@@ -52,10 +52,11 @@ pub(crate) fn chunk_len(drones: usize) -> usize {
     per_task.next_multiple_of(CHUNK).clamp(CHUNK, MAX_CHUNK)
 }
 
-/// A call of at most this many drone-steps (drones × steps) runs on the calling thread:
-/// handing it to the thread pool costs a wake-up of a worker and of the caller, which on
+/// A call of at most this many drone-steps (drones × steps) runs on the calling thread
+/// alone: sharing it with the thread pool costs a wake-up of a worker, which on
 /// a 2-vCPU Zen 5 EPYC virtual machine is about 35 µs a call, longer than stepping
-/// 1 024 drones once on one core. Measured there in a learning loop's `step(1)`
+/// 1 024 drones once on one core. Measured there in a learning loop's `step(1)`, when the
+/// pool took the whole call and the caller slept until it was done
 /// (cascaded, drone-steps/s, Euler / RK4): 512 drones 1.5–2.8e7 / 1.5–2.0e7 in the pool
 /// against 5.9–6.2e7 / 5.1–5.4e7 on the calling thread; 2 048 drones about even; from
 /// 4 096 on the pool's two cores win.
