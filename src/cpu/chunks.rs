@@ -369,7 +369,7 @@ mod tests {
 
     #[test]
     fn status_codes_round_trip_through_lanes() {
-        // Every code up to 2^20 (the engine's codes are 0-3), in whole groups and a tail.
+        // Codes up to 2^20 (every 997th, then the engine's 0-3), in whole groups and a tail.
         for w in [4usize, 32] {
             let codes: Vec<u32> = (0..(1u32 << 20)).step_by(997).chain(0..4).collect();
             let mut back = vec![u32::MAX; codes.len()];
