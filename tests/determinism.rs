@@ -95,10 +95,14 @@ fn run(threads: usize, simd: SimdLevel, integrator: Integrator, calls: &[u32]) -
 
 #[test]
 fn identical_bits_at_1_and_2_threads() {
+    // One call of 300 steps (the pool's threads split it) and calls of 50 (short enough
+    // that the calling thread starts on them and a pool thread joins it).
     for integrator in Integrator::ALL {
-        let one = run(1, SimdLevel::detect(), integrator, &[300]);
-        let two = run(2, SimdLevel::detect(), integrator, &[300]);
-        assert!(one == two, "{integrator:?}: 1 and 2 threads differ");
+        for calls in [&[300][..], &[50; 6]] {
+            let one = run(1, SimdLevel::detect(), integrator, calls);
+            let two = run(2, SimdLevel::detect(), integrator, calls);
+            assert!(one == two, "{integrator:?}, calls {calls:?}: 1 and 2 threads differ");
+        }
     }
 }
 
@@ -265,9 +269,9 @@ fn feed_forward_a_group_skips_does_not_change_a_drones_bits() {
 
 #[test]
 fn step_grouping_does_not_change_results() {
-    // 300 steps in one call (chunks stay in cache for all of them) or in many calls; a
-    // single step of these 1003 drones runs on the calling thread, longer calls in the
-    // thread pool.
+    // 300 steps in one call (chunks stay in cache for all of them) or in many calls. For
+    // these 1003 drones a single step runs on the calling thread alone, 2 and 50 steps
+    // start on it with a pool thread joining, and 97 or more are split by the pool.
     let one_call = run(2, SimdLevel::detect(), Integrator::Rk4, &[300]);
     let many = run(2, SimdLevel::detect(), Integrator::Rk4, &[1, 2, 97, 100, 50, 50]);
     assert!(one_call == many);

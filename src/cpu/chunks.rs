@@ -1,7 +1,7 @@
 //! The vehicle-independent half of the CPU backend: split the SoA arrays into chunks of
 //! [`chunk_len`](super::chunk_len) drones, which the calling thread and the pool's other
-//! threads take one after the other (all on the calling thread for a small call); inside
-//! a chunk, load a group of `W` drones at a time into
+//! threads take one after the other (all on the calling thread for a small call, split in
+//! halves by the pool for a long one); inside a chunk, load a group of `W` drones at a time into
 //! [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every requested step
 //! on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
@@ -13,9 +13,10 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::SimdLevel;
-use super::{chunk_len, INLINE_DRONE_STEPS};
+use super::{chunk_len, CALLER_FIRST_DRONE_STEPS, INLINE_DRONE_STEPS};
 use crate::batch::{Metrics, QuadState};
 use crate::math::{Lanes, LANES};
+use rayon::prelude::*;
 
 /// A host SoA array set (a [`Column`](crate::batch::Column) per component) whose drones
 /// the chunk runner hands to its tasks a chunk at a time, and loads and stores a lane
@@ -189,7 +190,8 @@ struct Chunk<'a, S: LaneSoa + 'a> {
 }
 
 /// Runs `kernel` over every drone: chunks of [`chunk_len`] drones in
-/// parallel (on the calling thread alone when the call is at most [`INLINE_DRONE_STEPS`]), `W` at
+/// parallel (on the calling thread alone when the call is at most [`INLINE_DRONE_STEPS`],
+/// starting on it up to [`CALLER_FIRST_DRONE_STEPS`]), `W` at
 /// a time inside a chunk, with the chunk loop compiled for instruction set `S` (a
 /// [`SimdLevel`] as `u8`, which `cpu::kernel::run` hands out only when the processor
 /// supports it).
@@ -218,11 +220,17 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         };
         run_chunk::<K, W, S>(&mut chunk, kernel);
     };
-    if count <= 1 || drones.saturating_mul(kernel.steps() as usize) <= INLINE_DRONE_STEPS {
+    let drone_steps = drones.saturating_mul(kernel.steps() as usize);
+    if count <= 1 || drone_steps <= INLINE_DRONE_STEPS {
         // One chunk, or too little work to share: run it on the calling thread. Handing
         // it to the pool would cost a cross-thread wake-up per call, which is most of a
         // small batch's time in a learning loop's `step(1)`.
         (0..count).for_each(task);
+        return;
+    }
+    if drone_steps > CALLER_FIRST_DRONE_STEPS {
+        // A long call: the pool's threads split it in halves and the caller waits.
+        (0..count).into_par_iter().for_each(task);
         return;
     }
     // The calling thread works through the chunks from the start of the call, and the

@@ -62,6 +62,16 @@ pub(crate) fn chunk_len(drones: usize) -> usize {
 /// 4 096 on the pool's two cores win.
 pub(crate) const INLINE_DRONE_STEPS: usize = 1024;
 
+/// A call of at most this many drone-steps that the pool shares starts on the calling
+/// thread, which takes chunks from a shared counter with the pool's other threads as they
+/// wake; a longer call is split by the pool's threads while the caller waits. Measured on
+/// a 2-vCPU Zen 5 EPYC (cascaded, RK4, AVX-512, interleaved medians of 8–10 rounds): the
+/// caller's start made a learning loop's `step(1)` of 4 096–16 384 drones 8–15 % faster
+/// (one wake-up fewer on each call's critical path) and 32 768–65 536 drones about even,
+/// while 65 536 drones at 10 and 100 steps per call ran 2 % slower than in the pool's
+/// halves, whose threads each walk one contiguous run of chunks.
+pub(crate) const CALLER_FIRST_DRONE_STEPS: usize = 65_536;
+
 /// Lanes per group on the AVX-512 path: two `zmm` registers per value, two independent
 /// dependency chains. On a Zen 5 EPYC, batches of 32 drones and more step 3–10 % faster
 /// in these groups than in groups of one register ([`AVX512_SMALL_LANES`]; 65 536
