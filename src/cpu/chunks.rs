@@ -142,7 +142,9 @@ pub(crate) use impl_lane_soa;
 /// Hints the processor to fetch the cache line holding `values[off]` (16 drones of one
 /// component). A learning loop's `step(1)` reads each group's component lines once per
 /// call, one line (two for a 32-lane group) from each of the 34 arrays of state, metrics
-/// and status: more streams than the hardware prefetcher follows.
+/// and status. Measured in lockstep at 65 536 drones (RK4): on a Zen 3 EPYC 1.70–1.75e7
+/// drone-steps/s with the hint against 1.51e7 without; on a Zen 5 EPYC, whose hardware
+/// prefetcher follows the 34 streams, within the noise.
 #[inline(always)]
 pub(crate) fn prefetch<T>(values: &[T], off: usize) {
     if let Some(v) = values.get(off) {
@@ -221,14 +223,7 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         run_chunk::<K, W, S>(&mut chunk, kernel);
     };
     let drone_steps = drones.saturating_mul(kernel.steps() as usize);
-    if count <= 1 || drone_steps <= INLINE_DRONE_STEPS {
-        // One chunk, or too little work to share: run it on the calling thread. Handing
-        // it to the pool would cost a cross-thread wake-up per call, which is most of a
-        // small batch's time in a learning loop's `step(1)`.
-        (0..count).for_each(task);
-        return;
-    }
-    if drone_steps > CALLER_FIRST_DRONE_STEPS {
+    if count > 1 && drone_steps > CALLER_FIRST_DRONE_STEPS {
         // A long call: the pool's threads split it in halves and the caller waits.
         (0..count).into_par_iter().for_each(task);
         return;
@@ -236,7 +231,13 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     // The calling thread works through the chunks from the start of the call, and the
     // pool's other threads join it as they wake, each taking the next chunk not yet
     // taken. (Handing the whole call to the pool put the caller to sleep until the pool
-    // was done: two wake-ups a call, one of them on the critical path at its end.)
+    // was done: two wake-ups a call, one of them on the critical path at its end.) One
+    // chunk, or too little work to be worth a wake-up, stays on the calling thread alone:
+    // that wake-up is most of a small batch's time in a learning loop's `step(1)`.
+    let helpers = match drone_steps <= INLINE_DRONE_STEPS {
+        true => 0,
+        false => rayon::current_num_threads().min(count).saturating_sub(1),
+    };
     let next = std::sync::atomic::AtomicUsize::new(0);
     let work = || loop {
         let c = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -245,8 +246,11 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
         }
         task(c);
     };
+    if helpers == 0 {
+        return work();
+    }
     rayon::in_place_scope(|scope| {
-        for _ in 1..rayon::current_num_threads().min(count) {
+        for _ in 0..helpers {
             scope.spawn(|_| work());
         }
         work();
