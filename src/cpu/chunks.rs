@@ -49,8 +49,10 @@ pub trait LaneSoa: Send {
     /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
     /// no effect on results; nothing happens past the end).
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
-    /// Stores the `W` drones at `off` of a slice (a short tail stores only its own).
+    /// Stores the `W` drones at `off` of a slice, which holds them all.
     fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
+    /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`.
+    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
 }
 
 /// A mutable slice that the tasks of one call share, each taking its own disjoint range
@@ -119,7 +121,9 @@ macro_rules! impl_lane_soa {
             #[inline(always)]
             fn load<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
                 let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
-                group.zip_with(slice, |dst, src| *dst = $crate::math::Lanes::load(&src[off..]));
+                // Straight into the group's lanes (a loaded value moved into them went
+                // through a temporary copy).
+                group.zip_with(slice, |dst, src| dst.load_from(src.get(off..).unwrap_or(&[])));
                 group
             }
 
@@ -130,7 +134,17 @@ macro_rules! impl_lane_soa {
 
             #[inline(always)]
             fn store<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
-                slice.zip_with(group, |dst, v| v.store(&mut dst[off..]));
+                slice.zip_with(group, |dst, v| {
+                    if let Some(values) = dst.get_mut(off..).and_then(|d| d.first_chunk_mut::<W>()) {
+                        *values = v.0;
+                    }
+                });
+            }
+
+            #[cold]
+            #[inline(never)]
+            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: $ty<$crate::math::Lanes<W>>) {
+                slice.zip_with(&group, |dst, v| v.store(dst.get_mut(off..).unwrap_or(&mut [])));
             }
         }
     )*};
@@ -306,12 +320,23 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
                 prefetch(chunk.status, line);
             }
         }
+        // A whole group moves straight between the arrays and its lanes; the short tail
+        // of a chunk (its last group) goes through the out-of-line tail functions.
+        let whole = off + W <= len;
         let mut state = K::State::load::<W>(&chunk.state, off);
         let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
         let mut status = load_status::<W>(&chunk.status[off..]);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
-        K::State::store::<W>(&mut chunk.state, off, &state);
-        <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
+        match whole {
+            true => {
+                K::State::store::<W>(&mut chunk.state, off, &state);
+                <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
+            }
+            false => {
+                K::State::store_tail::<W>(&mut chunk.state, off, state);
+                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, metrics);
+            }
+        }
         store_status(&status, &mut chunk.status[off..]);
     }
 }

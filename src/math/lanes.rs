@@ -77,16 +77,26 @@ impl<const W: usize> Lanes<W> {
         }
     }
 
+    /// Loads `W` values from `src` into `self` in place (a short tail repeats the last
+    /// one).
+    #[inline(always)]
+    pub fn load_from(&mut self, src: &[f32]) {
+        match src.first_chunk::<W>() {
+            Some(values) => self.0 = *values,
+            None => *self = load_tail(src),
+        }
+    }
+
     /// Stores the first `dst.len().min(W)` lanes into `dst`.
     #[inline(always)]
     pub fn store(self, dst: &mut [f32]) {
-        if dst.len() >= W {
+        match dst.first_chunk_mut::<W>() {
             // A copy of a constant length: vector stores. (With the short tail in line,
             // LLVM merged both into a `memcpy` call of `min(len, W)` per component and
-            // group.)
-            dst[..W].copy_from_slice(&self.0);
-        } else {
-            store_tail(&self.0, dst);
+            // group; with the tail borrowing the lanes, every store went through a
+            // temporary copy of them.)
+            Some(values) => *values = self.0,
+            None => store_tail(self, dst),
         }
     }
 }
@@ -104,9 +114,9 @@ fn load_tail<const W: usize>(src: &[f32]) -> Lanes<W> {
 /// not merge it with the full store into one `memcpy` call).
 #[cold]
 #[inline(never)]
-fn store_tail(src: &[f32], dst: &mut [f32]) {
-    let n = dst.len().min(src.len());
-    dst[..n].copy_from_slice(&src[..n]);
+fn store_tail<const W: usize>(src: Lanes<W>, dst: &mut [f32]) {
+    let n = dst.len().min(W);
+    dst[..n].copy_from_slice(&src.0[..n]);
 }
 
 macro_rules! lanewise_binop {
