@@ -44,13 +44,22 @@ pub trait LaneSoa: Send {
     unsafe fn chunk<'a>(shared: &Self::Shared<'a>, start: usize, len: usize) -> Self::Slice<'a>
     where
         Self: 'a;
-    /// Loads the `W` drones at `off` of a slice (a short tail repeats its last drone).
-    fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
+    /// The drones every component of a slice holds (the shortest component's length).
+    fn len(slice: &Self::Slice<'_>) -> usize;
+    /// Loads the `W` drones at `off` of a slice: when `whole`, straight from the arrays;
+    /// else from a short tail, whose last drone fills the lanes past the end.
+    ///
+    /// # Safety
+    /// When `whole`, `off + W` is at most [`LaneSoa::len`] of the slice.
+    unsafe fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize, whole: bool) -> Self::Group<W>;
     /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
-    /// no effect on results; nothing happens past the end).
+    /// no effect on results, whatever `off` is).
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
-    /// Stores the `W` drones at `off` of a slice, which holds them all.
-    fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
+    /// Stores the `W` drones at `off` of a slice.
+    ///
+    /// # Safety
+    /// `off + W` is at most [`LaneSoa::len`] of the slice.
+    unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`.
     fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
 }
@@ -119,11 +128,26 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            fn load<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
+            fn len(slice: &$ty<&mut [f32]>) -> usize {
+                let mut len = usize::MAX;
+                slice.for_each(|s| len = len.min(s.len()));
+                len
+            }
+
+            #[inline(always)]
+            unsafe fn load<const W: usize>(
+                slice: &$ty<&mut [f32]>,
+                off: usize,
+                whole: bool,
+            ) -> $ty<$crate::math::Lanes<W>> {
                 let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
-                // Straight into the group's lanes (a loaded value moved into them went
-                // through a temporary copy).
-                group.zip_with(slice, |dst, src| dst.load_from(src.get(off..).unwrap_or(&[])));
+                group.zip_with(slice, |dst, src| match whole {
+                    // SAFETY: the caller guarantees `off + W <= src.len()` when `whole`.
+                    // Read straight into the group's lanes: no bounds check per component
+                    // (a fifth of a learning loop's `step(1)` with them), and no temporary.
+                    true => dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() },
+                    false => *dst = $crate::math::Lanes::load(src.get(off..).unwrap_or(&[])),
+                });
                 group
             }
 
@@ -133,11 +157,14 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            fn store<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
+            unsafe fn store<const W: usize>(
+                slice: &mut $ty<&mut [f32]>,
+                off: usize,
+                group: &$ty<$crate::math::Lanes<W>>,
+            ) {
                 slice.zip_with(group, |dst, v| {
-                    if let Some(values) = dst.get_mut(off..).and_then(|d| d.first_chunk_mut::<W>()) {
-                        *values = v.0;
-                    }
+                    // SAFETY: the caller guarantees `off + W <= dst.len()`.
+                    unsafe { dst.as_mut_ptr().add(off).cast::<[f32; W]>().write_unaligned(v.0) }
                 });
             }
 
@@ -161,17 +188,18 @@ pub(crate) use impl_lane_soa;
 /// prefetcher follows the 34 streams, within the noise.
 #[inline(always)]
 pub(crate) fn prefetch<T>(values: &[T], off: usize) {
-    if let Some(v) = values.get(off) {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: a prefetch is a hint that never faults and reads no value; the address
-        // is that of an element of `values`. SSE is part of the x86-64 baseline.
-        unsafe {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            _mm_prefetch::<_MM_HINT_T0>((v as *const T).cast::<i8>());
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = v;
+    // No bounds check (the chunk loop asks only for drones it holds): an address past
+    // the end is computed without `add`'s promise, and a prefetch never faults.
+    let line = values.as_ptr().wrapping_add(off);
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint that never faults and reads no value. SSE is part of
+    // the x86-64 baseline.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(line.cast::<i8>());
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = line;
 }
 
 /// One vehicle's step loop for a group of `W` drones: what the chunk runner calls per
@@ -308,7 +336,9 @@ fn run_chunk_avx2<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::St
 /// Loads `W` drones at a time, runs all steps on them, stores them back.
 #[inline(always)]
 fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K::State>, kernel: &K) {
-    let len = chunk.status.len();
+    // The drones every array of the chunk holds (all of them: the arrays of a batch have
+    // one length), which is what makes a whole group's unchecked loads and stores sound.
+    let len = chunk.status.len().min(K::State::len(&chunk.state)).min(<Metrics as LaneSoa>::len(&chunk.metrics));
     for off in (0..len).step_by(W) {
         // The next group's state, metrics and status, fetched while this one steps (one
         // hint per 16-drone line: two per component for a 32-lane group).
@@ -323,15 +353,18 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         // A whole group moves straight between the arrays and its lanes; the short tail
         // of a chunk (its last group) goes through the out-of-line tail functions.
         let whole = off + W <= len;
-        let mut state = K::State::load::<W>(&chunk.state, off);
-        let mut metrics = <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off);
+        // SAFETY: `whole` only when `off + W <= len`, the drones every array holds.
+        let (mut state, mut metrics) = unsafe {
+            (K::State::load::<W>(&chunk.state, off, whole), <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off, whole))
+        };
         let mut status = load_status::<W>(&chunk.status[off..]);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
         match whole {
-            true => {
+            // SAFETY: as for the loads.
+            true => unsafe {
                 K::State::store::<W>(&mut chunk.state, off, &state);
                 <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
-            }
+            },
             false => {
                 K::State::store_tail::<W>(&mut chunk.state, off, state);
                 <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, metrics);
@@ -403,6 +436,49 @@ fn status_code(s: f32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Loads every group of a 37-drone state (whole groups and a short tail), checks each
+    /// lane, adds 0.5 to it and stores the group back.
+    fn round_trip_groups<const W: usize>() {
+        let n = 37;
+        let mut state = QuadState::zeros(n);
+        let mut component = 0;
+        state.map_mut(|column| {
+            column.iter_mut().enumerate().for_each(|(i, v)| *v = (1000 * component + i) as f32);
+            component += 1;
+        });
+        let original = state.clone();
+        let shared = state.share();
+        // SAFETY: the only slice taken from `shared`.
+        let mut slice = unsafe { <QuadState as LaneSoa>::chunk(&shared, 0, n) };
+        assert_eq!(<QuadState as LaneSoa>::len(&slice), n);
+        for off in (0..n).step_by(W) {
+            let whole = off + W <= n;
+            // SAFETY: `whole` only when the group's drones are all in the slice.
+            let mut group = unsafe { <QuadState as LaneSoa>::load::<W>(&slice, off, whole) };
+            group.zip_with(&slice, |lanes, src| {
+                for (l, v) in lanes.0.iter_mut().enumerate() {
+                    // Lanes past the end repeat the last drone.
+                    assert_eq!(*v, src[(off + l).min(n - 1)], "{W} lanes, drone {off} + {l}");
+                    *v += 0.5;
+                }
+            });
+            match whole {
+                // SAFETY: as for the load.
+                true => unsafe { <QuadState as LaneSoa>::store::<W>(&mut slice, off, &group) },
+                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, group),
+            }
+        }
+        let mut after = original.clone();
+        after.map_mut(|column| column.iter_mut().for_each(|v| *v += 0.5));
+        assert_eq!(state, after, "{W} lanes: every drone stored once, nothing past the end");
+    }
+
+    #[test]
+    fn lane_groups_load_and_store_whole_groups_and_tails() {
+        round_trip_groups::<4>();
+        round_trip_groups::<32>();
+    }
 
     #[test]
     fn status_codes_round_trip_through_lanes() {

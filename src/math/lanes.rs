@@ -77,16 +77,6 @@ impl<const W: usize> Lanes<W> {
         }
     }
 
-    /// Loads `W` values from `src` into `self` in place (a short tail repeats the last
-    /// one).
-    #[inline(always)]
-    pub fn load_from(&mut self, src: &[f32]) {
-        match src.first_chunk::<W>() {
-            Some(values) => self.0 = *values,
-            None => *self = load_tail(src),
-        }
-    }
-
     /// Stores the first `dst.len().min(W)` lanes into `dst`.
     #[inline(always)]
     pub fn store(self, dst: &mut [f32]) {
