@@ -143,8 +143,9 @@ macro_rules! impl_lane_soa {
                 let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
                 group.zip_with(slice, |dst, src| match whole {
                     // SAFETY: the caller guarantees `off + W <= src.len()` when `whole`.
-                    // Read straight into the group's lanes: no bounds check per component
-                    // (a fifth of a learning loop's `step(1)` with them), and no temporary.
+                    // Read straight into the group's lanes: no temporary, and no bounds
+                    // check or length reload per component (an eighth of a learning
+                    // loop's `step(1)` in `perf` with them).
                     true => dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() },
                     false => *dst = $crate::math::Lanes::load(src.get(off..).unwrap_or(&[])),
                 });

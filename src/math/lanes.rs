@@ -80,13 +80,13 @@ impl<const W: usize> Lanes<W> {
     /// Stores the first `dst.len().min(W)` lanes into `dst`.
     #[inline(always)]
     pub fn store(self, dst: &mut [f32]) {
-        match dst.first_chunk_mut::<W>() {
+        if dst.len() >= W {
             // A copy of a constant length: vector stores. (With the short tail in line,
             // LLVM merged both into a `memcpy` call of `min(len, W)` per component and
-            // group; with the tail borrowing the lanes, every store went through a
-            // temporary copy of them.)
-            Some(values) => *values = self.0,
-            None => store_tail(self, dst),
+            // group.)
+            dst[..W].copy_from_slice(&self.0);
+        } else {
+            store_tail(&self.0, dst);
         }
     }
 }
@@ -104,9 +104,9 @@ fn load_tail<const W: usize>(src: &[f32]) -> Lanes<W> {
 /// not merge it with the full store into one `memcpy` call).
 #[cold]
 #[inline(never)]
-fn store_tail<const W: usize>(src: Lanes<W>, dst: &mut [f32]) {
-    let n = dst.len().min(W);
-    dst[..n].copy_from_slice(&src.0[..n]);
+fn store_tail(src: &[f32], dst: &mut [f32]) {
+    let n = dst.len().min(src.len());
+    dst[..n].copy_from_slice(&src[..n]);
 }
 
 macro_rules! lanewise_binop {
