@@ -13,6 +13,7 @@ mod vehicle;
 
 pub use column::Column;
 pub use config::{ControllerKind, FeedForward, RandomDisturbance, SimConfig};
+pub(crate) use per_drone::of_drone;
 pub use per_drone::PerDrone;
 pub use rows::{RowEdit, RowEdits};
 pub use state::{InitialState, Metrics, QuadState, Status, METRIC_FLOATS, STATE_BYTES_PER_DRONE};

@@ -2,6 +2,17 @@
 
 use crate::error::{Error, Result};
 
+/// Drone `i`'s value of a per-drone array of 1 (shared) or N values, as `values[i % len]`
+/// reads it, without the division: what the hot per-drone host loops use.
+#[inline]
+pub(crate) fn of_drone<T>(values: &[T], i: usize) -> &T {
+    if values.len() == 1 {
+        &values[0]
+    } else {
+        &values[i]
+    }
+}
+
 /// A per-drone quantity: either one value for all drones (length 1) or exactly one value
 /// per drone (length N). Both backends read drone `i`'s value as `values[i % len]`, so a
 /// gain sweep is a gains buffer of length N and domain randomization a params buffer of

@@ -277,27 +277,7 @@ pub(crate) fn advance_chunks<K: GroupKernel<W>, const W: usize, const S: u8>(
     // was done: two wake-ups a call, one of them on the critical path at its end.) One
     // chunk, or too little work to be worth a wake-up, stays on the calling thread alone:
     // that wake-up is most of a small batch's time in a learning loop's `step(1)`.
-    let helpers = match drone_steps <= INLINE_DRONE_STEPS {
-        true => 0,
-        false => rayon::current_num_threads().min(count).saturating_sub(1),
-    };
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || loop {
-        let c = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        if c >= count {
-            break;
-        }
-        task(c);
-    };
-    if helpers == 0 {
-        return work();
-    }
-    rayon::in_place_scope(|scope| {
-        for _ in 0..helpers {
-            scope.spawn(|_| work());
-        }
-        work();
-    });
+    super::pool::caller_first(count, drone_steps > INLINE_DRONE_STEPS, task);
 }
 
 /// The chunk loop of `W` lanes, compiled for instruction set `S`: the `const` conditions

@@ -133,6 +133,31 @@ impl<T: Send, const W: usize> LaneArray<T, W> {
         }
     }
 
+    /// [`LaneArray::build`] into `self`, as the host's per-step edits (a learning loop's
+    /// references) need it: a per-group array of as many groups is filled in place, in
+    /// tasks of [`REBUILD_DRONES`] drones on the calling thread first (a fresh array
+    /// of a few hundred KiB a call is a fresh memory mapping, page faults and all, and
+    /// a parallel collect puts the caller to sleep until the pool is done).
+    pub fn rebuild(&mut self, len: usize, drones: usize, gather: impl Fn(&LaneIndex<W>) -> T + Sync) {
+        let groups = drones.div_ceil(W);
+        match self {
+            LaneArray::PerGroup(v) if len > 1 && v.len() == groups => {
+                let per_task = (REBUILD_DRONES / W).max(1);
+                let slots = super::chunks::SharedMut::new(v);
+                super::pool::caller_first(groups.div_ceil(per_task), drones >= REBUILD_SHARED_DRONES, |t| {
+                    let first = t * per_task;
+                    // SAFETY: task `t` takes groups `first..first + per_task`, and each
+                    // task index is handed out once.
+                    let part = unsafe { slots.range(first, per_task) };
+                    for (k, slot) in part.iter_mut().enumerate() {
+                        *slot = gather(&LaneIndex::new((first + k) * W, len));
+                    }
+                });
+            }
+            _ => *self = Self::build(len, drones, gather),
+        }
+    }
+
     /// The struct of the group that starts at drone `start`.
     #[inline(always)]
     pub fn at(&self, start: usize) -> &T {
@@ -142,6 +167,11 @@ impl<T: Send, const W: usize> LaneArray<T, W> {
         }
     }
 }
+
+/// Drones per task of [`LaneArray::rebuild`].
+const REBUILD_DRONES: usize = 1024;
+/// From this many drones [`LaneArray::rebuild`] is shared with the pool's other threads.
+const REBUILD_SHARED_DRONES: usize = 2048;
 
 /// What a [`LaneCache`]'s lanes were laid out for: the constants' versions, the
 /// controller kind, the batch size and the lane count.

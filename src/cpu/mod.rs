@@ -24,6 +24,7 @@ use crate::batch::Batch;
 pub(crate) mod chunks;
 pub(crate) mod kernel;
 mod noise;
+pub(crate) mod pool;
 pub(crate) mod trajectory;
 
 pub(crate) use chunks::impl_lane_soa;

@@ -5,17 +5,12 @@
 
 use super::config::{AutoReset, Common, Task};
 use super::episode::Draws;
-use super::observe::{self, EndReason, ObsLayout};
+use super::observe::{self, DroneView, EndReason, ObsLayout};
 use super::vehicle::EnvVehicle;
-use crate::batch::Status;
 use crate::error::{Error, Result};
 use crate::scenario::TrajectorySpec;
 use crate::sim::{Sim, SimBuilder};
 use crate::trajectory::Trajectory;
-use rayon::prelude::*;
-
-/// Below this many drones the host work of a step runs on one thread.
-const PARALLEL_DRONES: usize = 2048;
 
 /// What one env step returns, one entry (or row) per drone. [`Env::step`] returns a
 /// fresh one each call; [`Env::step_into`] fills a caller's.
@@ -69,7 +64,7 @@ impl StepResult {
 #[derive(Debug)]
 pub struct Env<V: EnvVehicle> {
     pub(super) sim: Sim<V>,
-    config: V::Config,
+    pub(super) config: V::Config,
     pub(super) common: Common,
     layout: ObsLayout,
     pub(super) trajectory: Option<Trajectory>,
@@ -88,9 +83,8 @@ pub struct Env<V: EnvVehicle> {
     pub(super) actions: Vec<f32>,
     pub(super) previous: Vec<f32>,
     pub(super) env_step: u64,
-    /// Scratch: commands or rotor thrusts of this step, and each drone's outcome.
-    commands: Vec<V::Command>,
-    thrusts: Vec<f32>,
+    /// Scratch: rotor thrusts of this step (rotor-thrust actions), and each drone's outcome.
+    pub(super) thrusts: Vec<f32>,
     pub(super) outcomes: Vec<(f32, EndReason)>,
     /// The device evaluation (GPU backend), if the env uses it.
     #[cfg(feature = "gpu")]
@@ -149,7 +143,6 @@ impl<V: EnvVehicle> Env<V> {
             actions: vec![0.0; num_envs * a],
             previous: vec![0.0; num_envs * a],
             env_step: 0,
-            commands: vec![V::idle_command(common.target); num_envs],
             thrusts: vec![0.0; num_envs * V::ROTORS],
             outcomes: vec![(0.0, EndReason::None); num_envs],
             config,
@@ -289,99 +282,9 @@ impl<V: EnvVehicle> Env<V> {
         self.apply_actions(actions)?;
         if !self.device_step(self.common.decimation, &mut out.obs, false)? {
             self.sim.step(self.common.decimation)?;
-            self.evaluate(out);
+            self.evaluate(&mut out.obs);
         }
         self.finish(out)
-    }
-
-    /// Clips and maps the actions of the drones that run, holds the others, and hands
-    /// the commands to the batch.
-    fn apply_actions(&mut self, actions: &[f32]) -> Result<()> {
-        let (a, r) = (self.action_dim(), V::ROTORS);
-        let direct = V::rotor_actions(&self.config);
-        let models = V::models(&self.sim.batch().constants);
-        let mut hold = Vec::new();
-        for i in 0..self.num_envs() {
-            let row = &actions[i * a..(i + 1) * a];
-            let model = &models[i % models.len()];
-            let applied = &mut self.actions[i * a..(i + 1) * a];
-            let thrusts = &mut self.thrusts[r * i..r * (i + 1)];
-            self.outcomes[i] = (0.0, EndReason::None);
-            if self.ended[i] {
-                // Held: its previous action stays what it was.
-                applied.copy_from_slice(&self.previous[i * a..(i + 1) * a]);
-                thrusts.fill(V::hover_thrust(model));
-                continue;
-            }
-            if !row.iter().all(|x| x.is_finite()) {
-                self.outcomes[i].1 = EndReason::InvalidAction;
-                hold.push(i);
-                applied.fill(0.0);
-                thrusts.fill(V::hover_thrust(model));
-                continue;
-            }
-            for (dst, &x) in applied.iter_mut().zip(row) {
-                *dst = x.clamp(-1.0, 1.0);
-            }
-            if direct {
-                for (t, &x) in thrusts.iter_mut().zip(applied.iter()) {
-                    *t = V::rotor_thrust(x, model);
-                }
-            } else {
-                let target = target_at(&self.common, &self.trajectory, &self.targets, i, self.ep_steps[i]).0;
-                self.commands[i] = V::command(&self.config, applied, model, target);
-            }
-        }
-        for i in hold {
-            self.sim.hold_drone(i)?;
-        }
-        if direct {
-            self.sim.set_rotor_thrusts(&self.thrusts)
-        } else {
-            V::set_commands(&mut self.sim, &self.commands)
-        }
-    }
-
-    /// Observation rows, rewards and end reasons of the drones that ran (on several
-    /// threads for large batches); the held ones are settled in [`Env::finish`].
-    fn evaluate(&mut self, out: &mut StepResult) {
-        let d = self.obs_dim();
-        let work = |this: &Env<V>, (i, (row, outcome)): (usize, (&mut [f32], &mut (f32, EndReason)))| {
-            if this.ended[i] {
-                return;
-            }
-            let a = this.action_dim();
-            let applied = &this.actions[i * a..(i + 1) * a];
-            let view = V::view(&this.config, &this.sim, i, applied);
-            let steps = this.ep_steps[i] + 1;
-            let (target, target_vel) = this.target_at(i, steps);
-            let mut reason = outcome.1;
-            if reason == EndReason::None {
-                reason = match this.sim.status(i) {
-                    Status::Crashed => EndReason::Crashed,
-                    Status::Diverged => EndReason::Diverged,
-                    _ => observe::check_limits(&this.common, view.pos, view.cos_tilt),
-                };
-            }
-            if reason == EndReason::None && steps >= this.common.max_episode_steps {
-                reason = EndReason::TimeLimit;
-            }
-            let e = std::array::from_fn(|k| view.pos[k] - target[k]);
-            let v_err = std::array::from_fn(|k| view.vel[k] - target_vel[k]);
-            let before = &this.previous[i * a..(i + 1) * a];
-            let w = &this.common.reward;
-            let r = observe::reward(w, e, v_err, view.rates, applied, before, reason.terminated());
-            *outcome = (if r.is_finite() { r } else { -w.crash }, reason);
-            this.write_row(i, steps, row);
-        };
-        let mut outcomes = std::mem::take(&mut self.outcomes);
-        let this = &*self;
-        if this.num_envs() >= PARALLEL_DRONES {
-            out.obs.par_chunks_mut(d).zip(outcomes.par_iter_mut()).enumerate().for_each(|x| work(this, x));
-        } else {
-            out.obs.chunks_mut(d).zip(outcomes.iter_mut()).enumerate().for_each(|x| work(this, x));
-        }
-        self.outcomes = outcomes;
     }
 
     /// Flags, episode statistics and the resets of the autoreset mode.
@@ -454,13 +357,20 @@ impl<V: EnvVehicle> Env<V> {
 
     /// The target position and velocity of drone `i` after `steps` env steps of its
     /// episode.
-    fn target_at(&self, i: usize, steps: u32) -> ([f32; 3], [f32; 3]) {
+    pub(super) fn target_at(&self, i: usize, steps: u32) -> ([f32; 3], [f32; 3]) {
         target_at(&self.common, &self.trajectory, &self.targets, i, steps)
     }
 
     /// Writes drone `i`'s observation after `steps` steps of its episode into `row`.
     fn write_row(&self, i: usize, steps: u32, row: &mut [f32]) {
-        let (target, _) = self.target_at(i, steps);
+        let a = self.action_dim();
+        let view = V::view(&self.config, &self.sim, i, &self.actions[i * a..(i + 1) * a]);
+        self.write_view_row(i, steps, &view, self.target_at(i, steps).0, row);
+    }
+
+    /// [`Env::write_row`] from drone `i`'s view and its target after `steps` steps,
+    /// already at hand.
+    pub(super) fn write_view_row(&self, i: usize, steps: u32, view: &DroneView<'_>, target: [f32; 3], row: &mut [f32]) {
         let t = steps as f32 * self.common.env_dt();
         let look_dt = self.common.lookahead_dt;
         let look = (1..).map(move |j| match &self.trajectory {
@@ -468,10 +378,8 @@ impl<V: EnvVehicle> Env<V> {
             None => target,
         });
         let id = self.common.drone_id_offset.wrapping_add(i as u32);
-        let a = self.action_dim();
-        let view = V::view(&self.config, &self.sim, i, &self.actions[i * a..(i + 1) * a]);
         let noise = &self.common.noise;
-        observe::write_row(row, &self.layout, noise, &view, target, look, self.seed, id, self.env_step as u32);
+        observe::write_row(row, &self.layout, noise, view, target, look, self.seed, id, self.env_step as u32);
     }
 }
 

@@ -36,6 +36,7 @@ mod device;
 pub mod distribution;
 pub mod episode;
 mod observe;
+mod passes;
 mod planar;
 mod quad;
 mod vehicle;

@@ -244,13 +244,23 @@ pub fn reward(
         - if terminated { w.crash } else { 0.0 }
 }
 
+/// The cosine of the tilt limit that [`check_limits`] compares with: `cos(max_tilt)`, or
+/// −∞ when the limit is off (`max_tilt` of π or more), which no tilt is below.
+pub fn cos_max_tilt(c: &Common) -> f32 {
+    match c.max_tilt < std::f32::consts::PI {
+        true => c.max_tilt.cos(),
+        false => f32::NEG_INFINITY,
+    }
+}
+
 /// The termination checks on the host state: out of the box about `reset.target` on any
-/// of the vehicle's axes, or tilted beyond the limit.
-pub fn check_limits(c: &Common, pos: [f32; 3], cos_tilt: f32) -> EndReason {
+/// of the vehicle's axes, or tilted beyond the limit (`cos_max_tilt` from
+/// [`cos_max_tilt`], computed once per step).
+pub fn check_limits(c: &Common, cos_max_tilt: f32, pos: [f32; 3], cos_tilt: f32) -> EndReason {
     if (0..c.dims).any(|k| (pos[k] - c.target[k]).abs() > c.bounds[k]) {
         return EndReason::OutOfBounds;
     }
-    if c.max_tilt < std::f32::consts::PI && cos_tilt < c.max_tilt.cos() {
+    if cos_tilt < cos_max_tilt {
         return EndReason::Tilted;
     }
     EndReason::None

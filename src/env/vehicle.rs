@@ -40,8 +40,6 @@ pub trait EnvVehicle: Vehicle {
     fn builder(config: &Self::Config, num_envs: usize) -> SimBuilder<Self>;
     /// The observation's columns.
     fn obs_spec(config: &Self::Config) -> ObsSpec;
-    /// The command holding drone at `target` (the commands' initial value).
-    fn idle_command(target: [f32; 3]) -> Self::Command;
 
     /// Rotor thrust (N) of a clipped action component `a`, for `model`.
     fn rotor_thrust(a: f32, model: &Self::Model) -> f32;
@@ -49,8 +47,9 @@ pub trait EnvVehicle: Vehicle {
     fn hover_thrust(model: &Self::Model) -> f32;
     /// The command of the clipped action `a` for `model`, whose task target is `target`.
     fn command(config: &Self::Config, a: &[f32], model: &Self::Model, target: [f32; 3]) -> Self::Command;
-    /// Hands every drone's command to the batch.
-    fn set_commands(sim: &mut Sim<Self>, commands: &[Self::Command]) -> Result<()>;
+    /// Every drone's command slot in the batch, for this step's commands to be written in
+    /// place (marked as changed for the next call), and the models (1 or one per drone).
+    fn commands_in_place(sim: &mut Sim<Self>) -> (&mut [Self::Command], &[Self::Model]);
 
     /// Drone `i` of `sim` as the observation under `config` reads it.
     fn view<'a>(config: &Self::Config, sim: &Sim<Self>, i: usize, previous_action: &'a [f32]) -> DroneView<'a>;

@@ -29,6 +29,9 @@ pub struct LaneIndex<const W: usize = LANES> {
     pub index: [usize; W],
     /// True when the slice holds one shared value (every lane reads element 0).
     pub shared: bool,
+    /// True when lane `l` reads element `index[0] + l` (a whole group of a per-drone
+    /// slice): the gathers read one run of elements.
+    pub contiguous: bool,
 }
 
 impl<const W: usize> LaneIndex<W> {
@@ -36,7 +39,11 @@ impl<const W: usize> LaneIndex<W> {
     #[inline(always)]
     pub fn new(start: usize, len: usize) -> Self {
         let last = len.saturating_sub(1);
-        LaneIndex { index: std::array::from_fn(|l| if len <= 1 { 0 } else { (start + l).min(last) }), shared: len <= 1 }
+        LaneIndex {
+            index: std::array::from_fn(|l| if len <= 1 { 0 } else { (start + l).min(last) }),
+            shared: len <= 1,
+            contiguous: len > 1 && start.saturating_add(W) <= len,
+        }
     }
 
     /// Builds lanes from `read(element)` for each lane's element (a broadcast when the
@@ -44,10 +51,14 @@ impl<const W: usize> LaneIndex<W> {
     #[inline(always)]
     pub fn gather<T>(&self, src: &[T], read: impl Fn(&T) -> f32) -> Lanes<W> {
         if self.shared {
-            Lanes([read(&src[0]); W])
-        } else {
-            Lanes(self.index.map(|i| read(&src[i])))
+            return Lanes([read(&src[0]); W]);
         }
+        if self.contiguous {
+            if let Some(run) = src.get(self.index[0]..self.index[0] + W) {
+                return Lanes(std::array::from_fn(|l| read(&run[l])));
+            }
+        }
+        Lanes(self.index.map(|i| read(&src[i])))
     }
 }
 

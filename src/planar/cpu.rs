@@ -69,13 +69,13 @@ impl CpuVehicle for Planar {
     ) {
         let at = |k: usize| changed.get(k).copied().unwrap_or(true);
         if at(0) {
-            l.models = LaneArray::build(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx));
+            l.models.rebuild(c.models.len(), drones, |idx| PlanarModel::gather(&c.models, idx));
         }
         if at(1) {
             l.gains = planar_lane_gains(c, config, drones);
         }
         if at(2) {
-            l.refs = LaneArray::build(c.refs.len(), drones, |idx| PlanarReference::gather(&c.refs, idx));
+            l.refs.rebuild(c.refs.len(), drones, |idx| PlanarReference::gather(&c.refs, idx));
         }
     }
 

@@ -24,6 +24,23 @@ impl PlanarSim {
         self.batch_mut().touch_constants(<super::Planar as BatchVehicle>::REFERENCE_ARRAY);
         Ok(())
     }
+
+    /// Every drone's reference slot and every model (1 or one per drone), for a caller
+    /// that writes the next call's references in place (the vectorized environment, from
+    /// clipped finite actions): shared references become one per drone, and the
+    /// references are marked as changed, as by [`PlanarSim::set_references`]. Nothing
+    /// checks what is written; a non-finite reference makes only its drone diverge.
+    pub(crate) fn references_in_place(&mut self) -> (&mut [PlanarReference], &[super::PlanarModel]) {
+        let n = self.drones();
+        let batch = self.batch_mut();
+        batch.touch_constants(<super::Planar as BatchVehicle>::REFERENCE_ARRAY);
+        let c = &mut batch.constants;
+        if c.refs.len() != n {
+            let shared = c.refs.first().copied().unwrap_or_default();
+            c.refs = vec![shared; n];
+        }
+        (&mut c.refs, &c.models)
+    }
 }
 
 /// The 10 words of a planar reference, in field order (`PlanarReference::FIELDS`).

@@ -55,13 +55,13 @@ impl CpuVehicle for Quadrotor {
     ) {
         let at = |k: usize| changed.get(k).copied().unwrap_or(true);
         if at(0) {
-            l.models = LaneArray::build(c.models.len(), drones, |idx| DroneModel::gather(&c.models, idx));
+            l.models.rebuild(c.models.len(), drones, |idx| DroneModel::gather(&c.models, idx));
         }
         if at(1) {
-            l.gains = LaneArray::build(c.gains.len(), drones, |idx| Gains::gather(&c.gains, idx));
+            l.gains.rebuild(c.gains.len(), drones, |idx| Gains::gather(&c.gains, idx));
         }
         if at(2) {
-            l.refs = LaneArray::build(c.refs.len(), drones, |idx| Reference::gather(&c.refs, idx));
+            l.refs.rebuild(c.refs.len(), drones, |idx| Reference::gather(&c.refs, idx));
         }
         if at(3) {
             l.lqr = (config.controller == ControllerKind::Lqr && !c.lqr.is_empty())

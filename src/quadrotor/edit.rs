@@ -21,6 +21,23 @@ impl Sim {
         self.batch_mut().touch_constants(super::REFERENCES);
         Ok(())
     }
+
+    /// Every drone's reference slot and every model (1 or one per drone), for a caller
+    /// that writes the next call's references in place (the vectorized environment, from
+    /// clipped finite actions): shared references become one per drone, and the
+    /// references are marked as changed, as by [`Sim::set_references`]. Nothing checks
+    /// what is written; a non-finite reference makes only its drone diverge.
+    pub(crate) fn references_in_place(&mut self) -> (&mut [Reference], &[crate::model::DroneModel]) {
+        let n = self.batch().drones;
+        let batch = self.batch_mut();
+        batch.touch_constants(super::REFERENCES);
+        let c = &mut batch.constants;
+        if c.refs.len() != n {
+            let shared = c.refs.first().copied().unwrap_or_else(|| crate::Setpoint::default().reference());
+            c.refs = vec![shared; n];
+        }
+        (&mut c.refs, &c.models)
+    }
 }
 
 /// The 19 words of a reference, in field order (the order of `Reference::FIELDS`).

@@ -42,7 +42,7 @@ pub trait Vehicle: Backends {
     /// A constant external disturbance.
     type Disturbance: Copy + std::fmt::Debug + Default + Validate + Send + Sync;
     /// What the step reads of the parameters (derived once per batch).
-    type Model: Copy + std::fmt::Debug;
+    type Model: Copy + std::fmt::Debug + Send + Sync;
     /// Builder inputs only this vehicle has (e.g. the quadrotor's LQR gains).
     type Extra: Clone + std::fmt::Debug + Default + Send + Sync;
     /// Appended to the backend note (e.g. `", planar drone"`; empty for the quadrotor).

@@ -71,9 +71,6 @@ impl EnvVehicle for Planar {
         }
     }
 
-    fn idle_command([x, y, _]: [f32; 3]) -> PlanarReference {
-        PlanarReference::at([x, y])
-    }
     fn rotor_thrust(a: f32, model: &PlanarModel) -> f32 {
         action::planar_rotor_thrust(a, model)
     }
@@ -83,14 +80,14 @@ impl EnvVehicle for Planar {
     fn command(config: &PlanarEnvConfig, a: &[f32], model: &PlanarModel, [x, y, _]: [f32; 3]) -> PlanarReference {
         action::planar_reference(config.action, a, model, &config.limits, [x, y])
     }
-    fn set_commands(sim: &mut PlanarSim, commands: &[PlanarReference]) -> Result<()> {
-        sim.set_references(commands)
+    fn commands_in_place(sim: &mut PlanarSim) -> (&mut [PlanarReference], &[PlanarModel]) {
+        sim.references_in_place()
     }
 
     fn view<'a>(_: &PlanarEnvConfig, sim: &PlanarSim, i: usize, previous_action: &'a [f32]) -> DroneView<'a> {
         let s = sim.state();
         let models = sim.models();
-        let m = &models[i % models.len()];
+        let m = crate::batch::of_drone(models, i);
         let (sin, cos) = (s.theta[0][i] as f64).sin_cos();
         let mut attitude = [0.0; 9];
         attitude[0] = (sin as f32).clamp(-1.0, 1.0);

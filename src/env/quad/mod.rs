@@ -76,9 +76,6 @@ impl EnvVehicle for Quadrotor {
         }
     }
 
-    fn idle_command(target: [f32; 3]) -> Reference {
-        Setpoint::at(target, 0.0).reference()
-    }
     fn rotor_thrust(a: f32, model: &DroneModel) -> f32 {
         action::rotor_thrust(a, model)
     }
@@ -88,14 +85,14 @@ impl EnvVehicle for Quadrotor {
     fn command(config: &EnvConfig, a: &[f32], model: &DroneModel, target: [f32; 3]) -> Reference {
         action::reference(config.action, a, model, &config.limits, target)
     }
-    fn set_commands(sim: &mut Sim, commands: &[Reference]) -> Result<()> {
-        sim.set_references(commands)
+    fn commands_in_place(sim: &mut Sim) -> (&mut [Reference], &[DroneModel]) {
+        sim.references_in_place()
     }
 
     fn view<'a>(config: &EnvConfig, sim: &Sim, i: usize, previous_action: &'a [f32]) -> DroneView<'a> {
         let s = sim.state();
         let models = sim.batch().models();
-        let m = &models[i % models.len()];
+        let m = crate::batch::of_drone(models, i);
         let n_max = (m.thrust_max / m.k_f).sqrt();
         let [x, y, z, w] = std::array::from_fn(|k| s.quat[k][i]);
         let mut attitude = [0.0; 9];

@@ -1,0 +1,143 @@
+//! The per-drone passes of an env step on the host: apply the actions (clip, map to a
+//! command written in place into the batch), and evaluate the drones that ran
+//! (observation row, reward, end reason). Each drone's work reads only its own rows, so a
+//! pass runs in tasks of [`TASK_DRONES`] drones on the calling thread first, with the
+//! pool's other threads joining for a large batch; the results do not depend on the
+//! thread count or the order.
+
+use super::core::{target_at, Env};
+use super::observe::{self, EndReason};
+use super::vehicle::EnvVehicle;
+use crate::batch::{of_drone, Status};
+use crate::cpu::chunks::SharedMut;
+use crate::cpu::pool::caller_first;
+use crate::error::Result;
+
+/// Drones per task of a pass.
+const TASK_DRONES: usize = 256;
+
+/// From this many drones a pass is shared with the pool's other threads.
+const PARALLEL_DRONES: usize = 2048;
+
+/// Runs `work(start..end)` over `0..n` in tasks of [`TASK_DRONES`] drones.
+fn for_each_task(n: usize, work: impl Fn(std::ops::Range<usize>) + Sync) {
+    caller_first(n.div_ceil(TASK_DRONES), n >= PARALLEL_DRONES, |c| {
+        let start = c * TASK_DRONES;
+        work(start..(start + TASK_DRONES).min(n));
+    });
+}
+
+impl<V: EnvVehicle> Env<V> {
+    /// Clips and maps the actions of the drones that run, holds the others, and writes
+    /// the commands (or the rotor thrusts) into the batch.
+    pub(super) fn apply_actions(&mut self, actions: &[f32]) -> Result<()> {
+        let (n, a, r) = (self.num_envs(), self.action_dim(), V::ROTORS);
+        let direct = V::rotor_actions(&self.config);
+        let (commands, models): (&mut [V::Command], &[V::Model]) = match direct {
+            true => (&mut [], V::models(&self.sim.batch().constants)),
+            false => V::commands_in_place(&mut self.sim),
+        };
+        let (config, common, trajectory) = (&self.config, &self.common, &self.trajectory);
+        let (targets, ep_steps, ended, previous) = (&self.targets, &self.ep_steps, &self.ended, &self.previous);
+        let applied = SharedMut::new(&mut self.actions);
+        let thrusts = SharedMut::new(&mut self.thrusts);
+        let outcomes = SharedMut::new(&mut self.outcomes);
+        let commands = SharedMut::new(commands);
+        for_each_task(n, |range| {
+            let len = range.len();
+            // SAFETY: each task takes the rows of its own drones `range` of every array,
+            // and `for_each_task` hands each range to one task once.
+            let (applied, thrusts, outcomes, commands) = unsafe {
+                (
+                    applied.range(range.start * a, len * a),
+                    thrusts.range(range.start * r, len * r),
+                    outcomes.range(range.start, len),
+                    commands.range(range.start, len),
+                )
+            };
+            for (j, i) in range.enumerate() {
+                let row = &actions[i * a..(i + 1) * a];
+                let model = of_drone(models, i);
+                let applied = &mut applied[j * a..(j + 1) * a];
+                let thrusts = &mut thrusts[j * r..(j + 1) * r];
+                outcomes[j] = (0.0, EndReason::None);
+                if ended[i] {
+                    // Held: its previous action stays what it was.
+                    applied.copy_from_slice(&previous[i * a..(i + 1) * a]);
+                    thrusts.fill(V::hover_thrust(model));
+                    continue;
+                }
+                if !row.iter().all(|x| x.is_finite()) {
+                    outcomes[j].1 = EndReason::InvalidAction;
+                    applied.fill(0.0);
+                    thrusts.fill(V::hover_thrust(model));
+                    continue;
+                }
+                for (dst, &x) in applied.iter_mut().zip(row) {
+                    *dst = x.clamp(-1.0, 1.0);
+                }
+                if direct {
+                    for (t, &x) in thrusts.iter_mut().zip(applied.iter()) {
+                        *t = V::rotor_thrust(x, model);
+                    }
+                } else {
+                    let target = target_at(common, trajectory, targets, i, ep_steps[i]).0;
+                    commands[j] = V::command(config, applied, model, target);
+                }
+            }
+        });
+        for i in 0..n {
+            if self.outcomes[i].1 == EndReason::InvalidAction {
+                self.sim.hold_drone(i)?;
+            }
+        }
+        if direct {
+            self.sim.set_rotor_thrusts(&self.thrusts)?;
+        }
+        Ok(())
+    }
+
+    /// Observation rows, rewards and end reasons of the drones that ran; the held ones
+    /// are settled in [`Env::finish`](super::core::Env).
+    pub(super) fn evaluate(&mut self, obs: &mut [f32]) {
+        let (n, d, a) = (self.num_envs(), self.obs_dim(), self.action_dim());
+        let cos_max_tilt = observe::cos_max_tilt(&self.common);
+        let mut outcomes = std::mem::take(&mut self.outcomes);
+        let this = &*self;
+        let (rows, shared_outcomes) = (SharedMut::new(obs), SharedMut::new(&mut outcomes));
+        for_each_task(n, |range| {
+            let len = range.len();
+            // SAFETY: as in `apply_actions`: each task takes its own drones' rows.
+            let (rows, outcomes) =
+                unsafe { (rows.range(range.start * d, len * d), shared_outcomes.range(range.start, len)) };
+            for (j, i) in range.enumerate() {
+                if this.ended[i] {
+                    continue;
+                }
+                let applied = &this.actions[i * a..(i + 1) * a];
+                let view = V::view(&this.config, &this.sim, i, applied);
+                let steps = this.ep_steps[i] + 1;
+                let (target, target_vel) = this.target_at(i, steps);
+                let mut reason = outcomes[j].1;
+                if reason == EndReason::None {
+                    reason = match this.sim.status(i) {
+                        Status::Crashed => EndReason::Crashed,
+                        Status::Diverged => EndReason::Diverged,
+                        _ => observe::check_limits(&this.common, cos_max_tilt, view.pos, view.cos_tilt),
+                    };
+                }
+                if reason == EndReason::None && steps >= this.common.max_episode_steps {
+                    reason = EndReason::TimeLimit;
+                }
+                let e = std::array::from_fn(|k| view.pos[k] - target[k]);
+                let v_err = std::array::from_fn(|k| view.vel[k] - target_vel[k]);
+                let before = &this.previous[i * a..(i + 1) * a];
+                let w = &this.common.reward;
+                let r = observe::reward(w, e, v_err, view.rates, applied, before, reason.terminated());
+                outcomes[j] = (if r.is_finite() { r } else { -w.crash }, reason);
+                this.write_view_row(i, steps, &view, target, &mut rows[j * d..(j + 1) * d]);
+            }
+        });
+        self.outcomes = outcomes;
+    }
+}
