@@ -397,3 +397,49 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gather of group `g` of `values` (1 shared or one per drone), lane by lane.
+    fn expected(values: &[f32], g: usize) -> [f32; 4] {
+        std::array::from_fn(|l| values[if values.len() == 1 { 0 } else { (4 * g + l).min(values.len() - 1) }])
+    }
+
+    fn gather(v: &[f32]) -> impl Fn(&LaneIndex<4>) -> Lanes<4> + Sync + '_ {
+        move |idx| idx.gather(v, |x| *x)
+    }
+
+    fn groups(a: &LaneArray<Lanes<4>, 4>, drones: usize) -> Vec<[f32; 4]> {
+        (0..drones.div_ceil(4)).map(|g| a.at(4 * g).0).collect()
+    }
+
+    /// Laid out again in place (new values, same shape), from shared to per drone and
+    /// back, and for another batch size: every group holds what a fresh build holds.
+    #[test]
+    fn lane_arrays_rebuild_as_fresh_builds() {
+        for drones in [3, 9, 4096] {
+            let first: Vec<f32> = (0..drones).map(|i| i as f32).collect();
+            let second: Vec<f32> = (0..drones).map(|i| 0.5 - i as f32).collect();
+            let mut a = LaneArray::<Lanes<4>, 4>::build(drones, drones, gather(&first));
+            let before = match &a {
+                LaneArray::PerGroup(v) => v.as_ptr(),
+                LaneArray::Shared(_) => std::ptr::null(),
+            };
+            a.rebuild(drones, drones, gather(&second));
+            assert!(matches!(&a, LaneArray::PerGroup(v) if v.as_ptr() == before), "{drones}: not in place");
+            let want: Vec<[f32; 4]> = (0..drones.div_ceil(4)).map(|g| expected(&second, g)).collect();
+            assert_eq!(groups(&a, drones), want, "{drones} drones");
+            a.rebuild(1, drones, gather(&[7.0]));
+            assert_eq!(groups(&a, drones), vec![[7.0; 4]; drones.div_ceil(4)]);
+            a.rebuild(drones, drones, gather(&first));
+            let want: Vec<[f32; 4]> = (0..drones.div_ceil(4)).map(|g| expected(&first, g)).collect();
+            assert_eq!(groups(&a, drones), want);
+            let more: Vec<f32> = (0..drones + 5).map(|i| 2.0 * i as f32).collect();
+            a.rebuild(more.len(), more.len(), gather(&more));
+            let want: Vec<[f32; 4]> = (0..more.len().div_ceil(4)).map(|g| expected(&more, g)).collect();
+            assert_eq!(groups(&a, more.len()), want);
+        }
+    }
+}

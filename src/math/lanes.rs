@@ -337,6 +337,25 @@ pub(crate) unsafe fn recast_mut<A, B>(a: &mut A) -> &mut B {
 mod tests {
     use super::*;
 
+    /// Whole groups (read as one run), short tails (the last element repeated) and
+    /// shared values each read what `values[min(start + lane, len - 1)]` or
+    /// `values[0]` holds.
+    #[test]
+    fn lane_index_gathers_runs_tails_and_shared_values() {
+        let values: Vec<[f32; 2]> = (0..37).map(|i| [i as f32, -(i as f32)]).collect();
+        for start in [0, 4, 16, 32, 33, 36] {
+            let idx = LaneIndex::<8>::new(start, values.len());
+            assert_eq!(idx.contiguous, start + 8 <= values.len(), "start {start}");
+            let got = idx.gather(&values, |v| v[1]);
+            for l in 0..8 {
+                assert_eq!(got.0[l], values[(start + l).min(36)][1], "start {start}, lane {l}");
+            }
+        }
+        let shared = LaneIndex::<8>::new(16, 1);
+        assert!(shared.shared && !shared.contiguous);
+        assert_eq!(shared.gather(&values[..1], |v| v[0]).0, [0.0; 8]);
+    }
+
     #[test]
     fn lanes_match_scalar_ops() {
         let a = Lanes::<LANES>::from_fn(|i| i as f32 - 7.5);

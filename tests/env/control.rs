@@ -136,3 +136,44 @@ fn the_rate_controller_commands_its_formula() {
         assert!((got - want).abs() < 1e-4 * want, "rotor {k}: {got} vs {want}");
     }
 }
+
+/// 3 000 drones (the actions pass runs on several threads), each with its own action,
+/// some out of range, two not finite: every running drone's reference in the batch is
+/// its own CTBR command (clipped action, its target), the invalid ones are held with
+/// their reference as it was, and the batch's shared reference became one per drone.
+#[test]
+fn every_drone_gets_its_own_ctbr_command_in_the_batch() {
+    let n = 3000;
+    let config = EnvConfig::default();
+    let limits = config.limits;
+    let mut env = VecEnv::new(n, config).expect("env");
+    assert_eq!(env.sim().batch().references().len(), 1, "the builder's references are shared");
+    let before = env.sim().batch().references()[0];
+    let model = env.sim().batch().models()[0];
+    let invalid = [7, n - 1];
+    let actions: Vec<f32> = (0..n)
+        .flat_map(|i| {
+            let a = |k: usize| 1.3 * (((i * 7 + k * 13) % 29) as f32 / 14.0 - 1.0);
+            if invalid.contains(&i) {
+                [f32::NAN, 0.0, 0.0, 0.0]
+            } else {
+                [a(0), a(1), a(2), a(3)]
+            }
+        })
+        .collect();
+    let out = env.step(&actions).expect("step");
+    let refs = env.sim().batch().references();
+    assert_eq!(refs.len(), n);
+    for i in 0..n {
+        if invalid.contains(&i) {
+            assert_eq!(out.reason[i], quadbatch::env::EndReason::InvalidAction as u8, "drone {i}");
+            assert_eq!(refs[i], before, "drone {i}: a held drone's reference changed");
+            continue;
+        }
+        let a: [f32; 4] = std::array::from_fn(|k| actions[4 * i + k].clamp(-1.0, 1.0));
+        let collective = 0.5 * (a[0] + 1.0) * 4.0 * model.thrust_max / model.mass;
+        let rates = std::array::from_fn(|k| a[k + 1] * limits.rates[k]);
+        assert_eq!(refs[i], Reference::rate_command(env.target(i), collective, rates), "drone {i}");
+        assert_eq!(out.reason[i], 0, "drone {i}");
+    }
+}
