@@ -135,7 +135,7 @@ impl<T: Send, const W: usize> LaneArray<T, W> {
 
     /// [`LaneArray::build`] into `self`, as the host's per-step edits (a learning loop's
     /// references) need it: a per-group array of as many groups is filled in place, in
-    /// tasks of [`REBUILD_DRONES`] drones on the calling thread first (a fresh array
+    /// tasks of 1 024 drones on the calling thread first (a fresh array
     /// of a few hundred KiB a call is a fresh memory mapping, page faults and all, and
     /// a parallel collect puts the caller to sleep until the pool is done).
     pub fn rebuild(&mut self, len: usize, drones: usize, gather: impl Fn(&LaneIndex<W>) -> T + Sync) {
