@@ -83,7 +83,8 @@ pub struct Env<V: EnvVehicle> {
     pub(super) actions: Vec<f32>,
     pub(super) previous: Vec<f32>,
     pub(super) env_step: u64,
-    /// Scratch: rotor thrusts of this step (rotor-thrust actions), and each drone's outcome.
+    /// Scratch: rotor thrusts of this step (rotor-thrust actions only; empty when a
+    /// controller runs), and each drone's outcome.
     pub(super) thrusts: Vec<f32>,
     pub(super) outcomes: Vec<(f32, EndReason)>,
     /// The device evaluation (GPU backend), if the env uses it.
@@ -143,7 +144,7 @@ impl<V: EnvVehicle> Env<V> {
             actions: vec![0.0; num_envs * a],
             previous: vec![0.0; num_envs * a],
             env_step: 0,
-            thrusts: vec![0.0; num_envs * V::ROTORS],
+            thrusts: vec![0.0; if V::rotor_actions(&config) { num_envs * V::ROTORS } else { 0 }],
             outcomes: vec![(0.0, EndReason::None); num_envs],
             config,
             common,

@@ -31,8 +31,10 @@ impl<V: EnvVehicle> Env<V> {
     /// Clips and maps the actions of the drones that run, holds the others, and writes
     /// the commands (or the rotor thrusts) into the batch.
     pub(super) fn apply_actions(&mut self, actions: &[f32]) -> Result<()> {
-        let (n, a, r) = (self.num_envs(), self.action_dim(), V::ROTORS);
+        let (n, a) = (self.num_envs(), self.action_dim());
         let direct = V::rotor_actions(&self.config);
+        // Rotor thrusts per drone in the scratch: none when a controller runs.
+        let r = if direct { V::ROTORS } else { 0 };
         let (commands, models): (&mut [V::Command], &[V::Model]) = match direct {
             true => (&mut [], V::models(&self.sim.batch().constants)),
             false => V::commands_in_place(&mut self.sim),
