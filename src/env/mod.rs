@@ -46,7 +46,7 @@ pub use config::{AutoReset, Common, ObsNoise, Randomization, RewardConfig, Task}
 #[cfg(feature = "gpu")]
 pub use device::GpuEnvProgram;
 pub use distribution::ScaleDistribution;
-pub use observe::{DroneView, EndReason, ObsLayout, ObsSpec};
+pub use observe::{DroneView, EndReason, ObsLayout, ObsSpec, ViewColumns, VIEW_LANES};
 pub use planar::action::{planar_collective, planar_hover_collective_action, planar_rotor_thrust};
 pub use planar::config::{
     PlanarActionLimits, PlanarActionMode, PlanarEnvConfig, PlanarObsConfig, PlanarResetConfig, PlanarTerminationConfig,

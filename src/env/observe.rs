@@ -164,6 +164,70 @@ pub struct DroneView<'a> {
     pub previous_action: &'a [f32],
 }
 
+/// Drones per block of [`ViewColumns`]: the evaluation pass reads the views of this many
+/// consecutive drones at once, so that a vehicle can compute them a component at a time
+/// over the block (in vector registers) instead of a drone at a time.
+pub const VIEW_LANES: usize = 16;
+
+/// The views ([`DroneView`]) of up to [`VIEW_LANES`] consecutive drones, in columns:
+/// lane `j` of every component is drone `start + j` of the block.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ViewColumns {
+    /// Position (m), per axis.
+    pub pos: [[f32; VIEW_LANES]; 3],
+    /// Velocity (m/s), per axis.
+    pub vel: [[f32; VIEW_LANES]; 3],
+    /// The attitude columns.
+    pub attitude: [[f32; VIEW_LANES]; 9],
+    /// Body rates (rad/s).
+    pub rates: [[f32; VIEW_LANES]; 3],
+    /// Cosine of the tilt of the thrust axis from the vertical.
+    pub cos_tilt: [f32; VIEW_LANES],
+    /// Rotor speeds over their maximum.
+    pub rotor_speeds: [[f32; VIEW_LANES]; 4],
+}
+
+impl ViewColumns {
+    /// Stores `view` in lane `j`.
+    pub fn set(&mut self, j: usize, view: &DroneView<'_>) {
+        let lanes = |dst: &mut [[f32; VIEW_LANES]], src: &[f32]| {
+            for (d, &v) in dst.iter_mut().zip(src) {
+                d[j] = v;
+            }
+        };
+        lanes(&mut self.pos, &view.pos);
+        lanes(&mut self.vel, &view.vel);
+        lanes(&mut self.attitude, &view.attitude);
+        lanes(&mut self.rates, &view.rates);
+        lanes(&mut self.rotor_speeds, &view.rotor_speeds);
+        self.cos_tilt[j] = view.cos_tilt;
+    }
+
+    /// The view in lane `j`, with `previous_action` the action of its drone's last step.
+    #[inline]
+    pub fn get<'a>(&self, j: usize, previous_action: &'a [f32]) -> DroneView<'a> {
+        DroneView {
+            pos: std::array::from_fn(|k| self.pos[k][j]),
+            vel: std::array::from_fn(|k| self.vel[k][j]),
+            attitude: std::array::from_fn(|k| self.attitude[k][j]),
+            rates: std::array::from_fn(|k| self.rates[k][j]),
+            cos_tilt: self.cos_tilt[j],
+            rotor_speeds: std::array::from_fn(|k| self.rotor_speeds[k][j]),
+            previous_action,
+        }
+    }
+}
+
+/// `‖v‖` of every lane of the three components `v` (the same operations as a drone's
+/// `sqrt(v₀² + v₁² + v₂²)`, a lane at a time in vector registers).
+pub fn lane_norms(v: &[[f32; VIEW_LANES]; 3]) -> [f32; VIEW_LANES] {
+    let mut out = [0.0; VIEW_LANES];
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = (v[0][j] * v[0][j] + v[1][j] * v[1][j] + v[2][j] * v[2][j]).sqrt();
+    }
+    out
+}
+
 /// Writes drone `id`'s observation row for env step `env_step`: `target` is the task's
 /// target now, `look` the look-ahead targets.
 #[allow(clippy::too_many_arguments)]
@@ -220,25 +284,18 @@ pub fn write_row(
     }
 }
 
-/// The built-in shaped reward of one transition (see [`RewardConfig`]): `e` the
-/// position error, `v_err` the velocity error, `omega` the body rates, `a` and `a_prev`
+/// The built-in shaped reward of one transition (see [`RewardConfig`]), from the norms
+/// of the position error, the velocity error and the body rates (`‖e‖`, `‖v_err‖`,
+/// `‖ω‖`, each `sqrt(v₀² + v₁² + v₂²)`, e.g. from [`lane_norms`]); `a` and `a_prev` are
 /// this and the previous action.
-pub fn reward(
-    w: &RewardConfig,
-    e: [f32; 3],
-    v_err: [f32; 3],
-    omega: [f32; 3],
-    a: &[f32],
-    a_prev: &[f32],
-    terminated: bool,
-) -> f32 {
-    let norm = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+#[inline]
+pub fn reward(w: &RewardConfig, norms: [f32; 3], a: &[f32], a_prev: &[f32], terminated: bool) -> f32 {
     let a_sq: f32 = a.iter().map(|x| x * x).sum();
     let da_sq: f32 = a.iter().zip(a_prev).map(|(x, y)| (x - y) * (x - y)).sum();
     w.alive
-        - w.position * norm(e)
-        - w.velocity * norm(v_err)
-        - w.rates * norm(omega)
+        - w.position * norms[0]
+        - w.velocity * norms[1]
+        - w.rates * norms[2]
         - w.action * a_sq
         - w.action_rate * da_sq
         - if terminated { w.crash } else { 0.0 }

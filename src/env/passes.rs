@@ -6,7 +6,7 @@
 //! thread count or the order.
 
 use super::core::{target_at, Env};
-use super::observe::{self, EndReason};
+use super::observe::{self, EndReason, ViewColumns, VIEW_LANES};
 use super::vehicle::EnvVehicle;
 use crate::batch::{of_drone, Status};
 use crate::cpu::chunks::SharedMut;
@@ -100,7 +100,9 @@ impl<V: EnvVehicle> Env<V> {
     }
 
     /// Observation rows, rewards and end reasons of the drones that ran; the held ones
-    /// are settled in [`Env::finish`](super::core::Env).
+    /// are settled in [`Env::finish`](super::core::Env). A task reads its drones' views
+    /// in blocks of [`VIEW_LANES`] ([`EnvVehicle::view_columns`]) and takes the norms of
+    /// the reward a block at a time.
     pub(super) fn evaluate(&mut self, obs: &mut [f32]) {
         let (n, d, a) = (self.num_envs(), self.obs_dim(), self.action_dim());
         let cos_max_tilt = observe::cos_max_tilt(&self.common);
@@ -112,32 +114,50 @@ impl<V: EnvVehicle> Env<V> {
             // SAFETY: as in `apply_actions`: each task takes its own drones' rows.
             let (rows, outcomes) =
                 unsafe { (rows.range(range.start * d, len * d), shared_outcomes.range(range.start, len)) };
-            for (j, i) in range.enumerate() {
-                if this.ended[i] {
-                    continue;
+            let mut views = ViewColumns::default();
+            let mut targets = [([0.0; 3], [0.0; 3]); VIEW_LANES];
+            // Errors of position and velocity against the targets, per axis and lane.
+            let (mut e, mut v_err) = ([[0.0; VIEW_LANES]; 3], [[0.0; VIEW_LANES]; 3]);
+            for block in (range.start..range.end).step_by(VIEW_LANES) {
+                let lanes = VIEW_LANES.min(range.end - block);
+                V::view_columns(&this.config, &this.sim, block, lanes, &mut views);
+                for (j, t) in targets.iter_mut().enumerate().take(lanes) {
+                    *t = this.target_at(block + j, this.ep_steps[block + j] + 1);
                 }
-                let applied = &this.actions[i * a..(i + 1) * a];
-                let view = V::view(&this.config, &this.sim, i, applied);
-                let steps = this.ep_steps[i] + 1;
-                let (target, target_vel) = this.target_at(i, steps);
-                let mut reason = outcomes[j].1;
-                if reason == EndReason::None {
-                    reason = match this.sim.status(i) {
-                        Status::Crashed => EndReason::Crashed,
-                        Status::Diverged => EndReason::Diverged,
-                        _ => observe::check_limits(&this.common, cos_max_tilt, view.pos, view.cos_tilt),
-                    };
+                for k in 0..3 {
+                    for j in 0..VIEW_LANES {
+                        e[k][j] = views.pos[k][j] - targets[j].0[k];
+                        v_err[k][j] = views.vel[k][j] - targets[j].1[k];
+                    }
                 }
-                if reason == EndReason::None && steps >= this.common.max_episode_steps {
-                    reason = EndReason::TimeLimit;
+                let norms = [observe::lane_norms(&e), observe::lane_norms(&v_err), observe::lane_norms(&views.rates)];
+                for (j, &(target, _)) in targets.iter().enumerate().take(lanes) {
+                    let i = block + j;
+                    if this.ended[i] {
+                        continue;
+                    }
+                    let applied = &this.actions[i * a..(i + 1) * a];
+                    let view = views.get(j, applied);
+                    let steps = this.ep_steps[i] + 1;
+                    let at = i - range.start;
+                    let mut reason = outcomes[at].1;
+                    if reason == EndReason::None {
+                        reason = match this.sim.status(i) {
+                            Status::Crashed => EndReason::Crashed,
+                            Status::Diverged => EndReason::Diverged,
+                            _ => observe::check_limits(&this.common, cos_max_tilt, view.pos, view.cos_tilt),
+                        };
+                    }
+                    if reason == EndReason::None && steps >= this.common.max_episode_steps {
+                        reason = EndReason::TimeLimit;
+                    }
+                    let before = &this.previous[i * a..(i + 1) * a];
+                    let w = &this.common.reward;
+                    let norms = norms.map(|n| n[j]);
+                    let r = observe::reward(w, norms, applied, before, reason.terminated());
+                    outcomes[at] = (if r.is_finite() { r } else { -w.crash }, reason);
+                    this.write_view_row(i, steps, &view, target, &mut rows[at * d..(at + 1) * d]);
                 }
-                let e = std::array::from_fn(|k| view.pos[k] - target[k]);
-                let v_err = std::array::from_fn(|k| view.vel[k] - target_vel[k]);
-                let before = &this.previous[i * a..(i + 1) * a];
-                let w = &this.common.reward;
-                let r = observe::reward(w, e, v_err, view.rates, applied, before, reason.terminated());
-                outcomes[j] = (if r.is_finite() { r } else { -w.crash }, reason);
-                this.write_view_row(i, steps, &view, target, &mut rows[j * d..(j + 1) * d]);
             }
         });
         self.outcomes = outcomes;

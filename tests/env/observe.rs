@@ -2,7 +2,7 @@
 //! against its written formula.
 
 use super::random_action;
-use quadbatch::env::{AttitudeObs, EndReason, EnvConfig, RewardConfig, Task, VecEnv};
+use quadbatch::env::{AttitudeObs, EndReason, EnvConfig, RewardConfig, ScaleDistribution, Task, VecEnv};
 
 /// `R` of a unit quaternion `[x, y, z, w]`, row-major, written out here.
 fn matrix(q: [f64; 4]) -> [f64; 9] {
@@ -31,24 +31,42 @@ fn step_randomly(env: &mut VecEnv, steps: usize) -> Vec<f32> {
     last
 }
 
+/// The rows of a step (the evaluation pass, which reads the views in blocks of 16 drones:
+/// 37 drones are two whole blocks and a short one) and of a reset call (a row per drone),
+/// each with its own thrust coefficient, against the state.
 #[test]
 fn observation_columns_match_the_state() {
-    for attitude in [AttitudeObs::Matrix, AttitudeObs::Quaternion] {
-        for task in [Task::Hover, Task::Track] {
+    for (attitude, task, from_step) in [
+        (AttitudeObs::Matrix, Task::Hover, true),
+        (AttitudeObs::Matrix, Task::Track, false),
+        (AttitudeObs::Quaternion, Task::Hover, false),
+        (AttitudeObs::Quaternion, Task::Track, true),
+    ] {
+        {
             let mut config = EnvConfig { task, max_episode_steps: 1000, ..EnvConfig::default() };
             config.observation.attitude = attitude;
             config.observation.rotor_speeds = true;
             config.observation.lookahead = 2;
             config.observation.lookahead_dt = 0.25;
-            let n = 16;
+            config.randomize.thrust_coeff = ScaleDistribution::Uniform([0.8, 1.2]);
+            let n = 37;
             let mut env = VecEnv::new(n, config.clone()).expect("env");
-            let last = step_randomly(&mut env, 7);
-            let obs = env.reset(None, Some(&vec![false; n])).expect("obs");
+            let (last, obs) = if from_step {
+                step_randomly(&mut env, 6);
+                let act: Vec<f32> = (0..n * 4).map(|k| random_action(k / 4, 6, k % 4) * 0.3).collect();
+                let out = env.step(&act).expect("step");
+                assert!(out.reason.iter().all(|&r| r == EndReason::None as u8), "a drone ended");
+                (act, out.obs.clone())
+            } else {
+                let last = step_randomly(&mut env, 7);
+                (last, env.reset(None, Some(&vec![false; n])).expect("obs"))
+            };
             let d = env.obs_dim();
             let names = env.observation_names();
             assert_eq!(names.len(), d);
             let s = env.sim().state();
-            let model = &env.sim().batch().models()[0];
+            let models = env.sim().batch().models();
+            assert_eq!(models.len(), n, "one model per drone");
             let t = 7.0 * config.dt * config.decimation as f32;
             // The default figure-8 about the reset target (1000 steps of 20 ms: 20 s, four
             // 5 s laps), sampled at the episode time plus j look-ahead steps.
@@ -98,6 +116,7 @@ fn observation_columns_match_the_state() {
                 for k in 0..4 {
                     let clipped = last[i * 4 + k].clamp(-1.0, 1.0);
                     assert_eq!(col(&format!("a{k}")), clipped, "previous action {k}");
+                    let model = &models[i];
                     let n_max = (model.thrust_max / model.k_f).sqrt();
                     assert!((col(&format!("n{k}")) - s.rotor_speed[k][i] / n_max).abs() < 1e-6);
                 }

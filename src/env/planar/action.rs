@@ -45,6 +45,7 @@ pub fn planar_rotor_thrust(a: f32, model: &PlanarModel) -> f32 {
 
 /// The reference a (clipped) action gives drone `model` whose task target is `target`
 /// (x, y). Not used by [`PlanarActionMode::RotorThrusts`].
+#[inline]
 pub fn planar_reference(
     mode: PlanarActionMode,
     a: &[f32],

@@ -77,6 +77,7 @@ impl EnvVehicle for Planar {
     fn hover_thrust(model: &PlanarModel) -> f32 {
         model.mass * GRAVITY as f32 / 2.0
     }
+    #[inline]
     fn command(config: &PlanarEnvConfig, a: &[f32], model: &PlanarModel, [x, y, _]: [f32; 3]) -> PlanarReference {
         action::planar_reference(config.action, a, model, &config.limits, [x, y])
     }

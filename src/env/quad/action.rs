@@ -48,6 +48,7 @@ pub fn rotor_thrust(a: f32, model: &DroneModel) -> f32 {
 
 /// The reference a (clipped) action gives drone `model` whose task target is `target`
 /// (the position the metrics measure from). Not used by [`ActionMode::RotorThrusts`].
+#[inline]
 pub fn reference(
     mode: ActionMode,
     a: &[f32],

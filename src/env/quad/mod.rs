@@ -9,11 +9,12 @@ pub mod config;
 use self::config::{AttitudeObs, EnvConfig};
 use super::config::Common;
 use super::episode::{quat_from_euler, streams, Draws, EpisodeStart};
-use super::observe::{DroneView, ObsSpec};
+use super::observe::{DroneView, ObsSpec, ViewColumns, VIEW_LANES};
 use super::vehicle::EnvVehicle;
 use crate::batch::{InitialState, SimConfig};
 use crate::control::{Reference, Setpoint};
 use crate::error::Result;
+use crate::math::Lanes;
 use crate::model::{DroneModel, QuadParams, GRAVITY};
 use crate::scenario::TrajectorySpec;
 use crate::{Quadrotor, Sim, SimBuilder};
@@ -82,6 +83,7 @@ impl EnvVehicle for Quadrotor {
     fn hover_thrust(model: &DroneModel) -> f32 {
         model.mass * GRAVITY as f32 / 4.0
     }
+    #[inline]
     fn command(config: &EnvConfig, a: &[f32], model: &DroneModel, target: [f32; 3]) -> Reference {
         action::reference(config.action, a, model, &config.limits, target)
     }
@@ -120,6 +122,54 @@ impl EnvVehicle for Quadrotor {
             cos_tilt: 1.0 - 2.0 * (x * x + y * y),
             rotor_speeds: std::array::from_fn(|k| s.rotor_speed[k][i] / n_max),
             previous_action,
+        }
+    }
+
+    fn view_columns(config: &EnvConfig, sim: &Sim, start: usize, len: usize, out: &mut ViewColumns) {
+        if len < VIEW_LANES {
+            return super::vehicle::view_each(config, sim, start, len, out);
+        }
+        // The operations of `view`, a component at a time over the block's lanes.
+        let s = sim.state();
+        let lanes = |c: &[f32]| -> Lanes<VIEW_LANES> {
+            let mut l = Lanes([0.0; VIEW_LANES]);
+            l.0.copy_from_slice(&c[start..start + VIEW_LANES]);
+            l
+        };
+        let [x, y, z, w] = std::array::from_fn(|k| lanes(&s.quat[k]));
+        let clamp = |v: Lanes<VIEW_LANES>| v.0.map(|v| v.clamp(-1.0, 1.0));
+        match config.observation.attitude {
+            AttitudeObs::Matrix => {
+                let r = crate::math::Quat::new(x, y, z, w).to_matrix();
+                for (dst, &v) in out.attitude.iter_mut().zip(r.iter().flatten()) {
+                    *dst = clamp(v);
+                }
+            }
+            AttitudeObs::Quaternion => {
+                // q and −q are the same attitude: w ≥ 0 makes the observation unique.
+                let sign: [f32; VIEW_LANES] = w.0.map(|w| if w < 0.0 { -1.0 } else { 1.0 });
+                for (dst, v) in out.attitude.iter_mut().zip([x, y, z, w]) {
+                    *dst = std::array::from_fn(|j| (sign[j] * v.0[j]).clamp(-1.0, 1.0));
+                }
+            }
+        }
+        for k in 0..3 {
+            out.pos[k] = lanes(&s.pos[k]).0;
+            out.vel[k] = lanes(&s.vel[k]).0;
+            out.rates[k] = lanes(&s.omega[k]).0;
+        }
+        out.cos_tilt = std::array::from_fn(|j| 1.0 - 2.0 * (x.0[j] * x.0[j] + y.0[j] * y.0[j]));
+        let models = sim.batch().models();
+        let n_max: [f32; VIEW_LANES] = match models {
+            [m] => [(m.thrust_max / m.k_f).sqrt(); VIEW_LANES],
+            _ => std::array::from_fn(|j| {
+                let m = &models[start + j];
+                (m.thrust_max / m.k_f).sqrt()
+            }),
+        };
+        for k in 0..4 {
+            let speed = lanes(&s.rotor_speed[k]);
+            out.rotor_speeds[k] = std::array::from_fn(|j| speed.0[j] / n_max[j]);
         }
     }
 
