@@ -153,7 +153,7 @@ impl<V: EnvVehicle> Env<V> {
                     }
                     let before = &this.previous[i * a..(i + 1) * a];
                     let w = &this.common.reward;
-                    let norms = norms.map(|n| n[j]);
+                    let norms = std::array::from_fn(|k| norms[k][j]);
                     let r = observe::reward(w, norms, applied, before, reason.terminated());
                     outcomes[at] = (if r.is_finite() { r } else { -w.crash }, reason);
                     this.write_view_row(i, steps, &view, target, &mut rows[at * d..(at + 1) * d]);

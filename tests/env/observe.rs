@@ -51,12 +51,19 @@ fn observation_columns_match_the_state() {
             config.randomize.thrust_coeff = ScaleDistribution::Uniform([0.8, 1.2]);
             let n = 37;
             let mut env = VecEnv::new(n, config.clone()).expect("env");
+            let d0 = env.obs_dim();
             let (last, obs) = if from_step {
                 step_randomly(&mut env, 6);
                 let act: Vec<f32> = (0..n * 4).map(|k| random_action(k / 4, 6, k % 4) * 0.3).collect();
                 let out = env.step(&act).expect("step");
                 assert!(out.reason.iter().all(|&r| r == EndReason::None as u8), "a drone ended");
-                (act, out.obs.clone())
+                let rows = out.obs.clone();
+                // The same state's rows, a drone at a time: the same bits.
+                let one_by_one = env.reset(None, Some(&vec![false; n])).expect("obs");
+                for (k, (a, b)) in rows.iter().zip(&one_by_one).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "drone {} column {}: {a} vs {b}", k / d0, k % d0);
+                }
+                (act, rows)
             } else {
                 let last = step_randomly(&mut env, 7);
                 (last, env.reset(None, Some(&vec![false; n])).expect("obs"))
