@@ -122,7 +122,10 @@ impl<V: EnvVehicle> Env<V> {
                 let lanes = VIEW_LANES.min(range.end - block);
                 V::view_columns(&this.config, &this.sim, block, lanes, &mut views);
                 for (j, t) in targets.iter_mut().enumerate().take(lanes) {
-                    *t = this.target_at(block + j, this.ep_steps[block + j] + 1);
+                    let i = block + j;
+                    if !this.ended[i] {
+                        *t = this.target_at(i, this.ep_steps[i] + 1);
+                    }
                 }
                 for k in 0..3 {
                     for j in 0..VIEW_LANES {

@@ -55,9 +55,12 @@ pub trait EnvVehicle: Vehicle {
     fn view<'a>(config: &Self::Config, sim: &Sim<Self>, i: usize, previous_action: &'a [f32]) -> DroneView<'a>;
     /// The views of drones `start..start + len` (`len` at most [`VIEW_LANES`](super::observe::VIEW_LANES)) in the
     /// lanes `0..len` of `out`, the same values as [`EnvVehicle::view`] gives. This
-    /// builds each drone's view; a vehicle computes a whole block a component at a time.
+    /// builds each drone's view (the planar drone); the quadrotor computes a block a
+    /// component at a time, and its `view` is a block of one.
     fn view_columns(config: &Self::Config, sim: &Sim<Self>, start: usize, len: usize, out: &mut ViewColumns) {
-        view_each(config, sim, start, len, out);
+        for j in 0..len {
+            out.set(j, &Self::view(config, sim, start + j, &[]));
+        }
     }
     /// The vehicle's env evaluation program on the GPU backend (`shaders/env_*.wgsl`).
     #[cfg(feature = "gpu")]
@@ -70,17 +73,4 @@ pub trait EnvVehicle: Vehicle {
         track_start: [f32; 3],
         draws: &super::episode::Draws,
     ) -> EpisodeStart<Self>;
-}
-
-/// [`EnvVehicle::view_columns`] a drone at a time, through [`EnvVehicle::view`].
-pub(super) fn view_each<V: EnvVehicle>(
-    config: &V::Config,
-    sim: &Sim<V>,
-    start: usize,
-    len: usize,
-    out: &mut ViewColumns,
-) {
-    for j in 0..len {
-        out.set(j, &V::view(config, sim, start + j, &[]));
-    }
 }

@@ -92,48 +92,26 @@ impl EnvVehicle for Quadrotor {
     }
 
     fn view<'a>(config: &EnvConfig, sim: &Sim, i: usize, previous_action: &'a [f32]) -> DroneView<'a> {
-        let s = sim.state();
-        let models = sim.batch().models();
-        let m = crate::batch::of_drone(models, i);
-        let n_max = (m.thrust_max / m.k_f).sqrt();
-        let [x, y, z, w] = std::array::from_fn(|k| s.quat[k][i]);
-        let mut attitude = [0.0; 9];
-        match config.observation.attitude {
-            AttitudeObs::Matrix => {
-                let r = crate::math::Quat::new(x, y, z, w).to_matrix();
-                for (dst, v) in attitude.iter_mut().zip(r.iter().flatten()) {
-                    *dst = v.clamp(-1.0, 1.0);
-                }
-            }
-            AttitudeObs::Quaternion => {
-                // q and −q are the same attitude: w ≥ 0 makes the observation unique.
-                let sign = if w < 0.0 { -1.0 } else { 1.0 };
-                for (dst, v) in attitude.iter_mut().zip([x, y, z, w]) {
-                    *dst = (sign * v).clamp(-1.0, 1.0);
-                }
-            }
-        }
-        DroneView {
-            pos: std::array::from_fn(|k| s.pos[k][i]),
-            vel: std::array::from_fn(|k| s.vel[k][i]),
-            attitude,
-            rates: std::array::from_fn(|k| s.omega[k][i]),
-            // (R e3)_z = 1 − 2 (x² + y²).
-            cos_tilt: 1.0 - 2.0 * (x * x + y * y),
-            rotor_speeds: std::array::from_fn(|k| s.rotor_speed[k][i] / n_max),
-            previous_action,
-        }
+        let mut columns = ViewColumns::default();
+        Self::view_columns(config, sim, i, 1, &mut columns);
+        columns.get(0, previous_action)
     }
 
+    /// The one formula of the quadrotor's views, a component at a time over the block's
+    /// lanes; the lanes past `len` (a short block, or [`EnvVehicle::view`]'s one drone)
+    /// repeat drone `start`, and nothing reads them.
     fn view_columns(config: &EnvConfig, sim: &Sim, start: usize, len: usize, out: &mut ViewColumns) {
-        if len < VIEW_LANES {
-            return super::vehicle::view_each(config, sim, start, len, out);
+        let len = len.min(VIEW_LANES);
+        if len == 0 {
+            return;
         }
-        // The operations of `view`, a component at a time over the block's lanes.
         let s = sim.state();
         let lanes = |c: &[f32]| -> Lanes<VIEW_LANES> {
-            let mut l = Lanes([0.0; VIEW_LANES]);
-            l.0.copy_from_slice(&c[start..start + VIEW_LANES]);
+            let mut l = Lanes([c[start]; VIEW_LANES]);
+            match len {
+                VIEW_LANES => l.0.copy_from_slice(&c[start..start + VIEW_LANES]),
+                _ => l.0[..len].copy_from_slice(&c[start..start + len]),
+            }
             l
         };
         let [x, y, z, w] = std::array::from_fn(|k| lanes(&s.quat[k]));
@@ -158,12 +136,13 @@ impl EnvVehicle for Quadrotor {
             out.vel[k] = lanes(&s.vel[k]).0;
             out.rates[k] = lanes(&s.omega[k]).0;
         }
+        // (R e3)_z = 1 − 2 (x² + y²).
         out.cos_tilt = std::array::from_fn(|j| 1.0 - 2.0 * (x.0[j] * x.0[j] + y.0[j] * y.0[j]));
         let models = sim.batch().models();
         let n_max: [f32; VIEW_LANES] = match models {
             [m] => [(m.thrust_max / m.k_f).sqrt(); VIEW_LANES],
             _ => std::array::from_fn(|j| {
-                let m = &models[start + j];
+                let m = &models[start + if j < len { j } else { 0 }];
                 (m.thrust_max / m.k_f).sqrt()
             }),
         };
