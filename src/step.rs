@@ -7,7 +7,7 @@
 
 use crate::batch::{FeedForward, Metrics, QuadState, SimConfig, Status};
 use crate::control::lqr::{lqr_control, LqrGain};
-use crate::control::{cascaded_control, rate_control, Gains, Reference};
+use crate::control::{cascaded_control, rate_control, FeedForwardTerms, Gains, Reference};
 use crate::math::{array_fn, Real, Vec3};
 use crate::model::{integrate, rotor_lag, speed_from_thrust, thrust_from_speed, DroneModel, Integrator, Wrench};
 use crate::trajectory::TrajSample;
@@ -161,11 +161,38 @@ pub enum Controller<'a, R> {
     Rate(&'a Gains<R>),
 }
 
+/// What the controller of a drone (or lane group) reads of the reference it tracks: the
+/// reference with the feed-forward terms the batch switches off set to zero
+/// ([`apply_feedforward`]) for the cascaded and LQR controllers, as given for the rate
+/// controller (whose command it packs), and the cascaded controller's terms that the
+/// group needs. Built when the reference changes (once per call for a setpoint, on each
+/// control step along a trajectory), not at every step.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlReference<R: Real> {
+    /// The reference as the controller reads it.
+    pub reference: Reference<R>,
+    /// The terms of [`cascaded_control`] some drone of the group needs.
+    pub terms: FeedForwardTerms,
+}
+
+impl<R: Real> ControlReference<R> {
+    /// What `controller` reads of `reference` under the batch settings `k`.
+    #[inline(always)]
+    pub fn new(reference: &Reference<R>, controller: &Controller<'_, R>, k: &StepConstants<R>) -> Self {
+        let reference = match controller {
+            Controller::Cascaded(_) | Controller::Lqr(_) => apply_feedforward(reference, k),
+            Controller::Rate(_) | Controller::Direct => *reference,
+        };
+        ControlReference { terms: FeedForwardTerms::of(&reference), reference }
+    }
+}
+
 /// Advances one drone (or one lane group) by one step.
 ///
 /// `status` holds the [`Status`] code as a real number (0 = running). A drone that is not
 /// running is left untouched. `reference` is what the controller tracks at the start of
-/// the step, `target_after` the reference position at its end (for the metrics);
+/// the step, as it reads it ([`ControlReference`]: `terms` are its
+/// [`FeedForwardTerms::of`]), `target_after` the reference position at its end (for the metrics);
 /// `run_controller` is true on control steps; `time_after` is the simulated time at the
 /// end of this step (s).
 #[allow(clippy::too_many_arguments)]
@@ -177,6 +204,7 @@ pub fn step_drone<R: Real>(
     model: &DroneModel<R>,
     controller: Controller<'_, R>,
     reference: &Reference<R>,
+    terms: FeedForwardTerms,
     target_after: [R; 3],
     noise: &StepNoise<R>,
     k: &StepConstants<R>,
@@ -188,15 +216,15 @@ pub fn step_drone<R: Real>(
     let mut m = *metrics;
     let mut command_finite = R::mask_splat(true);
 
-    // 1–3. Reference (setpoint or trajectory sample, minus the feed-forward terms that
-    // are off), controller and allocation, on control steps.
+    // 1–3. Reference (setpoint or trajectory sample, as the controller reads it:
+    // `ControlReference`), controller and allocation, on control steps.
     let output = match controller {
         _ if !run_controller => None,
         Controller::Cascaded(gains) => {
-            let r = apply_feedforward(reference, k);
-            Some(cascaded_control(&body, &r, gains, model, Vec3::from_array(state.pos_int), k.dt_ctrl, k.ff_acc))
+            let pos_int = Vec3::from_array(state.pos_int);
+            Some(cascaded_control(&body, reference, terms, gains, model, pos_int, k.dt_ctrl, k.ff_acc))
         }
-        Controller::Lqr(gain) => Some(lqr_control(&body, &apply_feedforward(reference, k), gain, model, k.ff_acc)),
+        Controller::Lqr(gain) => Some(lqr_control(&body, reference, gain, model, k.ff_acc)),
         Controller::Rate(gains) => Some(rate_control(&body, reference, gains, model, Vec3::from_array(state.pos_int))),
         Controller::Direct => None,
     };

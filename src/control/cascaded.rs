@@ -275,6 +275,29 @@ pub fn reference_attitude<R: Real>(f: Vec3<R>, reference: &Reference<R>) -> Atti
     )
 }
 
+/// The optional terms of [`cascaded_control`] that some drone of a lane group needs: the
+/// drag feed-forward (a reference velocity) and the flatness map's rates (jerk, snap or
+/// yaw derivatives). A group skips a term that is zero for every drone in it, as for a
+/// setpoint. Decided once per reference ([`FeedForwardTerms::of`]: once per call for a
+/// setpoint, on each control step along a trajectory), not at every step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FeedForwardTerms {
+    /// Some drone has a non-zero reference velocity.
+    pub drag: bool,
+    /// Some drone has a non-zero reference jerk, snap, yaw rate or yaw acceleration.
+    pub rates: bool,
+}
+
+impl FeedForwardTerms {
+    /// The terms `reference` (as the controller reads it) needs.
+    #[inline(always)]
+    pub fn of<R: Real>(reference: &Reference<R>) -> Self {
+        let r = reference;
+        let rates = [r.jerk[0], r.jerk[1], r.jerk[2], r.snap[0], r.snap[1], r.snap[2], r.yaw_rate, r.yaw_acc];
+        FeedForwardTerms { drag: any_nonzero(r.vel), rates: any_nonzero(rates) }
+    }
+}
+
 /// True if any element of any of `values` is non-zero: a lane group's test for
 /// feed-forward terms that it can skip because they are zero for every drone in it.
 #[inline(always)]
@@ -311,9 +334,9 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 /// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
 /// reference exactly needs no position error to overcome drag.
 ///
-/// Terms that are zero for every drone of a lane group are not computed: the drag
-/// feed-forward without a reference velocity, and the flatness map's rates
-/// ([`attitude_hold`] instead of [`attitude_control`]) without jerk, snap and yaw
+/// The terms that `terms` ([`FeedForwardTerms::of`] the reference) leaves out are not
+/// computed: the drag feed-forward without a reference velocity, and the flatness map's
+/// rates ([`attitude_hold`] instead of [`attitude_control`]) without jerk, snap and yaw
 /// derivatives, as for a setpoint. The results are those of the whole formula (up to the
 /// sign of a zero that no later operation reads), so a drone's trajectory does not
 /// depend on its neighbours in the group.
@@ -322,6 +345,7 @@ pub fn allocate<R: Real>(thrust: R, torque: Vec3<R>, model: &DroneModel<R>) -> (
 pub fn cascaded_control<R: Real>(
     body: &RigidBody<R>,
     reference: &Reference<R>,
+    terms: FeedForwardTerms,
     gains: &Gains<R>,
     model: &DroneModel<R>,
     pos_int: Vec3<R>,
@@ -331,15 +355,14 @@ pub fn cascaded_control<R: Real>(
     let (f_d, pos_int) = position_control(body, reference, gains, pos_int, dt_ctrl);
     let q = body.quat;
     let r = reference;
-    let f_d = if any_nonzero(r.vel) {
+    let f_d = if terms.drag {
         let drag = q.rotate(q.rotate_inv(Vec3::from_array(r.vel)).mul_elem(Vec3::from_array(model.drag)));
         drag.mul_add(model.inv_mass * ff_drag, f_d)
     } else {
         f_d
     };
     let thrust = model.mass * f_d.dot(q.body_z());
-    let rates = [r.jerk[0], r.jerk[1], r.jerk[2], r.snap[0], r.snap[1], r.snap[2], r.yaw_rate, r.yaw_acc];
-    let torque = if any_nonzero(rates) {
+    let torque = if terms.rates {
         let att = reference_attitude(f_d, r);
         let q_e = att.quat.conjugate().mul(q);
         let e_r = q_e.vector().scale(R::splat(2.0) * q_e.w);

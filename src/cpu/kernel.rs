@@ -42,6 +42,10 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     type Group<'a, const W: usize>;
     /// The reference the controller tracks, for `W` drones.
     type Reference<const W: usize>: Copy;
+    /// What the controller reads of a reference, for `W` drones: the vehicle's work on a
+    /// reference that does not change from one step to the next (the feed-forward terms
+    /// the batch switches off, the terms a group can skip).
+    type ControlReference<const W: usize>: Copy;
     /// The reference position the metrics compare with, for `W` drones.
     type Target<const W: usize>: Copy;
     /// The noise components the vehicle draws.
@@ -89,6 +93,13 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
         setpoint: &Self::Reference<W>,
         any_yaw: bool,
     ) -> Self::Reference<W>;
+    /// What the group's controller reads of `reference`, built when the reference
+    /// changes: once per call for a setpoint, on each control step along a trajectory.
+    fn control_reference<const W: usize>(
+        group: &Self::Group<'_, W>,
+        reference: &Self::Reference<W>,
+        k: &StepConstants<Lanes<W>>,
+    ) -> Self::ControlReference<W>;
     /// Advances every drone of `batch` by `steps` steps: [`run`]`::<Self>`, written in the
     /// vehicle's impl so that the step loop is compiled once, in this crate, rather than
     /// in every crate that steps a batch.
@@ -102,7 +113,7 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
         metrics: &mut Metrics<Lanes<W>>,
         status: &mut Lanes<W>,
         group: &Self::Group<'_, W>,
-        reference: &Self::Reference<W>,
+        reference: &Self::ControlReference<W>,
         target_after: Self::Target<W>,
         noise: &StepNoise<Lanes<W>>,
         k: &StepConstants<Lanes<W>>,
@@ -358,7 +369,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
             let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
             drone_key_lanes(sh.config.disturbance.seed, &ids)
         });
-        let mut reference = setpoint;
+        let mut reference = V::control_reference(&group, &setpoint, &sh.k);
         let calm = StepNoise::zero();
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
@@ -369,7 +380,8 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
                 Some(tr) => {
                     if run_controller {
                         let sample = tr.sample((step as f64 * sh.dt) as f32);
-                        reference = V::trajectory_reference(&sample, &setpoint, sh.traj_any_yaw);
+                        let r = V::trajectory_reference(&sample, &setpoint, sh.traj_any_yaw);
+                        reference = V::control_reference(&group, &r, &sh.k);
                     }
                     V::trajectory_target(tr.position(((step + 1) as f64 * sh.dt) as f32))
                 }

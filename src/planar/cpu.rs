@@ -47,6 +47,9 @@ impl CpuVehicle for Planar {
     type LaneConstants<const W: usize> = PlanarLanes<W>;
     type Group<'a, const W: usize> = PlanarGroup<'a, W>;
     type Reference<const W: usize> = PlanarReference<Lanes<W>>;
+    /// The reference itself: [`planar_step`] applies the feed-forward switches (ten
+    /// products) at each control step.
+    type ControlReference<const W: usize> = PlanarReference<Lanes<W>>;
     type Target<const W: usize> = [Lanes<W>; 2];
     const NOISE_AXES: NoiseAxes = NoiseAxes::PLANAR;
 
@@ -116,6 +119,15 @@ impl CpuVehicle for Planar {
         _: bool,
     ) -> PlanarReference<Lanes<W>> {
         planar_trajectory_reference(&sample.lanes())
+    }
+
+    #[inline(always)]
+    fn control_reference<const W: usize>(
+        _: &PlanarGroup<'_, W>,
+        reference: &PlanarReference<Lanes<W>>,
+        _: &StepConstants<Lanes<W>>,
+    ) -> PlanarReference<Lanes<W>> {
+        *reference
     }
 
     fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32) {

@@ -9,7 +9,7 @@ use crate::control::{Gains, Reference};
 use crate::cpu::{CpuVehicle, LaneArray, LaneCache, LaneSample, NoiseAxes, SimdLevel, ANY_CONTROLLER};
 use crate::math::{recast, recast_mut, LaneMask, LaneReal, Lanes, Real};
 use crate::model::DroneModel;
-use crate::step::{step_drone, trajectory_reference, Controller, StepConstants, StepNoise};
+use crate::step::{step_drone, trajectory_reference, ControlReference, Controller, StepConstants, StepNoise};
 
 /// A quadrotor batch's constants in groups of `W` lanes.
 pub struct QuadLanes<const W: usize> {
@@ -31,6 +31,7 @@ impl CpuVehicle for Quadrotor {
     type LaneConstants<const W: usize> = QuadLanes<W>;
     type Group<'a, const W: usize> = QuadGroup<'a, W>;
     type Reference<const W: usize> = Reference<Lanes<W>>;
+    type ControlReference<const W: usize> = ControlReference<Lanes<W>>;
     type Target<const W: usize> = [Lanes<W>; 3];
     const NOISE_AXES: NoiseAxes = NoiseAxes::QUAD;
 
@@ -129,6 +130,15 @@ impl CpuVehicle for Quadrotor {
         }
     }
 
+    #[inline(always)]
+    fn control_reference<const W: usize>(
+        group: &QuadGroup<'_, W>,
+        reference: &Reference<Lanes<W>>,
+        k: &StepConstants<Lanes<W>>,
+    ) -> ControlReference<Lanes<W>> {
+        ControlReference::new(reference, &group.controller, k)
+    }
+
     fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32) {
         crate::cpu::run(simd, batch, cache, steps)
     }
@@ -139,14 +149,14 @@ impl CpuVehicle for Quadrotor {
         metrics: &mut Metrics<Lanes<W>>,
         status: &mut Lanes<W>,
         group: &QuadGroup<'_, W>,
-        reference: &Reference<Lanes<W>>,
+        reference: &ControlReference<Lanes<W>>,
         target_after: [Lanes<W>; 3],
         noise: &StepNoise<Lanes<W>>,
         k: &StepConstants<Lanes<W>>,
         run_controller: bool,
         time_after: Lanes<W>,
     ) {
-        // SAFETY: every argument is a `Lanes<W>`, an array of them or a `#[repr(C)]`
+        // SAFETY: every recast argument is a `Lanes<W>`, an array of them or a `#[repr(C)]`
         // struct of such fields (`QuadState`, `Metrics`, `DroneModel`, `Gains`, `LqrGain`,
         // `Reference`, `StepNoise`, `StepConstants`), and the step loop is handed an `R`
         // only in the chunk loop compiled for (and dispatched to) its instruction set.
@@ -163,7 +173,8 @@ impl CpuVehicle for Quadrotor {
                 recast_mut(status),
                 recast(group.model),
                 controller,
-                recast(reference),
+                recast(&reference.reference),
+                reference.terms,
                 *recast(&target_after),
                 recast(noise),
                 recast(k),
