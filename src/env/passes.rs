@@ -115,30 +115,37 @@ impl<V: EnvVehicle> Env<V> {
             let (rows, outcomes) =
                 unsafe { (rows.range(range.start * d, len * d), shared_outcomes.range(range.start, len)) };
             let mut views = ViewColumns::default();
-            let mut targets = [([0.0; 3], [0.0; 3]); VIEW_LANES];
+            // The targets' positions and velocities per axis and lane (each component
+            // stored on its own: a target assembled as a tuple on the stack was read back
+            // in loads the store buffer could not forward).
+            let (mut t_pos, mut t_vel) = ([[0.0; VIEW_LANES]; 3], [[0.0; VIEW_LANES]; 3]);
             // Errors of position and velocity against the targets, per axis and lane.
             let (mut e, mut v_err) = ([[0.0; VIEW_LANES]; 3], [[0.0; VIEW_LANES]; 3]);
             for block in (range.start..range.end).step_by(VIEW_LANES) {
                 let lanes = VIEW_LANES.min(range.end - block);
                 V::view_columns(&this.config, &this.sim, block, lanes, &mut views);
-                for (j, t) in targets.iter_mut().enumerate().take(lanes) {
+                for j in 0..lanes {
                     let i = block + j;
                     if !this.ended[i] {
-                        *t = this.target_at(i, this.ep_steps[i] + 1);
+                        let (p, v) = this.target_at(i, this.ep_steps[i] + 1);
+                        for k in 0..3 {
+                            (t_pos[k][j], t_vel[k][j]) = (p[k], v[k]);
+                        }
                     }
                 }
                 for k in 0..3 {
                     for j in 0..VIEW_LANES {
-                        e[k][j] = views.pos[k][j] - targets[j].0[k];
-                        v_err[k][j] = views.vel[k][j] - targets[j].1[k];
+                        e[k][j] = views.pos[k][j] - t_pos[k][j];
+                        v_err[k][j] = views.vel[k][j] - t_vel[k][j];
                     }
                 }
                 let norms = [observe::lane_norms(&e), observe::lane_norms(&v_err), observe::lane_norms(&views.rates)];
-                for (j, &(target, _)) in targets.iter().enumerate().take(lanes) {
+                for j in 0..lanes {
                     let i = block + j;
                     if this.ended[i] {
                         continue;
                     }
+                    let target = [t_pos[0][j], t_pos[1][j], t_pos[2][j]];
                     let applied = &this.actions[i * a..(i + 1) * a];
                     let view = views.get(j, applied);
                     let steps = this.ep_steps[i] + 1;
