@@ -107,12 +107,16 @@ impl EnvVehicle for Quadrotor {
         }
         let s = sim.state();
         let lanes = |c: &[f32]| -> Lanes<VIEW_LANES> {
-            let mut l = Lanes([c[start]; VIEW_LANES]);
-            match len {
-                VIEW_LANES => l.0.copy_from_slice(&c[start..start + VIEW_LANES]),
-                _ => l.0[..len].copy_from_slice(&c[start..start + len]),
+            // A whole block is one fixed-size load (a copy of `len` elements was a call
+            // to `memcpy` per column).
+            match c[start..].first_chunk::<VIEW_LANES>() {
+                Some(block) if len == VIEW_LANES => Lanes(*block),
+                _ => {
+                    let mut l = Lanes([c[start]; VIEW_LANES]);
+                    l.0[..len].copy_from_slice(&c[start..start + len]);
+                    l
+                }
             }
-            l
         };
         let [x, y, z, w] = std::array::from_fn(|k| lanes(&s.quat[k]));
         let clamp = |v: Lanes<VIEW_LANES>| v.0.map(|v| v.clamp(-1.0, 1.0));
