@@ -94,8 +94,9 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
         any_yaw: bool,
     ) -> Self::Reference<W>;
     /// What the group's controller reads of `reference`, built when the reference
-    /// changes: once per call for a setpoint, on each control step along a trajectory.
-    fn control_reference<const W: usize>(
+    /// changes (once per call for a setpoint, on each control step along a trajectory)
+    /// and computed on `R`, as [`CpuVehicle::step`] is.
+    fn control_reference<const W: usize, R: LaneReal<W>>(
         group: &Self::Group<'_, W>,
         reference: &Self::Reference<W>,
         k: &StepConstants<Lanes<W>>,
@@ -369,7 +370,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
             let ids = std::array::from_fn(|l| sh.id_offset.wrapping_add((start + l) as u32));
             drone_key_lanes(sh.config.disturbance.seed, &ids)
         });
-        let mut reference = V::control_reference(&group, &setpoint, &sh.k);
+        let mut reference = V::control_reference::<W, R>(&group, &setpoint, &sh.k);
         let calm = StepNoise::zero();
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
@@ -381,7 +382,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
                     if run_controller {
                         let sample = tr.sample((step as f64 * sh.dt) as f32);
                         let r = V::trajectory_reference(&sample, &setpoint, sh.traj_any_yaw);
-                        reference = V::control_reference(&group, &r, &sh.k);
+                        reference = V::control_reference::<W, R>(&group, &r, &sh.k);
                     }
                     V::trajectory_target(tr.position(((step + 1) as f64 * sh.dt) as f32))
                 }

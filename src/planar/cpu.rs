@@ -122,7 +122,7 @@ impl CpuVehicle for Planar {
     }
 
     #[inline(always)]
-    fn control_reference<const W: usize>(
+    fn control_reference<const W: usize, R: LaneReal<W>>(
         _: &PlanarGroup<'_, W>,
         reference: &PlanarReference<Lanes<W>>,
         _: &StepConstants<Lanes<W>>,

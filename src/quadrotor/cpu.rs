@@ -131,12 +131,18 @@ impl CpuVehicle for Quadrotor {
     }
 
     #[inline(always)]
-    fn control_reference<const W: usize>(
+    fn control_reference<const W: usize, R: LaneReal<W>>(
         group: &QuadGroup<'_, W>,
         reference: &Reference<Lanes<W>>,
         k: &StepConstants<Lanes<W>>,
     ) -> ControlReference<Lanes<W>> {
-        ControlReference::new(reference, &group.controller, k)
+        // SAFETY: as in `step` (`Reference` and `StepConstants` over `Lanes<W>` read as
+        // over `R`, and the result's `Reference<R>` read back as over `Lanes<W>`: the same
+        // layout).
+        unsafe {
+            let c = ControlReference::<R>::new(recast(reference), &on_registers(group.controller), recast(k));
+            ControlReference { reference: *recast(&c.reference), terms: c.terms }
+        }
     }
 
     fn advance(simd: SimdLevel, batch: &mut Batch<Self>, cache: &mut LaneCache<Self>, steps: u32) {
@@ -161,12 +167,7 @@ impl CpuVehicle for Quadrotor {
         // `Reference`, `StepNoise`, `StepConstants`), and the step loop is handed an `R`
         // only in the chunk loop compiled for (and dispatched to) its instruction set.
         unsafe {
-            let controller = match group.controller {
-                Controller::Cascaded(g) => Controller::Cascaded(recast(g)),
-                Controller::Lqr(g) => Controller::Lqr(recast(g)),
-                Controller::Rate(g) => Controller::Rate(recast(g)),
-                Controller::Direct => Controller::Direct,
-            };
+            let controller = on_registers(group.controller);
             step_drone::<R>(
                 recast_mut(state),
                 recast_mut(metrics),
@@ -181,6 +182,23 @@ impl CpuVehicle for Quadrotor {
                 run_controller,
                 *recast(&time_after),
             );
+        }
+    }
+}
+
+/// The controller's gains recast to the register type `R`.
+///
+/// # Safety
+/// As [`recast`]: only inside the chunk loop compiled for `R`'s instruction set.
+#[inline(always)]
+unsafe fn on_registers<'a, const W: usize, R: LaneReal<W>>(c: Controller<'a, Lanes<W>>) -> Controller<'a, R> {
+    // SAFETY: `Gains` and `LqrGain` are `#[repr(C)]` structs of `Lanes<W>` fields.
+    unsafe {
+        match c {
+            Controller::Cascaded(g) => Controller::Cascaded(recast(g)),
+            Controller::Lqr(g) => Controller::Lqr(recast(g)),
+            Controller::Rate(g) => Controller::Rate(recast(g)),
+            Controller::Direct => Controller::Direct,
         }
     }
 }
