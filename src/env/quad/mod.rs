@@ -11,7 +11,7 @@ use super::config::Common;
 use super::episode::{quat_from_euler, streams, Draws, EpisodeStart};
 use super::observe::{DroneView, ObsSpec, ViewColumns, VIEW_LANES};
 use super::vehicle::EnvVehicle;
-use crate::batch::{InitialState, SimConfig};
+use crate::batch::{of_drone, InitialState, SimConfig};
 use crate::control::{Reference, Setpoint};
 use crate::error::Result;
 use crate::math::Lanes;
@@ -143,12 +143,10 @@ impl EnvVehicle for Quadrotor {
         // (R e3)_z = 1 − 2 (x² + y²).
         out.cos_tilt = std::array::from_fn(|j| 1.0 - 2.0 * (x.0[j] * x.0[j] + y.0[j] * y.0[j]));
         let models = sim.batch().models();
+        let n_max = |m: &DroneModel| (m.thrust_max / m.k_f).sqrt();
         let n_max: [f32; VIEW_LANES] = match models {
-            [m] => [(m.thrust_max / m.k_f).sqrt(); VIEW_LANES],
-            _ => std::array::from_fn(|j| {
-                let m = &models[start + if j < len { j } else { 0 }];
-                (m.thrust_max / m.k_f).sqrt()
-            }),
+            [m] => [n_max(m); VIEW_LANES],
+            _ => std::array::from_fn(|j| n_max(of_drone(models, start + if j < len { j } else { 0 }))),
         };
         for k in 0..4 {
             let speed = lanes(&s.rotor_speed[k]);
