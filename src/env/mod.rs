@@ -56,7 +56,7 @@ pub use quad::action::{collective, hover_collective_action, rotor_thrust};
 pub use quad::config::{
     ActionLimits, ActionMode, AttitudeObs, EnvConfig, ObsConfig, ResetConfig, TerminationConfig, OBS_LAYOUT_VERSION,
 };
-pub use vehicle::EnvVehicle;
+pub use vehicle::{EnvVehicle, MAX_ACTION_DIM};
 
 /// A vectorized environment of quadrotors (see the module docs).
 pub type VecEnv = Env<crate::Quadrotor>;

@@ -7,7 +7,7 @@
 
 use super::core::{target_at, Env};
 use super::observe::{self, EndReason, ViewColumns, VIEW_LANES};
-use super::vehicle::EnvVehicle;
+use super::vehicle::{EnvVehicle, MAX_ACTION_DIM};
 use crate::batch::{of_drone, Status};
 use crate::cpu::chunks::SharedMut;
 use crate::cpu::pool::caller_first;
@@ -78,13 +78,20 @@ impl<V: EnvVehicle> Env<V> {
                 for (dst, &x) in applied.iter_mut().zip(row) {
                     *dst = x.clamp(-1.0, 1.0);
                 }
+                // The mapping below reads the clipped action from a local, clipped again:
+                // read back from `applied`, elements stored one at a time were loaded in
+                // pairs, which the store buffer cannot forward (and a copy of the local
+                // into `applied` is a call to `memmove`).
+                let clipped: [f32; MAX_ACTION_DIM] =
+                    std::array::from_fn(|k| row.get(k).map_or(0.0, |x| x.clamp(-1.0, 1.0)));
+                let clipped = &clipped[..a];
                 if direct {
-                    for (t, &x) in thrusts.iter_mut().zip(applied.iter()) {
+                    for (t, &x) in thrusts.iter_mut().zip(clipped) {
                         *t = V::rotor_thrust(x, model);
                     }
                 } else {
                     let target = target_at(common, trajectory, targets, i, ep_steps[i]).0;
-                    commands[j] = V::command(config, applied, model, target);
+                    commands[j] = V::command(config, clipped, model, target);
                 }
             }
         });

@@ -11,6 +11,10 @@ use crate::error::Result;
 use crate::scenario::TrajectorySpec;
 use crate::sim::{Sim, SimBuilder, Vehicle};
 
+/// The most action components per drone of any vehicle's action mode (the quadrotor's
+/// rotor thrusts, CTBR and attitude modes: 4).
+pub const MAX_ACTION_DIM: usize = 4;
+
 /// A vehicle a vectorized environment can be built over (the quadrotor and the planar
 /// drone implement it, in `env/quad/` and `env/planar/`).
 pub trait EnvVehicle: Vehicle {
@@ -27,7 +31,7 @@ pub trait EnvVehicle: Vehicle {
     fn validate(config: &Self::Config) -> Result<()>;
     /// The track task's trajectory, if the config gives one.
     fn trajectory(config: &Self::Config) -> Option<&TrajectorySpec>;
-    /// Action components per drone.
+    /// Action components per drone (at most [`MAX_ACTION_DIM`]).
     fn action_dim(config: &Self::Config) -> usize;
     /// True when the actions are rotor thrusts (no controller; commands through
     /// [`Sim::set_rotor_thrusts`]).
@@ -73,4 +77,21 @@ pub trait EnvVehicle: Vehicle {
         track_start: [f32; 3],
         draws: &super::episode::Draws,
     ) -> EpisodeStart<Self>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::MAX_ACTION_DIM;
+    use crate::env::{ActionMode, PlanarActionMode};
+
+    /// Every action mode of both vehicles fits the clipped-action buffer of the env step.
+    #[test]
+    fn every_action_mode_fits_max_action_dim() {
+        for name in ["rotor-thrusts", "ctbr", "attitude", "velocity", "position"] {
+            let quad = ActionMode::from_name(name).map(|m| m.dim());
+            let planar = PlanarActionMode::from_name(name).map(|m| m.dim());
+            assert!(quad.is_some() && planar.is_some(), "{name} names a mode of both vehicles");
+            assert!(quad.into_iter().chain(planar).all(|d| (1..=MAX_ACTION_DIM).contains(&d)), "{name}");
+        }
+    }
 }
