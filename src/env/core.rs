@@ -6,7 +6,7 @@
 use super::config::{AutoReset, Common, Task};
 use super::episode::Draws;
 use super::observe::{self, DroneView, EndReason, ObsLayout};
-use super::vehicle::EnvVehicle;
+use super::vehicle::{EnvVehicle, MAX_ACTION_DIM};
 use crate::error::{Error, Result};
 use crate::scenario::TrajectorySpec;
 use crate::sim::{Sim, SimBuilder};
@@ -127,6 +127,13 @@ impl<V: EnvVehicle> Env<V> {
         let builder = V::builder(&config, num_envs).drone_id_offset(common.drone_id_offset);
         let sim = backend(builder).build()?;
         let a = V::action_dim(&config);
+        if !(1..=MAX_ACTION_DIM).contains(&a) {
+            return Err(Error::InvalidValue {
+                field: "action_dim".into(),
+                value: a.to_string(),
+                expected: format!("1 to {MAX_ACTION_DIM} action components per drone"),
+            });
+        }
         let layout = ObsLayout::new(&V::obs_spec(&config));
         let mut env = Env {
             sim,

@@ -12,7 +12,8 @@ use crate::scenario::TrajectorySpec;
 use crate::sim::{Sim, SimBuilder, Vehicle};
 
 /// The most action components per drone of any vehicle's action mode (the quadrotor's
-/// rotor thrusts, CTBR and attitude modes: 4).
+/// rotor thrusts, CTBR and attitude modes: 4); an env whose vehicle asks for more is
+/// refused when it is built.
 pub const MAX_ACTION_DIM: usize = 4;
 
 /// A vehicle a vectorized environment can be built over (the quadrotor and the planar
