@@ -325,6 +325,7 @@ fn advance_with<V: CpuVehicle, const C: u8, const W: usize, const S: u8, R: Lane
         steps,
         config: batch.config,
         dt: batch.config.dt as f64,
+        calm: StepNoise::zero(),
         registers: std::marker::PhantomData,
     };
     advance_chunks::<_, W, S>(&kernel, &mut batch.state, &mut batch.metrics, &mut batch.status);
@@ -341,6 +342,9 @@ struct StepLoop<'a, V: CpuVehicle, const C: u8, const W: usize, R> {
     steps: u32,
     config: SimConfig,
     dt: f64,
+    /// The noise of a batch without random disturbances, made once per call (not per
+    /// lane group).
+    calm: StepNoise<Lanes<W>>,
     /// The register type the step runs on.
     registers: std::marker::PhantomData<fn() -> R>,
 }
@@ -371,7 +375,6 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
             drone_key_lanes(sh.config.disturbance.seed, &ids)
         });
         let mut reference = V::control_reference::<W, R>(&group, &setpoint, &sh.k);
-        let calm = StepNoise::zero();
         for s in 0..sh.steps as u64 {
             let step = sh.first_step + s;
             let time_after = Lanes::<W>::splat((step + 1) as f64 * sh.dt);
@@ -389,7 +392,7 @@ impl<V: CpuVehicle, const C: u8, const W: usize, R: LaneReal<W>> GroupKernel<W> 
             };
             let drawn;
             let noise = match &keys {
-                None => &calm,
+                None => &sh.calm,
                 Some(keys) => {
                     drawn = draw_noise(keys, step as u32, &sh.k, V::NOISE_AXES);
                     &drawn

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 /// How long a helper that has run out of tasks watches for the next call before it
 /// returns to the pool (and sleeps).
-pub(crate) const LINGER: Duration = Duration::from_micros(200);
+const LINGER: Duration = Duration::from_micros(200);
 
 /// Runs `task(c)` once for every `c` in `0..count`: on the calling thread alone unless
 /// `share` (and there are at least two tasks and two threads), else on the calling thread
