@@ -240,7 +240,8 @@ impl<V: CpuVehicle> LaneCache<V> {
 
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
 /// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a
-/// small batch on AVX2 and AVX-512, 16 for a batch of 9–16 drones on AVX-512). The
+/// small batch on AVX2 and AVX-512, 8 for RK4 on AVX2, 16 for a batch of 9–16 drones
+/// on AVX-512). The
 /// cascaded controller gets a step loop of its own; the other kinds share one that reads
 /// the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
@@ -248,7 +249,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 /// LQR's inlined flatness map next to it costs it that much), while the LQR (5.0–5.9e7
 /// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
-    match (simd, simd.lanes_for(batch.drones)) {
+    match (simd, simd.lanes_for(batch.drones, batch.config.integrator)) {
         #[cfg(target_arch = "x86_64")]
         (SimdLevel::Avx512, AVX512_LANES) => {
             run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16x2>(batch, cache, steps)

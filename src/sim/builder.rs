@@ -183,7 +183,7 @@ impl<V: Vehicle> SimBuilder<V> {
             format!(
                 "cpu backend ({}, {} lanes, {} threads){}",
                 self.cpu.simd().name(),
-                self.cpu.simd().lanes_for(batch.drones),
+                self.cpu.simd().lanes_for(batch.drones, batch.config.integrator),
                 rayon::current_num_threads(),
                 V::NOTE
             )
