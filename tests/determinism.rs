@@ -197,8 +197,10 @@ fn identical_bits_on_every_instruction_set_with_trajectories_noise_and_both_vehi
 fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
     let levels = supported_levels();
     let disturbance = gusts_and_impulses();
-    let first = |n: usize, k: usize, simd: SimdLevel| -> Vec<u32> {
-        let config = SimConfig { integrator: Integrator::Rk4, disturbance, ctrl_decimation: 2, ..SimConfig::default() };
+    // Both integrators: on AVX2 a 40-drone batch steps with Euler in 16-lane groups and
+    // with RK4 in 8-lane ones, the tiny batches in 4- and 8-lane groups.
+    let first = |integrator: Integrator, n: usize, k: usize, simd: SimdLevel| -> Vec<u32> {
+        let config = SimConfig { integrator, disturbance, ctrl_decimation: 2, ..SimConfig::default() };
         let mut sim = randomized(Preset::Crazyflie, n, 5)
             .config(config)
             .cpu_backend(CpuBackend::with_simd(simd))
@@ -216,17 +218,19 @@ fn a_drone_flies_the_same_in_a_tiny_batch_and_a_large_one() {
         out.extend_from_slice(&sim.status_codes()[..k]);
         out
     };
-    for n in [1, 5, 8, 9] {
-        let k = n.min(8);
-        for &level in &levels {
-            assert!(
-                first(n, k, level) == first(40, k, level),
-                "{level:?}, {n} drones: the first {k} differ from a 40-drone batch"
-            );
+    for integrator in [Integrator::Euler, Integrator::Rk4] {
+        for n in [1, 5, 8, 9] {
+            let k = n.min(8);
+            for &level in &levels {
+                assert!(
+                    first(integrator, n, k, level) == first(integrator, 40, k, level),
+                    "{integrator:?}, {level:?}, {n} drones: the first {k} differ from a 40-drone batch"
+                );
+            }
         }
+        let fused: Vec<_> = fma_levels().into_iter().map(|level| first(integrator, 40, 8, level)).collect();
+        assert!(fused.windows(2).all(|w| w[0] == w[1]), "{integrator:?}: the FMA levels differ on a 40-drone batch");
     }
-    let fused: Vec<_> = fma_levels().into_iter().map(|level| first(40, 8, level)).collect();
-    assert!(fused.windows(2).all(|w| w[0] == w[1]), "the FMA levels differ on a 40-drone batch");
 }
 
 /// The cascaded controller skips the feed-forward terms that are zero for a whole lane

@@ -18,6 +18,7 @@ use crate::batch::{Batch, BatchVehicle, ControllerKind, Metrics, SimConfig, Traj
 #[cfg(target_arch = "x86_64")]
 use crate::math::simd;
 use crate::math::{LaneIndex, LaneReal, Lanes, Real};
+use crate::model::Integrator;
 use crate::rng::drone_key_lanes;
 use crate::step::{StepConstants, StepNoise};
 use rayon::prelude::*;
@@ -50,6 +51,11 @@ pub trait CpuVehicle: BatchVehicle<State: LaneSoa> {
     type Target<const W: usize>: Copy;
     /// The noise components the vehicle draws.
     const NOISE_AXES: NoiseAxes;
+    /// Whether RK4 steps in lane groups of one register per value on the AVX2 path
+    /// ([`AVX2_SMALL_LANES`](super::AVX2_SMALL_LANES)) rather than two
+    /// ([`AVX2_LANES`](super::AVX2_LANES)): measured per vehicle, true where RK4's stages
+    /// keep more values alive than two-register values leave room for.
+    const AVX2_RK4_ONE_REGISTER: bool;
 
     /// Lays out `constants` in lanes for a batch of `drones` drones under
     /// `config.controller` (only the running controller's gains need to be there).
@@ -238,9 +244,23 @@ impl<V: CpuVehicle> LaneCache<V> {
     }
 }
 
+/// Drones per lane group for a batch of `drones` of vehicle `V` stepped with `integrator`
+/// on `simd`: [`SimdLevel::lanes_for`], except RK4 on the AVX2 path for a vehicle with
+/// [`CpuVehicle::AVX2_RK4_ONE_REGISTER`], which steps in groups of one register whatever
+/// the batch.
+pub fn group_lanes<V: CpuVehicle>(simd: SimdLevel, drones: usize, integrator: Integrator) -> usize {
+    match simd.lanes_for(drones) {
+        #[cfg(target_arch = "x86_64")]
+        AVX2_LANES if simd == SimdLevel::Avx2 && V::AVX2_RK4_ONE_REGISTER && integrator == Integrator::Rk4 => {
+            AVX2_SMALL_LANES
+        }
+        lanes => lanes,
+    }
+}
+
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
-/// [`CpuVehicle::advance`]), in lane groups of [`SimdLevel::lanes_for`] (4 or 8 for a
-/// small batch on AVX2 and AVX-512, 8 for RK4 on AVX2, 16 for a batch of 9–16 drones
+/// [`CpuVehicle::advance`]), in lane groups of [`group_lanes`] (4 or 8 for a small batch
+/// on AVX2 and AVX-512, 8 for the quadrotor's RK4 on AVX2, 16 for a batch of 9–16 drones
 /// on AVX-512). The
 /// cascaded controller gets a step loop of its own; the other kinds share one that reads
 /// the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
@@ -249,7 +269,7 @@ impl<V: CpuVehicle> LaneCache<V> {
 /// LQR's inlined flatness map next to it costs it that much), while the LQR (5.0–5.9e7
 /// vs 6.5–6.9e7) and direct control (0.8e8 vs 1.15e8) are faster in the shared one.
 pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut LaneCache<V>, steps: u32) {
-    match (simd, simd.lanes_for(batch.drones, batch.config.integrator)) {
+    match (simd, group_lanes::<V>(simd, batch.drones, batch.config.integrator)) {
         #[cfg(target_arch = "x86_64")]
         (SimdLevel::Avx512, AVX512_LANES) => {
             run_lanes::<V, AVX512_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x16x2>(batch, cache, steps)

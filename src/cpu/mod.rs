@@ -1,6 +1,6 @@
 //! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
-//! at a time in [`Lanes`](crate::math::Lanes) (32 on AVX-512, 16 on AVX2 with Euler and 8
-//! with RK4, 4 on the baseline; fewer for small batches), advanced through all requested steps while they
+//! at a time in [`Lanes`](crate::math::Lanes) (32 on AVX-512, 16 on AVX2 (8 for the
+//! quadrotor's RK4), 4 on the baseline; fewer for small batches), advanced through all requested steps while they
 //! sit in registers and L1. The step runs on the instruction set's register types
 //! (`math::simd`: two `zmm`, two `ymm`, one `xmm` per value), one vector instruction per
 //! operation.
@@ -20,7 +20,6 @@
 //! sets.
 
 use crate::batch::Batch;
-use crate::model::Integrator;
 
 pub(crate) mod chunks;
 pub(crate) mod kernel;
@@ -30,7 +29,7 @@ pub(crate) mod trajectory;
 
 pub(crate) use chunks::impl_lane_soa;
 pub use chunks::LaneSoa;
-pub use kernel::{run, CpuVehicle, LaneArray, LaneCache, ANY_CONTROLLER};
+pub use kernel::{group_lanes, run, CpuVehicle, LaneArray, LaneCache, ANY_CONTROLLER};
 pub(crate) use noise::draw_noise;
 pub use noise::NoiseAxes;
 pub use trajectory::LaneSample;
@@ -83,15 +82,15 @@ pub const AVX512_LANES: usize = 32;
 /// than [`AVX2_SMALL_LANES`]): one `zmm` register per value. 16 drones step twice as fast
 /// in one such group as in a half-empty 32-lane one (Zen 5 EPYC).
 pub const AVX512_SMALL_LANES: usize = 16;
-/// Lanes per group on the AVX2 path for the Euler integrators: two `ymm` registers per
-/// value, two independent dependency chains. RK4 steps in groups of one register
-/// ([`AVX2_SMALL_LANES`]) instead: its four stages keep the state, the running sum and a
-/// derivative alive at once, which in two registers per value spill to the stack (on a
-/// Zen 3 EPYC, 65 536 drones, 100 steps per call, one-register groups ran RK4 1.25–1.3×
-/// as fast and Euler 0.94–1.04×).
+/// Lanes per group on the AVX2 path: two `ymm` registers per value, two independent
+/// dependency chains. The quadrotor's RK4 steps in groups of one register
+/// ([`AVX2_SMALL_LANES`]; [`CpuVehicle::AVX2_RK4_ONE_REGISTER`]) instead: its four stages
+/// keep the state, the running sum and a derivative alive at once, which in two
+/// registers per value spill to the stack (on a Zen 3 EPYC, 65 536 drones, 100 steps per
+/// call, one-register groups ran RK4 1.25–1.3× as fast and Euler 0.94–1.04×).
 pub const AVX2_LANES: usize = 16;
-/// Lanes per group on the AVX2 path for RK4, and for a batch of at most this many drones
-/// with any integrator: one `ymm` register per value. One such group costs about 0.7× a
+/// Lanes per group on the AVX2 path for a batch of at most this many drones, and for the
+/// quadrotor's RK4: one `ymm` register per value. One such group costs about 0.7× a
 /// 16-lane group (Zen 3 EPYC, 8 drones: 2.3e7 against 1.5e7 drone-steps/s with Euler).
 pub const AVX2_SMALL_LANES: usize = 8;
 /// The largest batch that steps in [`PORTABLE_LANES`]-lane groups on the AVX2 path (one
@@ -170,19 +169,17 @@ impl SimdLevel {
         }
     }
 
-    /// Drones per lane group for a batch of `drones` stepped with `integrator` on this
-    /// level: [`SimdLevel::lanes`], except for small batches on AVX2 and AVX-512
-    /// machines: [`PORTABLE_LANES`] up to [`AVX2_TINY_BATCH`] drones,
-    /// [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's small groups, which an
-    /// AVX-512 processor runs too: on a Zen 5, 8 drones stepped one at a time ran 2.5e7
-    /// drone-steps/s with Euler in one 8-lane group against 1.3e7 in a 16-lane one), and
-    /// on AVX-512 [`AVX512_SMALL_LANES`] up to that many; and for RK4 on AVX2,
-    /// [`AVX2_SMALL_LANES`] whatever the batch (see [`AVX2_LANES`]).
-    pub fn lanes_for(self, drones: usize, integrator: Integrator) -> usize {
+    /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
+    /// except for small batches on AVX2 and AVX-512 machines: [`PORTABLE_LANES`] up to
+    /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's
+    /// small groups, which an AVX-512 processor runs too: on a Zen 5, 8 drones stepped
+    /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against 1.3e7
+    /// in a 16-lane one), and on AVX-512 [`AVX512_SMALL_LANES`] up to that many. A
+    /// vehicle may step RK4 in narrower groups on AVX2 ([`group_lanes`]).
+    pub fn lanes_for(self, drones: usize) -> usize {
         match self {
             SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_TINY_BATCH => PORTABLE_LANES,
             SimdLevel::Avx2 | SimdLevel::Avx512 if drones <= AVX2_SMALL_LANES => AVX2_SMALL_LANES,
-            SimdLevel::Avx2 if integrator == Integrator::Rk4 => AVX2_SMALL_LANES,
             SimdLevel::Avx512 if drones <= AVX512_SMALL_LANES => AVX512_SMALL_LANES,
             level => level.lanes(),
         }

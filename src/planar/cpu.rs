@@ -52,6 +52,8 @@ impl CpuVehicle for Planar {
     type ControlReference<const W: usize> = PlanarReference<Lanes<W>>;
     type Target<const W: usize> = [Lanes<W>; 2];
     const NOISE_AXES: NoiseAxes = NoiseAxes::PLANAR;
+    // A smaller state: its RK4 ran no faster in one-register groups (Zen 3).
+    const AVX2_RK4_ONE_REGISTER: bool = false;
 
     fn lane_constants<const W: usize>(c: &PlanarConstants, config: &SimConfig, drones: usize) -> PlanarLanes<W> {
         PlanarLanes {

@@ -34,6 +34,8 @@ impl CpuVehicle for Quadrotor {
     type ControlReference<const W: usize> = ControlReference<Lanes<W>>;
     type Target<const W: usize> = [Lanes<W>; 3];
     const NOISE_AXES: NoiseAxes = NoiseAxes::QUAD;
+    // RK4 keeps about 40 values alive: 1.25–1.3× as fast in one-register groups (Zen 3).
+    const AVX2_RK4_ONE_REGISTER: bool = true;
 
     fn lane_constants<const W: usize>(c: &QuadConstants, config: &SimConfig, drones: usize) -> QuadLanes<W> {
         QuadLanes {

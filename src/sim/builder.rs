@@ -183,7 +183,7 @@ impl<V: Vehicle> SimBuilder<V> {
             format!(
                 "cpu backend ({}, {} lanes, {} threads){}",
                 self.cpu.simd().name(),
-                self.cpu.simd().lanes_for(batch.drones, batch.config.integrator),
+                crate::cpu::group_lanes::<V>(self.cpu.simd(), batch.drones, batch.config.integrator),
                 rayon::current_num_threads(),
                 V::NOTE
             )
