@@ -5,8 +5,9 @@
 //! [`Lanes`], hand them to the vehicle's [`GroupKernel`] (which runs every requested step
 //! on them while they sit in registers and L1) and store them back. The
 //! chunk loop is compiled once per instruction set and lane count it is dispatched with:
-//! AVX-512 32 (16 for a batch of 9–16 drones), AVX2 16 with Euler and 8 with RK4 (8 or 4 for a small batch, on
-//! AVX-512 machines too), the baseline (SSE2) 4 ([`SimdLevel::lanes_for`]).
+//! AVX-512 32 (16 for a batch of 9–16 drones), AVX2 16 (8 for the quadrotor's RK4; 8 or 4
+//! for a small batch, on AVX-512 machines too), the baseline (SSE2) 4
+//! ([`group_lanes`](super::group_lanes)).
 //!
 //! The kernel (the step loop of [`super::kernel`], generic over the vehicle) knows
 //! nothing about chunks, threads or instruction sets.

@@ -261,9 +261,8 @@ pub fn group_lanes<V: CpuVehicle>(simd: SimdLevel, drones: usize, integrator: In
 /// Advances every drone of `batch` by `steps` steps (the body of every vehicle's
 /// [`CpuVehicle::advance`]), in lane groups of [`group_lanes`] (4 or 8 for a small batch
 /// on AVX2 and AVX-512, 8 for the quadrotor's RK4 on AVX2, 16 for a batch of 9–16 drones
-/// on AVX-512). The
-/// cascaded controller gets a step loop of its own; the other kinds share one that reads
-/// the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
+/// on AVX-512). The cascaded controller gets a step loop of its own; the other kinds share
+/// one that reads the batch's kind at run time ([`ANY_CONTROLLER`]). Which kinds get their own loop is
 /// measured, not reasoned (quadrotor, RK4, 65 536 drones, AVX-512, drone-steps/s): the
 /// cascaded controller's own loop is 8.0–8.3e7 against 7.0–7.3e7 in the shared one (the
 /// LQR's inlined flatness map next to it costs it that much), while the LQR (5.0–5.9e7

@@ -1,7 +1,7 @@
 //! The CPU backend: rayon over chunks of drones; inside a chunk, a lane group of drones
 //! at a time in [`Lanes`](crate::math::Lanes) (32 on AVX-512, 16 on AVX2 (8 for the
-//! quadrotor's RK4), 4 on the baseline; fewer for small batches), advanced through all requested steps while they
-//! sit in registers and L1. The step runs on the instruction set's register types
+//! quadrotor's RK4), 4 on the baseline; fewer for small batches), advanced through all
+//! requested steps while they sit in registers and L1. The step runs on the instruction set's register types
 //! (`math::simd`: two `zmm`, two `ymm`, one `xmm` per value), one vector instruction per
 //! operation.
 //!
