@@ -22,8 +22,17 @@ macro_rules! soa_struct {
 
         impl<R: Real> $name<R> {
             /// Where `mask` is set, takes the components of `other`; elsewhere keeps its own.
+            ///
+            /// When every lane takes `other`, as in nearly every step of a batch that
+            /// flies, this is a plain copy behind a branch: the processor predicts the
+            /// branch and starts the next step on `other` without waiting for the mask
+            /// (the end of a step's finite and bounds checks), where a blend would wait.
             #[inline(always)]
             pub fn select_from(&mut self, mask: R::Mask, other: &Self) {
+                if !R::any(!mask) {
+                    *self = *other;
+                    return;
+                }
                 $( crate::unroll!($k, |k| self.$f[k] = R::select(mask, other.$f[k], self.$f[k])); )*
             }
         }

@@ -47,12 +47,14 @@ pub trait LaneSoa: Send {
         Self: 'a;
     /// The drones every component of a slice holds (the shortest component's length).
     fn len(slice: &Self::Slice<'_>) -> usize;
-    /// Loads the `W` drones at `off` of a slice: when `whole`, straight from the arrays;
-    /// else from a short tail, whose last drone fills the lanes past the end.
+    /// Loads the `W` drones at `off` of a slice, straight from the arrays.
     ///
     /// # Safety
-    /// When `whole`, `off + W` is at most [`LaneSoa::len`] of the slice.
-    unsafe fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize, whole: bool) -> Self::Group<W>;
+    /// `off + W` is at most [`LaneSoa::len`] of the slice.
+    unsafe fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
+    /// Loads the drones from `off` to the end of a slice, fewer than `W`: the last drone
+    /// fills the lanes past the end.
+    fn load_tail<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
     /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
     /// no effect on results, whatever `off` is).
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
@@ -62,7 +64,7 @@ pub trait LaneSoa: Send {
     /// `off + W` is at most [`LaneSoa::len`] of the slice.
     unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`.
-    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
+    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
 }
 
 /// A mutable slice that the tasks of one call share, each taking its own disjoint range
@@ -136,20 +138,26 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            unsafe fn load<const W: usize>(
-                slice: &$ty<&mut [f32]>,
-                off: usize,
-                whole: bool,
-            ) -> $ty<$crate::math::Lanes<W>> {
+            unsafe fn load<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
                 let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
-                group.zip_with(slice, |dst, src| match whole {
-                    // SAFETY: the caller guarantees `off + W <= src.len()` when `whole`.
-                    // Read straight into the group's lanes: no temporary, and no bounds
-                    // check or length reload per component (an eighth of a learning
-                    // loop's `step(1)` in `perf` with them).
-                    true => dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() },
-                    false => *dst = $crate::math::Lanes::load(src.get(off..).unwrap_or(&[])),
+                group.zip_with(slice, |dst, src| {
+                    // SAFETY: the caller guarantees `off + W <= src.len()`. Read straight
+                    // into the group's lanes: no temporary, and no bounds check or length
+                    // reload per component (an eighth of a learning loop's `step(1)` in
+                    // `perf` with them).
+                    dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() }
                 });
+                group
+            }
+
+            // The whole group's tail in one call, each component's lanes in line: a
+            // tiny batch (fewer drones than lanes) is all tail, and a call per component
+            // (a `memcpy` call each way) was a third of its `step(1)`.
+            #[cold]
+            #[inline(never)]
+            fn load_tail<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
+                let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
+                group.zip_with(slice, |dst, src| *dst = $crate::math::Lanes::load_short(src.get(off..).unwrap_or(&[])));
                 group
             }
 
@@ -172,8 +180,8 @@ macro_rules! impl_lane_soa {
 
             #[cold]
             #[inline(never)]
-            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: $ty<$crate::math::Lanes<W>>) {
-                slice.zip_with(&group, |dst, v| v.store(dst.get_mut(off..).unwrap_or(&mut [])));
+            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
+                slice.zip_with(group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
             }
         }
     )*};
@@ -335,9 +343,14 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         // A whole group moves straight between the arrays and its lanes; the short tail
         // of a chunk (its last group) goes through the out-of-line tail functions.
         let whole = off + W <= len;
-        // SAFETY: `whole` only when `off + W <= len`, the drones every array holds.
-        let (mut state, mut metrics) = unsafe {
-            (K::State::load::<W>(&chunk.state, off, whole), <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off, whole))
+        let (mut state, mut metrics) = match whole {
+            // SAFETY: `whole` only when `off + W <= len`, the drones every array holds.
+            true => unsafe {
+                (K::State::load::<W>(&chunk.state, off), <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off))
+            },
+            false => {
+                (K::State::load_tail::<W>(&chunk.state, off), <Metrics as LaneSoa>::load_tail::<W>(&chunk.metrics, off))
+            }
         };
         let mut status = load_status::<W>(&chunk.status[off..]);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
@@ -348,8 +361,8 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
                 <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
             },
             false => {
-                K::State::store_tail::<W>(&mut chunk.state, off, state);
-                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, metrics);
+                K::State::store_tail::<W>(&mut chunk.state, off, &state);
+                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, &metrics);
             }
         }
         store_status(&status, &mut chunk.status[off..]);
@@ -436,8 +449,11 @@ mod tests {
         assert_eq!(<QuadState as LaneSoa>::len(&slice), n);
         for off in (0..n).step_by(W) {
             let whole = off + W <= n;
-            // SAFETY: `whole` only when the group's drones are all in the slice.
-            let mut group = unsafe { <QuadState as LaneSoa>::load::<W>(&slice, off, whole) };
+            let mut group = match whole {
+                // SAFETY: `whole` only when the group's drones are all in the slice.
+                true => unsafe { <QuadState as LaneSoa>::load::<W>(&slice, off) },
+                false => <QuadState as LaneSoa>::load_tail::<W>(&slice, off),
+            };
             group.zip_with(&slice, |lanes, src| {
                 for (l, v) in lanes.0.iter_mut().enumerate() {
                     // Lanes past the end repeat the last drone.
@@ -448,7 +464,7 @@ mod tests {
             match whole {
                 // SAFETY: as for the load.
                 true => unsafe { <QuadState as LaneSoa>::store::<W>(&mut slice, off, &group) },
-                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, group),
+                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, &group),
             }
         }
         let mut after = original.clone();

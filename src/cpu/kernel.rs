@@ -222,20 +222,25 @@ impl<V: CpuVehicle> LaneCache<V> {
     /// size or the lane count changed, only the changed arrays when just some versions
     /// moved.
     fn take<const W: usize>(&mut self, batch: &Batch<V>) -> Box<V::LaneConstants<W>> {
-        let key = (batch.versions.constants.clone(), batch.config.controller, batch.drones, W);
+        let versions = &batch.versions.constants;
+        let (controller, drones) = (batch.config.controller, batch.drones);
         let kept = self.lanes.take().and_then(|b| b.downcast::<V::LaneConstants<W>>().ok());
-        let lanes = match (self.key.take(), kept) {
-            (Some(old), Some(mut lanes)) if old.1 == key.1 && old.2 == key.2 && old.3 == key.3 => {
-                if old.0 != key.0 {
-                    let changed: Vec<bool> = old.0.iter().zip(&key.0).map(|(a, b)| a != b).collect();
-                    V::update_lane_constants(&mut lanes, &batch.constants, &batch.config, batch.drones, &changed);
+        // The key is compared in place and copied only when it moved: no allocation in a
+        // call that finds the lanes as it left them.
+        match (&mut self.key, kept) {
+            (Some(key), Some(mut lanes)) if key.1 == controller && key.2 == drones && key.3 == W => {
+                if key.0 != *versions {
+                    let changed: Vec<bool> = key.0.iter().zip(versions).map(|(a, b)| a != b).collect();
+                    V::update_lane_constants(&mut lanes, &batch.constants, &batch.config, drones, &changed);
+                    key.0.clone_from(versions);
                 }
                 lanes
             }
-            _ => Box::new(V::lane_constants::<W>(&batch.constants, &batch.config, batch.drones)),
-        };
-        self.key = Some(key);
-        lanes
+            _ => {
+                self.key = Some((versions.clone(), controller, drones, W));
+                Box::new(V::lane_constants::<W>(&batch.constants, &batch.config, drones))
+            }
+        }
     }
 
     /// Keeps the lanes [`LaneCache::take`] gave for the next call.

@@ -97,7 +97,7 @@ impl<const W: usize> Lanes<W> {
             // group.)
             dst[..W].copy_from_slice(&self.0);
         } else {
-            store_tail(&self.0, dst);
+            store_tail(&self, dst);
         }
     }
 }
@@ -107,17 +107,44 @@ impl<const W: usize> Lanes<W> {
 #[cold]
 #[inline(never)]
 fn load_tail<const W: usize>(src: &[f32]) -> Lanes<W> {
-    let last = src.last().copied().unwrap_or(0.0);
-    Lanes::from_fn(|i| src.get(i).copied().unwrap_or(last))
+    Lanes::load_short(src)
 }
 
 /// [`Lanes::store`] into a short tail (out of line, as [`load_tail`], so that LLVM does
 /// not merge it with the full store into one `memcpy` call).
 #[cold]
 #[inline(never)]
-fn store_tail(src: &[f32], dst: &mut [f32]) {
-    let n = dst.len().min(src.len());
-    dst[..n].copy_from_slice(&src[..n]);
+fn store_tail<const W: usize>(src: &Lanes<W>, dst: &mut [f32]) {
+    src.store_short(dst)
+}
+
+impl<const W: usize> Lanes<W> {
+    /// The lanes of a short tail (fewer than `W` values): `src`'s values, then its last
+    /// value repeated (all 0 for an empty `src`). One load per lane, unrolled, with no
+    /// call: a copy of a run-time length, `copy_from_slice` or its loop, is a `memcpy`
+    /// call per component. A single value (a batch of one drone) is one broadcast: the
+    /// lanes then leave in one wide store, where lanes assembled one at a time leave in
+    /// narrow stores that a wide load of them waits for.
+    #[inline(always)]
+    pub fn load_short(src: &[f32]) -> Self {
+        match src.len() {
+            0 => Lanes([0.0; W]),
+            1 => Lanes([src[0]; W]),
+            n => Lanes::from_fn(|i| src[i.min(n - 1)]),
+        }
+    }
+
+    /// Stores the first `dst.len().min(W)` lanes into `dst`, one conditional store per
+    /// lane (no `memcpy` call, as [`Lanes::load_short`]).
+    #[inline(always)]
+    pub fn store_short(&self, dst: &mut [f32]) {
+        let n = dst.len();
+        for (i, &v) in self.0.iter().enumerate() {
+            if i < n {
+                dst[i] = v;
+            }
+        }
+    }
 }
 
 macro_rules! lanewise_binop {

@@ -37,9 +37,14 @@ pub struct PlanarState<S = Column> {
 pub const PLANAR_STATE_FLOATS: usize = 14;
 
 impl<R: Real> PlanarState<R> {
-    /// Where `mask` is set, takes the components of `other`; elsewhere keeps its own.
+    /// Where `mask` is set, takes the components of `other`; elsewhere keeps its own
+    /// (a plain copy when every lane takes `other`, as `QuadState::select_from`).
     #[inline(always)]
     pub fn select_from(&mut self, mask: R::Mask, other: &Self) {
+        if !R::any(!mask) {
+            *self = *other;
+            return;
+        }
         macro_rules! sel {
             ($f:ident, $k:expr) => {
                 self.$f[$k] = R::select(mask, other.$f[$k], self.$f[$k])
