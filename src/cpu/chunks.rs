@@ -64,7 +64,12 @@ pub trait LaneSoa: Send {
     /// `off + W` is at most [`LaneSoa::len`] of the slice.
     unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`.
-    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
+    ///
+    /// The group comes by value, a copy: handing the chunk loop's own group to this
+    /// out-of-line function by reference lets its address escape, and LLVM then keeps
+    /// every whole group of the loop in memory too (13 % slower at 65 536 drones in
+    /// 32-lane AVX-512 groups on a Zen 5).
+    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
 }
 
 /// A mutable slice that the tasks of one call share, each taking its own disjoint range
@@ -180,8 +185,8 @@ macro_rules! impl_lane_soa {
 
             #[cold]
             #[inline(never)]
-            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
-                slice.zip_with(group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
+            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: $ty<$crate::math::Lanes<W>>) {
+                slice.zip_with(&group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
             }
         }
     )*};
@@ -361,8 +366,8 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
                 <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
             },
             false => {
-                K::State::store_tail::<W>(&mut chunk.state, off, &state);
-                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, &metrics);
+                K::State::store_tail::<W>(&mut chunk.state, off, state);
+                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, metrics);
             }
         }
         store_status(&status, &mut chunk.status[off..]);
@@ -464,7 +469,7 @@ mod tests {
             match whole {
                 // SAFETY: as for the load.
                 true => unsafe { <QuadState as LaneSoa>::store::<W>(&mut slice, off, &group) },
-                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, &group),
+                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, group),
             }
         }
         let mut after = original.clone();
