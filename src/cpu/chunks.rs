@@ -307,9 +307,7 @@ fn run_chunk<K: GroupKernel<W>, const W: usize, const S: u8>(chunk: &mut Chunk<'
             return unsafe { run_chunk_avx512::<K, W>(chunk, kernel) };
         }
         if const { S == SimdLevel::Avx2 as u8 } {
-            // SAFETY: as above, for `SimdLevel::Avx2` or `SimdLevel::Avx512` (a small
-            // batch on AVX-512 runs the AVX2 code): `SimdLevel::detect` hands out AVX-512
-            // only where AVX2 and FMA were confirmed too.
+            // SAFETY: as above, for `SimdLevel::Avx2`.
             return unsafe { run_chunk_avx2::<K, W>(chunk, kernel) };
         }
     }

@@ -287,15 +287,26 @@ pub fn run<V: CpuVehicle>(simd: SimdLevel, batch: &mut Batch<V>, cache: &mut Lan
             run_lanes::<V, AVX2_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8x2>(batch, cache, steps)
         }
         // A learning loop's handful of drones would fill a wide group mostly with
-        // padding: it steps in one 8-lane group of the AVX2 code (which an AVX-512
-        // processor runs too), or in 4-lane groups of `xmm` registers compiled for AVX2
-        // and FMA (the same bits: every FMA register type computes the same operations).
+        // padding: it steps in one 8-lane group of `ymm` registers, or in 4-lane groups
+        // of `xmm` registers, with FMA (the same bits: every FMA register type computes
+        // the same operations). On AVX-512 these narrow groups run in the AVX-512 chunk
+        // loop: its 32 vector registers (16 under AVX2) hold more of a single drone's
+        // step, whose time is the latency of its dependency chain, not its lanes' work
+        // (N = 1, Zen 5: 10 % more drone-steps/s than in the AVX2 loop).
         #[cfg(target_arch = "x86_64")]
-        (SimdLevel::Avx2 | SimdLevel::Avx512, AVX2_SMALL_LANES) => {
+        (SimdLevel::Avx512, AVX2_SMALL_LANES) => {
+            run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx512 as u8 }, simd::F32x8>(batch, cache, steps)
+        }
+        #[cfg(target_arch = "x86_64")]
+        (SimdLevel::Avx2, AVX2_SMALL_LANES) => {
             run_lanes::<V, AVX2_SMALL_LANES, { SimdLevel::Avx2 as u8 }, simd::F32x8>(batch, cache, steps)
         }
         #[cfg(target_arch = "x86_64")]
-        (SimdLevel::Avx2 | SimdLevel::Avx512, super::PORTABLE_LANES) => {
+        (SimdLevel::Avx512, super::PORTABLE_LANES) => {
+            run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Avx512 as u8 }, simd::F32x4Fma>(batch, cache, steps)
+        }
+        #[cfg(target_arch = "x86_64")]
+        (SimdLevel::Avx2, super::PORTABLE_LANES) => {
             run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Avx2 as u8 }, simd::F32x4Fma>(batch, cache, steps)
         }
         _ => run_lanes::<V, { super::PORTABLE_LANES }, { SimdLevel::Portable as u8 }, PortableRegisters>(

@@ -130,7 +130,8 @@ impl SimdLevel {
     fn best_supported() -> SimdLevel {
         #[cfg(target_arch = "x86_64")]
         {
-            // AVX-512 includes the AVX2 level: its small batches run the AVX2 code.
+            // AVX-512 includes the AVX2 level: its chunk loop also runs the narrow
+            // `ymm` and `xmm` groups of small batches, with AVX2's FMA.
             if is_x86_feature_detected!("avx2")
                 && is_x86_feature_detected!("fma")
                 && is_x86_feature_detected!("avx512f")
@@ -172,7 +173,7 @@ impl SimdLevel {
     /// Drones per lane group for a batch of `drones` on this level: [`SimdLevel::lanes`],
     /// except for small batches on AVX2 and AVX-512 machines: [`PORTABLE_LANES`] up to
     /// [`AVX2_TINY_BATCH`] drones, [`AVX2_SMALL_LANES`] up to that many (the AVX2 path's
-    /// small groups, which an AVX-512 processor runs too: on a Zen 5, 8 drones stepped
+    /// small groups, which an AVX-512 processor runs in its own chunk loop: on a Zen 5, 8 drones stepped
     /// one at a time ran 2.5e7 drone-steps/s with Euler in one 8-lane group against 1.3e7
     /// in a 16-lane one), and on AVX-512 [`AVX512_SMALL_LANES`] up to that many. A
     /// vehicle may step RK4 in narrower groups on AVX2 ([`group_lanes`]).
