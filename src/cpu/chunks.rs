@@ -47,14 +47,17 @@ pub trait LaneSoa: Send {
         Self: 'a;
     /// The drones every component of a slice holds (the shortest component's length).
     fn len(slice: &Self::Slice<'_>) -> usize;
-    /// Loads the `W` drones at `off` of a slice, straight from the arrays.
+    /// Loads the `W` drones at `off` of a slice: when `whole`, straight from the arrays;
+    /// else from a short tail, whose last drone fills the lanes past the end
+    /// ([`tail_lanes`]).
+    ///
+    /// One function for both, not a call of a tail function for the whole group: the
+    /// loop's group would then be either function's result, a copy of the whole group on
+    /// every call (7 % of a lockstep call of 8 drones, Zen 5).
     ///
     /// # Safety
-    /// `off + W` is at most [`LaneSoa::len`] of the slice.
-    unsafe fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
-    /// Loads the drones from `off` to the end of a slice, fewer than `W`: the last drone
-    /// fills the lanes past the end.
-    fn load_tail<const W: usize>(slice: &Self::Slice<'_>, off: usize) -> Self::Group<W>;
+    /// When `whole`, `off + W` is at most [`LaneSoa::len`] of the slice.
+    unsafe fn load<const W: usize>(slice: &Self::Slice<'_>, off: usize, whole: bool) -> Self::Group<W>;
     /// Asks the processor to bring the drones from `off` of a slice into cache (a hint:
     /// no effect on results, whatever `off` is).
     fn prefetch(slice: &Self::Slice<'_>, off: usize);
@@ -63,13 +66,16 @@ pub trait LaneSoa: Send {
     /// # Safety
     /// `off + W` is at most [`LaneSoa::len`] of the slice.
     unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
-    /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`.
-    ///
-    /// The group comes by value, a copy: handing the chunk loop's own group to this
+    /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`:
+    /// in line for narrow groups (at most [`INLINE_TAIL_LANES`] lanes, a tiny batch's
+    /// every group), else in [`LaneSoa::store_wide_tail`].
+    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
+    /// [`LaneSoa::store_tail`] out of line, for wide groups (whose tail is one group of
+    /// many). The group comes by value, a copy: handing the chunk loop's own group to an
     /// out-of-line function by reference lets its address escape, and LLVM then keeps
     /// every whole group of the loop in memory too (13 % slower at 65 536 drones in
     /// 32-lane AVX-512 groups on a Zen 5).
-    fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
+    fn store_wide_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
 }
 
 /// A mutable slice that the tasks of one call share, each taking its own disjoint range
@@ -143,26 +149,20 @@ macro_rules! impl_lane_soa {
             }
 
             #[inline(always)]
-            unsafe fn load<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
+            unsafe fn load<const W: usize>(
+                slice: &$ty<&mut [f32]>,
+                off: usize,
+                whole: bool,
+            ) -> $ty<$crate::math::Lanes<W>> {
                 let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
-                group.zip_with(slice, |dst, src| {
-                    // SAFETY: the caller guarantees `off + W <= src.len()`. Read straight
-                    // into the group's lanes: no temporary, and no bounds check or length
-                    // reload per component (an eighth of a learning loop's `step(1)` in
-                    // `perf` with them).
-                    dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() }
+                group.zip_with(slice, |dst, src| match whole {
+                    // SAFETY: the caller guarantees `off + W <= src.len()` when `whole`.
+                    // Read straight into the group's lanes: no temporary, and no bounds
+                    // check or length reload per component (an eighth of a learning
+                    // loop's `step(1)` in `perf` with them).
+                    true => dst.0 = unsafe { src.as_ptr().add(off).cast::<[f32; W]>().read_unaligned() },
+                    false => *dst = $crate::cpu::chunks::tail_lanes(src.get(off..).unwrap_or(&[])),
                 });
-                group
-            }
-
-            // The whole group's tail in one call, each component's lanes in line: a
-            // tiny batch (fewer drones than lanes) is all tail, and a call per component
-            // (a `memcpy` call each way) was a third of its `step(1)`.
-            #[cold]
-            #[inline(never)]
-            fn load_tail<const W: usize>(slice: &$ty<&mut [f32]>, off: usize) -> $ty<$crate::math::Lanes<W>> {
-                let mut group = $ty::splat(<$crate::math::Lanes<W> as $crate::math::Real>::zero());
-                group.zip_with(slice, |dst, src| *dst = $crate::math::Lanes::load_short(src.get(off..).unwrap_or(&[])));
                 group
             }
 
@@ -183,9 +183,22 @@ macro_rules! impl_lane_soa {
                 });
             }
 
+            #[inline(always)]
+            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
+                if const { W <= $crate::cpu::chunks::INLINE_TAIL_LANES } {
+                    slice.zip_with(group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
+                } else {
+                    Self::store_wide_tail(slice, off, *group);
+                }
+            }
+
             #[cold]
             #[inline(never)]
-            fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: $ty<$crate::math::Lanes<W>>) {
+            fn store_wide_tail<const W: usize>(
+                slice: &mut $ty<&mut [f32]>,
+                off: usize,
+                group: $ty<$crate::math::Lanes<W>>,
+            ) {
                 slice.zip_with(&group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
             }
         }
@@ -346,14 +359,9 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
         // A whole group moves straight between the arrays and its lanes; the short tail
         // of a chunk (its last group) goes through the out-of-line tail functions.
         let whole = off + W <= len;
-        let (mut state, mut metrics) = match whole {
-            // SAFETY: `whole` only when `off + W <= len`, the drones every array holds.
-            true => unsafe {
-                (K::State::load::<W>(&chunk.state, off), <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off))
-            },
-            false => {
-                (K::State::load_tail::<W>(&chunk.state, off), <Metrics as LaneSoa>::load_tail::<W>(&chunk.metrics, off))
-            }
+        // SAFETY: `whole` only when `off + W <= len`, the drones every array holds.
+        let (mut state, mut metrics) = unsafe {
+            (K::State::load::<W>(&chunk.state, off, whole), <Metrics as LaneSoa>::load::<W>(&chunk.metrics, off, whole))
         };
         let mut status = load_status::<W>(&chunk.status[off..]);
         kernel.run_group(chunk.start + off, &mut state, &mut metrics, &mut status);
@@ -364,11 +372,28 @@ fn run_chunk_generic<K: GroupKernel<W>, const W: usize>(chunk: &mut Chunk<'_, K:
                 <Metrics as LaneSoa>::store::<W>(&mut chunk.metrics, off, &metrics);
             },
             false => {
-                K::State::store_tail::<W>(&mut chunk.state, off, state);
-                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, metrics);
+                K::State::store_tail::<W>(&mut chunk.state, off, &state);
+                <Metrics as LaneSoa>::store_tail::<W>(&mut chunk.metrics, off, &metrics);
             }
         }
         store_status(&status, &mut chunk.status[off..]);
+    }
+}
+
+/// Groups of at most this many lanes load and store a short tail in line (one load or
+/// conditional store per lane and component); wider ones through out-of-line functions.
+/// A tiny batch is all tail: a call per component (a `memcpy` each way, before) was a
+/// third of its lockstep `step(1)`, and a call per group copies the group.
+pub(crate) const INLINE_TAIL_LANES: usize = 8;
+
+/// The lanes of a short tail `src` (fewer than `W` values, the last one repeated): in
+/// line up to [`INLINE_TAIL_LANES`] lanes, else through the out-of-line [`Lanes::load`].
+#[inline(always)]
+pub(crate) fn tail_lanes<const W: usize>(src: &[f32]) -> Lanes<W> {
+    if const { W <= INLINE_TAIL_LANES } {
+        Lanes::load_short(src)
+    } else {
+        Lanes::load(src)
     }
 }
 
@@ -452,11 +477,8 @@ mod tests {
         assert_eq!(<QuadState as LaneSoa>::len(&slice), n);
         for off in (0..n).step_by(W) {
             let whole = off + W <= n;
-            let mut group = match whole {
-                // SAFETY: `whole` only when the group's drones are all in the slice.
-                true => unsafe { <QuadState as LaneSoa>::load::<W>(&slice, off) },
-                false => <QuadState as LaneSoa>::load_tail::<W>(&slice, off),
-            };
+            // SAFETY: `whole` only when the group's drones are all in the slice.
+            let mut group = unsafe { <QuadState as LaneSoa>::load::<W>(&slice, off, whole) };
             group.zip_with(&slice, |lanes, src| {
                 for (l, v) in lanes.0.iter_mut().enumerate() {
                     // Lanes past the end repeat the last drone.
@@ -467,7 +489,7 @@ mod tests {
             match whole {
                 // SAFETY: as for the load.
                 true => unsafe { <QuadState as LaneSoa>::store::<W>(&mut slice, off, &group) },
-                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, group),
+                false => <QuadState as LaneSoa>::store_tail::<W>(&mut slice, off, &group),
             }
         }
         let mut after = original.clone();
