@@ -497,9 +497,13 @@ mod tests {
         assert_eq!(state, after, "{W} lanes: every drone stored once, nothing past the end");
     }
 
+    /// Tails of 1 drone (4 lanes: a broadcast) and of 5 (8 lanes in line, 16 and 32
+    /// through the out-of-line functions).
     #[test]
     fn lane_groups_load_and_store_whole_groups_and_tails() {
         round_trip_groups::<4>();
+        round_trip_groups::<8>();
+        round_trip_groups::<16>();
         round_trip_groups::<32>();
     }
 
