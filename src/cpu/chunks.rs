@@ -49,7 +49,7 @@ pub trait LaneSoa: Send {
     fn len(slice: &Self::Slice<'_>) -> usize;
     /// Loads the `W` drones at `off` of a slice: when `whole`, straight from the arrays;
     /// else from a short tail, whose last drone fills the lanes past the end
-    /// ([`tail_lanes`]).
+    /// (`tail_lanes`).
     ///
     /// One function for both, not a call of a tail function for the whole group: the
     /// loop's group would then be either function's result, a copy of the whole group on
@@ -67,7 +67,7 @@ pub trait LaneSoa: Send {
     /// `off + W` is at most [`LaneSoa::len`] of the slice.
     unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`:
-    /// in line for narrow groups (at most [`INLINE_TAIL_LANES`] lanes, a tiny batch's
+    /// in line for narrow groups (at most `INLINE_TAIL_LANES` lanes, a tiny batch's
     /// every group), else in [`LaneSoa::store_wide_tail`].
     fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// [`LaneSoa::store_tail`] out of line, for wide groups (whose tail is one group of
