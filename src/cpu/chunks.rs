@@ -68,14 +68,11 @@ pub trait LaneSoa: Send {
     unsafe fn store<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
     /// Stores the lanes of the drones from `off` to the end of a slice, fewer than `W`:
     /// in line for narrow groups (at most `INLINE_TAIL_LANES` lanes, a tiny batch's
-    /// every group), else in [`LaneSoa::store_wide_tail`].
+    /// every group), else out of line with the group by value, a copy: handing the chunk
+    /// loop's own group to an out-of-line function by reference lets its address escape,
+    /// and LLVM then keeps every whole group of the loop in memory too (13 % slower at
+    /// 65 536 drones in 32-lane AVX-512 groups on a Zen 5).
     fn store_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: &Self::Group<W>);
-    /// [`LaneSoa::store_tail`] out of line, for wide groups (whose tail is one group of
-    /// many). The group comes by value, a copy: handing the chunk loop's own group to an
-    /// out-of-line function by reference lets its address escape, and LLVM then keeps
-    /// every whole group of the loop in memory too (13 % slower at 65 536 drones in
-    /// 32-lane AVX-512 groups on a Zen 5).
-    fn store_wide_tail<const W: usize>(slice: &mut Self::Slice<'_>, off: usize, group: Self::Group<W>);
 }
 
 /// A mutable slice that the tasks of one call share, each taking its own disjoint range
@@ -186,20 +183,25 @@ macro_rules! impl_lane_soa {
             #[inline(always)]
             fn store_tail<const W: usize>(slice: &mut $ty<&mut [f32]>, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
                 if const { W <= $crate::cpu::chunks::INLINE_TAIL_LANES } {
-                    slice.zip_with(group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
+                    slice.store_short(off, group);
                 } else {
-                    Self::store_wide_tail(slice, off, *group);
+                    slice.store_wide_tail(off, *group);
                 }
             }
+        }
 
+        impl $ty<&mut [f32]> {
+            /// Each component's lanes from `off` to the end of the slice.
+            #[inline(always)]
+            fn store_short<const W: usize>(&mut self, off: usize, group: &$ty<$crate::math::Lanes<W>>) {
+                self.zip_with(group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
+            }
+
+            /// [`Self::store_short`] out of line, the group by value (`LaneSoa::store_tail`).
             #[cold]
             #[inline(never)]
-            fn store_wide_tail<const W: usize>(
-                slice: &mut $ty<&mut [f32]>,
-                off: usize,
-                group: $ty<$crate::math::Lanes<W>>,
-            ) {
-                slice.zip_with(&group, |dst, v| v.store_short(dst.get_mut(off..).unwrap_or(&mut [])));
+            fn store_wide_tail<const W: usize>(&mut self, off: usize, group: $ty<$crate::math::Lanes<W>>) {
+                self.store_short(off, &group);
             }
         }
     )*};
