@@ -25,6 +25,15 @@ struct RigidBody {
     omega: vec3<f32>,
 }
 
+/// True if some drone of the batch has a different drag coefficient along its body x
+/// and y axes (`c_x ≠ c_y`): only then does `total_derivative` have code for the drag
+/// term along body y. A pipeline-overridable constant, like `INTEGRATOR`: a driver that
+/// runs invocations as the lanes of CPU vector registers (Mesa's llvmpipe) executes
+/// both sides of every branch under a lane mask, and the term costs an RK4 step of the
+/// usual symmetric drones about a sixth of its time there (Rust:
+/// `gpu::layout::ANISOTROPIC_DRAG_OVERRIDE`, scanned from the models).
+override ANISOTROPIC_DRAG: bool = true;
+
 /// Time derivative of a `RigidBody`.
 struct BodyDerivative {
     /// `ṗ = v` (m/s).
@@ -69,7 +78,7 @@ fn total_derivative(body: RigidBody, total: Wrench, model: DroneModel) -> BodyDe
     let cy = model.drag[1];
     let cz = model.drag[2];
     var drag = v * cx + m[2] * ((cz - cx) * vec3_dot(m[2], v));
-    if cy != cx {
+    if ANISOTROPIC_DRAG && cy != cx {
         drag = drag + m[1] * ((cy - cx) * vec3_dot(m[1], v));
     }
     let force = m[2] * total.thrust - drag + total.force;

@@ -75,6 +75,8 @@ pub(crate) struct PipelineKey {
     pub gusts: bool,
     /// Random impulses are drawn (`IMPULSES`).
     pub impulses: bool,
+    /// Some model's drag differs between its body x and y axes (`ANISOTROPIC_DRAG`).
+    pub anisotropic_drag: bool,
 }
 
 impl GpuContext {
@@ -394,6 +396,7 @@ impl GpuContext {
             (layout::TRAJECTORY_OVERRIDE, key.trajectory as u32 as f64),
             (layout::GUSTS_OVERRIDE, key.gusts as u32 as f64),
             (layout::IMPULSES_OVERRIDE, key.impulses as u32 as f64),
+            (layout::ANISOTROPIC_DRAG_OVERRIDE, key.anisotropic_drag as u32 as f64),
         ];
         let scope = self.shared.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = self.shared.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -57,6 +57,14 @@ pub const GUSTS_OVERRIDE: &str = "GUSTS";
 /// (WGSL: `IMPULSES`; [`StepConstants::impulses`]).
 pub const IMPULSES_OVERRIDE: &str = "IMPULSES";
 
+/// Name of the pipeline-overridable `bool` that is true when some drone's model has a
+/// different drag coefficient along its body x and y axes (WGSL: `ANISOTROPIC_DRAG`,
+/// in both programs; the planar drone's ignores it): without it, the quadrotor's
+/// derivative has no code for the drag term along body y, which a driver that runs
+/// invocations as vector lanes (Mesa's llvmpipe) would otherwise execute under a lane
+/// mask in every derivative.
+pub const ANISOTROPIC_DRAG_OVERRIDE: &str = "ANISOTROPIC_DRAG";
+
 /// Name of the pipeline-overridable constant that selects the controller.
 pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
 

@@ -52,6 +52,10 @@ pub trait GpuVehicle: BatchVehicle<State: SoaComponents> {
     fn controller_code(controller: ControllerKind) -> Option<u32>;
     /// The per-drone constant arrays, as bytes (see the trait docs for their order).
     fn constant_arrays(constants: &Self::Constants) -> Vec<ConstantArray<'_>>;
+    /// True if some drone's drag coefficients differ between its body x and y axes:
+    /// the value of the WGSL override `ANISOTROPIC_DRAG` (scanned again whenever the
+    /// models change). A vehicle whose program has no such branch returns false.
+    fn anisotropic_drag(constants: &Self::Constants) -> bool;
 }
 
 /// One per-drone constant array of a batch, as the bytes the device buffer gets.

@@ -54,6 +54,11 @@ impl GpuVehicle for Planar {
             ConstantArray::of("quadbatch planar references", &c.refs),
         ]
     }
+
+    /// The planar derivative computes both drag terms whatever their coefficients.
+    fn anisotropic_drag(_: &PlanarConstants) -> bool {
+        false
+    }
 }
 
 const _: () = assert!(<PlanarState as SoaComponents>::COMPONENTS == PLANAR_STATE_COMPONENTS as usize);

@@ -42,6 +42,12 @@ impl GpuVehicle for Quadrotor {
             ConstantArray::of("quadbatch lqr gains", &c.lqr),
         ]
     }
+
+    /// Some model with `c_x ≠ c_y` (the test the derivative's drag term along body y
+    /// makes per drone).
+    fn anisotropic_drag(c: &QuadConstants) -> bool {
+        c.models.iter().any(|m| m.drag[0] != m.drag[1])
+    }
 }
 
 const _: () = assert!(<Quadrotor as crate::batch::BatchVehicle>::STATE_COMPONENTS == STATE_COMPONENTS as usize);

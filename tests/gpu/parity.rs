@@ -283,3 +283,55 @@ fn direct_rotor_commands() {
     // Open loop, the uneven thrusts move every drone away from where it started.
     assert!((0..n).all(|i| cpu.state().omega.iter().any(|w| w[i].abs() > 1e-3)), "the actions did nothing");
 }
+
+/// The GPU's derivative has its drag term along body y only in pipelines built for a
+/// batch where some drone has `c_x ≠ c_y` (the `ANISOTROPIC_DRAG` pipeline constant, from
+/// a scan of the models whenever they change). A symmetric batch, then one drone given a
+/// strongly asymmetric drag mid-flight, then the symmetric drag back: the GPU agrees with
+/// the CPU after each phase, and in the asymmetric phase that drone flies measurably
+/// differently from its symmetric twin (so the term ran).
+#[test]
+fn drag_asymmetry_set_and_cleared_mid_flight() {
+    let Some(ctx) = super::context() else { return };
+    let scenario = Scenario {
+        preset: Preset::Crazyflie,
+        integrator: Integrator::Rk4,
+        drones: 64,
+        steps: 0,
+        ctrl_decimation: 1,
+        seed: 5,
+    };
+    let mut parts = scenario.parts();
+    for p in &mut parts.params {
+        p.drag[1] = p.drag[0];
+    }
+    let (params, disturbances) = (parts.params.clone(), parts.disturbances.clone());
+    let builder = parts.builder();
+    let mut cpu = builder.clone().backend(BackendKind::Cpu).build().expect("cpu");
+    let mut twin = builder.clone().backend(BackendKind::Cpu).build().expect("cpu twin");
+    let mut gpu = builder.backend(BackendKind::Gpu).gpu_context(ctx.clone()).build().expect("gpu");
+    let check = |gpu: &Sim, cpu: &Sim, phase: &str| {
+        let report = compare_sims(gpu, cpu);
+        println!("{phase} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
+        assert!(report.failures.is_empty(), "{phase}: GPU differs from CPU:\n{}", report.failures.join("\n"));
+    };
+    let drone = 5;
+    let mut asymmetric = params[drone];
+    asymmetric.drag[1] = 20.0 * asymmetric.drag[0];
+    for (phase, p) in [("symmetric", None), ("asymmetric", Some(asymmetric)), ("symmetric again", Some(params[drone]))]
+    {
+        if let Some(p) = p {
+            cpu.set_drone_params(drone, &p, &disturbances[drone]).expect("cpu params");
+            gpu.set_drone_params(drone, &p, &disturbances[drone]).expect("gpu params");
+        }
+        for sim in [&mut cpu, &mut twin, &mut gpu] {
+            sim.step(200).expect("step");
+        }
+        check(&gpu, &cpu, phase);
+        if phase == "asymmetric" {
+            let (a, b) = (gpu.state().drone(drone), twin.state().drone(drone));
+            let moved = (0..3).map(|k| (a.vel[k] - b.vel[k]).abs()).fold(0.0, f32::max);
+            assert!(moved > 1e-3, "the asymmetric drag changed drone {drone}'s velocity by only {moved} m/s");
+        }
+    }
+}

@@ -149,7 +149,7 @@ pub fn assert_bindings(module: &naga::Module, table: &[Binding], program: &str) 
 
 /// `module` has exactly the integrator, controller and step-switch overrides, and
 /// specialized for every integrator, each of `controllers` and every combination of the
-/// switches (trajectory, gusts, impulses) it validates and translates to SPIR-V (what the
+/// switches (trajectory, gusts, impulses, anisotropic drag) it validates and translates to SPIR-V (what the
 /// Vulkan backend does with it) at entry point `entry`.
 pub fn assert_builds_for_every_pipeline(
     module: &naga::Module,
@@ -158,7 +158,12 @@ pub fn assert_builds_for_every_pipeline(
     controllers: &[ControllerKind],
 ) {
     let overrides: BTreeSet<&str> = module.overrides.iter().filter_map(|(_, o)| o.name.as_deref()).collect();
-    let switches = [layout::TRAJECTORY_OVERRIDE, layout::GUSTS_OVERRIDE, layout::IMPULSES_OVERRIDE];
+    let switches = [
+        layout::TRAJECTORY_OVERRIDE,
+        layout::GUSTS_OVERRIDE,
+        layout::IMPULSES_OVERRIDE,
+        layout::ANISOTROPIC_DRAG_OVERRIDE,
+    ];
     let mut expected = BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]);
     expected.extend(switches);
     assert_eq!(overrides, expected);
@@ -172,7 +177,7 @@ pub fn assert_builds_for_every_pipeline(
                 for (k, name) in switches.iter().enumerate() {
                     constants.insert(name.to_string(), (on >> k & 1) as f64);
                 }
-                let what = format!("{entry} {integrator:?}/{controller:?}, switches {on:03b}");
+                let what = format!("{entry} {integrator:?}/{controller:?}, switches {on:04b}");
                 let stage = Some((naga::ShaderStage::Compute, entry));
                 let (m, i) = naga::back::pipeline_constants::process_overrides(module, info, stage, &constants)
                     .unwrap_or_else(|e| panic!("{what}: {e:?}"));

@@ -143,6 +143,8 @@ impl GpuBackend {
 struct SlabEngine {
     context: Arc<GpuContext>,
     key: PipelineKey,
+    /// The models version whose drag `key.anisotropic_drag` was scanned from.
+    drag_scanned: u64,
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     options: GpuOptions,
@@ -181,8 +183,11 @@ fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
 }
 
 /// The pipeline key of `batch`: its program, integrator and controller, and the step's
-/// switches that are pipeline constants (whether it flies trajectories, gusts, impulses).
-fn key_of<V: GpuVehicle>(batch: &Batch<V>) -> PipelineKey {
+/// switches that are pipeline constants (whether it flies trajectories, gusts, impulses,
+/// and `anisotropic_drag`: whether some model's drag differs between its body x and y
+/// axes, [`GpuVehicle::anisotropic_drag`], which the caller scans once per models
+/// version).
+fn key_of<V: GpuVehicle>(batch: &Batch<V>, anisotropic_drag: bool) -> PipelineKey {
     let d = &batch.config.disturbance;
     PipelineKey {
         program: V::PROGRAM.name,
@@ -191,7 +196,13 @@ fn key_of<V: GpuVehicle>(batch: &Batch<V>) -> PipelineKey {
         trajectory: !batch.traj.headers.is_empty(),
         gusts: d.has_gust(),
         impulses: d.has_impulses(),
+        anisotropic_drag,
     }
+}
+
+/// The version of `batch`'s models (its first per-drone constant array).
+fn models_version<V: GpuVehicle>(batch: &Batch<V>) -> u64 {
+    batch.versions.constants.first().copied().unwrap_or(0)
 }
 
 /// The compiled pipeline of `V`'s program for `key`.
@@ -232,12 +243,13 @@ impl SlabEngine {
     fn new<V: GpuVehicle>(context: Arc<GpuContext>, batch: &Batch<V>) -> Result<Self> {
         check::<V>(batch)?;
         let options = context.options();
-        let key = key_of(batch);
+        let key = key_of(batch, V::anisotropic_drag(&batch.constants));
         let pipeline = pipeline_of::<V>(&context, key)?;
         let layout = context.bind_group_layout(V::PROGRAM)?;
         let mut engine = SlabEngine {
             context,
             key,
+            drag_scanned: models_version(batch),
             pipeline,
             layout,
             options,
@@ -291,7 +303,12 @@ impl SlabEngine {
             return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
         }
         check::<V>(batch)?;
-        let key = key_of(batch);
+        // The models are scanned for anisotropic drag only when they changed.
+        let models = models_version(batch);
+        let anisotropic =
+            if models == self.drag_scanned { self.key.anisotropic_drag } else { V::anisotropic_drag(&batch.constants) };
+        self.drag_scanned = models;
+        let key = key_of(batch, anisotropic);
         if key.program != self.key.program {
             return Err(gpu_error(format!(
                 "the device copy runs the {} program, not the {}",
