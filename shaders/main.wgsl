@@ -97,7 +97,8 @@ fn advance_batch(inv: SlabInvocation) {
     var status = STATUS_RUNNING;
     let model = model_buf[i % params.model_len];
     let d = slab_drone(i);
-    var cursor = traj_cursor_start(i, slab_step(0u, d.k.dt).time);
+    var clock = slab_clock();
+    var cursor = traj_cursor_start(i, slab_step(clock, 0u, d.k.dt).time);
     let gains = gains_buf[i % params.gains_len];
     var lqr: LqrGain; // zero; only the LQR pipeline reads it
     if CONTROLLER == CONTROLLER_LQR {
@@ -107,9 +108,10 @@ fn advance_batch(inv: SlabInvocation) {
     // The reference the controller tracks: the setpoint, or the trajectory sampled on
     // control steps (only control steps read it, so nothing needs holding across calls).
     var reference = setpoint;
-    for (var s = 0u; s < params.steps && status == STATUS_RUNNING; s++) {
+    for (var s = 0u; s < clock.steps && status == STATUS_RUNNING; s++) {
         // (A frozen drone stops: the remaining steps would change nothing.)
-        let st = slab_step(s, d.k.dt);
+        let st = slab_step(clock, s, d.k.dt);
+        slab_clock_advance(&clock);
         var target_after = vec3_from_array(setpoint.pos);
         if TRAJECTORY {
             if st.control {

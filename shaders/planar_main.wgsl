@@ -98,7 +98,8 @@ fn advance_planar_batch(inv: SlabInvocation) {
     var status = STATUS_RUNNING;
     let model = model_buf[i % params.model_len];
     let d = slab_drone(i);
-    var cursor = traj_cursor_start(i, slab_step(0u, d.k.dt).time);
+    var clock = slab_clock();
+    var cursor = traj_cursor_start(i, slab_step(clock, 0u, d.k.dt).time);
     var gains: PlanarGains; // zero; the direct pipeline runs no controller
     if CONTROLLER != CONTROLLER_DIRECT {
         gains = gains_buf[i % params.gains_len];
@@ -107,9 +108,10 @@ fn advance_planar_batch(inv: SlabInvocation) {
     // The reference the controller tracks: the setpoint, or the trajectory's x and y
     // sampled on control steps (only control steps read it).
     var reference = setpoint;
-    for (var s = 0u; s < params.steps && status == STATUS_RUNNING; s++) {
+    for (var s = 0u; s < clock.steps && status == STATUS_RUNNING; s++) {
         // (A frozen drone stops: the remaining steps would change nothing.)
-        let st = slab_step(s, d.k.dt);
+        let st = slab_step(clock, s, d.k.dt);
+        slab_clock_advance(&clock);
         let run_controller = CONTROLLER != CONTROLLER_DIRECT && st.control;
         var target_after = vec2<f32>(setpoint.pos[0], setpoint.pos[1]);
         if TRAJECTORY {

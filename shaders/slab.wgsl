@@ -372,17 +372,54 @@ struct SlabStep {
     step_key: u32,
 }
 
-/// Step `s` of this dispatch, with the physics time step `dt` (s). Time at the end of step
+/// The dispatch's step counters, read from the uniforms once, before a drone's loop: a
+/// driver that runs invocations as vector lanes (Mesa's llvmpipe) reads a uniform inside
+/// the loop as a per-lane load every step, and the control test's remainder, once
+/// per step, as one integer division per lane (`slab_step` reads these instead, and
+/// `slab_clock_advance` counts the control phase on without a division).
+struct SlabClock {
+    /// Physics steps this dispatch advances (`params.steps`).
+    steps: u32,
+    /// `(ctrl_phase + s) % ctrl_decimation` of the dispatch's step `s` that `slab_step`
+    /// is called for next: the controller runs where it is 0.
+    phase: u32,
+    /// `params.ctrl_decimation`.
+    decimation: u32,
+    /// `params.time_step_lo`.
+    time_step_lo: u32,
+    /// `params.time_step_hi · 2^32`, as `slab_step` adds it.
+    time_step_hi: f32,
+}
+
+/// The dispatch's counters at its first step.
+fn slab_clock() -> SlabClock {
+    return SlabClock(
+        params.steps,
+        params.ctrl_phase % params.ctrl_decimation,
+        params.ctrl_decimation,
+        params.time_step_lo,
+        f32(params.time_step_hi) * 4294967296.0,
+    );
+}
+
+/// Moves the control phase of `clock` on by one step.
+fn slab_clock_advance(clock: ptr<function, SlabClock>) {
+    let next = (*clock).phase + 1u;
+    (*clock).phase = select(next, 0u, next == (*clock).decimation);
+}
+
+/// Step `s` of this dispatch, with the physics time step `dt` (s), its control phase
+/// `clock.phase` (the caller advances it after each step). Time at the end of step
 /// `first + s` is `(first + s + 1) · dt`, formed like the CPU's `((step + 1) as f64 · dt)
 /// as f32`: identical bits while the step count is below 2^24 (and the start of the step,
 /// `step · dt`, likewise from `(step + 1) − 1`).
-fn slab_step(s: u32, dt: f32) -> SlabStep {
-    let steps_after = f32(params.time_step_hi) * 4294967296.0 + f32(params.time_step_lo + s);
+fn slab_step(clock: SlabClock, s: u32, dt: f32) -> SlabStep {
+    let steps_after = clock.time_step_hi + f32(clock.time_step_lo + s);
     return SlabStep(
-        (params.ctrl_phase + s) % params.ctrl_decimation == 0u,
+        clock.phase == 0u,
         (steps_after - 1.0) * dt,
         steps_after * dt,
-        params.time_step_lo + s - 1u,
+        clock.time_step_lo + s - 1u,
     );
 }
 
