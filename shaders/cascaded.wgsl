@@ -4,6 +4,21 @@
 // (Lee, Leok & McClamroch 2010; formulas in the Rust module and docs/model.md), with the
 // flatness feed-forward of `flatness.wgsl` (which in turn uses `desired_attitude`).
 
+/// True if some drone's reference (setpoint or trajectory) has a velocity: only then
+/// does the cascaded or LQR controller have code for the drag feed-forward. A
+/// pipeline-overridable constant, like `INTEGRATOR`: a driver that runs invocations as
+/// the lanes of CPU vector registers (Mesa's llvmpipe) executes both sides of every
+/// branch under a lane mask, so a term that is zero for every drone would still cost
+/// every control step (Rust: `gpu::layout::FF_DRAG_OVERRIDE`, from a scan of the
+/// references; the CPU twin skips the term per lane group, `FeedForwardTerms`).
+override FF_DRAG: bool = true;
+/// True if some drone's reference has a jerk, snap, yaw rate or yaw acceleration: only
+/// then does the cascaded controller run the flatness map's rates
+/// (`attitude_reference`, `attitude_control`), else it holds the attitude of the thrust
+/// direction with zero rates (`attitude_hold`), as for a setpoint (Rust:
+/// `gpu::layout::FF_RATES_OVERRIDE`).
+override FF_RATES: bool = true;
+
 /// Gains of the cascaded controller. Per-axis arrays are `[x, y, z]` in the world frame
 /// for position and `[roll, pitch, yaw]` (body axes) for attitude. Same layout as Rust's
 /// `#[repr(C)] Gains<f32>`: 18 `f32`s.
@@ -134,6 +149,13 @@ fn attitude_control(
     return body_torque(alpha, omega, model);
 }
 
+/// `attitude_control` without body-rate and angular-acceleration feed-forward
+/// (`ω_d = ω̇_d = 0`): `α = −K_P,τ e_R − K_D,τ ω`, `τ = J α − (J ω) × ω`.
+fn attitude_hold(e_r: vec3<f32>, omega: vec3<f32>, gains: Gains, model: DroneModel) -> vec3<f32> {
+    let alpha = -(e_r * vec3_from_array(gains.kp_att)) - omega * vec3_from_array(gains.kd_att);
+    return body_torque(alpha, omega, model);
+}
+
 /// The body torque that gives angular acceleration `α` at body rates `ω`:
 /// `τ = J α − (J ω) × ω` (N·m).
 fn body_torque(alpha: vec3<f32>, omega: vec3<f32>, model: DroneModel) -> vec3<f32> {
@@ -162,10 +184,13 @@ fn allocate(thrust: f32, torque: vec3<f32>, model: DroneModel) -> Allocation {
 /// `R (c ∘ Rᵀ v_d) / m` at the current attitude: with it, a drone following the
 /// reference exactly needs no position error to overcome drag.
 ///
-/// Unlike the Rust twin, this computes every term even where it is zero (no reference
-/// velocity, or no jerk, snap and yaw derivatives): on lavapipe, branching around them
-/// per drone made the step 4 % slower (65 536 drones, RK4, Zen 5 EPYC). The results are
-/// the same.
+/// The terms that the pipeline constants `FF_DRAG` and `FF_RATES` leave out (zero for
+/// every drone of the batch) are not computed, as the Rust twin skips them per lane
+/// group: the drag feed-forward without a reference velocity, and the flatness map's
+/// rates (`attitude_hold` instead of `attitude_control`) without jerk, snap and yaw
+/// derivatives. The results are those of the whole formula. (Branching around them per
+/// drone instead made the step on lavapipe 4 % slower, 65 536 drones, RK4, Zen 5 EPYC:
+/// both sides ran under the lane mask.)
 fn cascaded_control(
     body: RigidBody,
     reference: Reference,
@@ -177,21 +202,30 @@ fn cascaded_control(
 ) -> ControlOutput {
     let pc = position_control(body, reference, gains, pos_int, dt_ctrl);
     let q = body.quat;
-    let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
-    let f_d = pc.f_d + drag * (model.inv_mass * ff_drag);
-    let thrust = model.mass * vec3_dot(f_d, quat_body_z(body.quat));
-    let att = attitude_reference(
-        f_d,
-        vec3_from_array(reference.jerk),
-        vec3_from_array(reference.snap),
-        reference.yaw_cos_half,
-        reference.yaw_sin_half,
-        reference.yaw_rate,
-        reference.yaw_acc,
-    );
-    let q_e = quat_mul(quat_conjugate(att.quat), body.quat);
-    let e_r = quat_vector(q_e) * (2.0 * q_e.w);
-    let torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
+    var f_d = pc.f_d;
+    if FF_DRAG {
+        let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
+        f_d = f_d + drag * (model.inv_mass * ff_drag);
+    }
+    let thrust = model.mass * vec3_dot(f_d, quat_body_z(q));
+    var torque: vec3<f32>;
+    if FF_RATES {
+        let att = attitude_reference(
+            f_d,
+            vec3_from_array(reference.jerk),
+            vec3_from_array(reference.snap),
+            reference.yaw_cos_half,
+            reference.yaw_sin_half,
+            reference.yaw_rate,
+            reference.yaw_acc,
+        );
+        let q_e = quat_mul(quat_conjugate(att.quat), q);
+        let e_r = quat_vector(q_e) * (2.0 * q_e.w);
+        torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);
+    } else {
+        let q_d = desired_attitude(thrust_direction(f_d).z, reference.yaw_cos_half, reference.yaw_sin_half);
+        torque = attitude_hold(attitude_error(q, q_d), body.omega, gains, model);
+    }
     let a = allocate(thrust, torque, model);
     return ControlOutput(a.thrusts, a.saturated, a.finite, pc.pos_int);
 }

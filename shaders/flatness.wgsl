@@ -23,6 +23,23 @@ struct AttitudeReference {
     omega_dot: vec3<f32>,
 }
 
+/// The unit direction of a specific force and its inverse norm (`thrust_direction`).
+struct ThrustDirection {
+    /// `f / ‖f‖`, or `e3` where `‖f‖ ≈ 0`.
+    z: vec3<f32>,
+    /// `1 / ‖f‖`, or 0 where `‖f‖ ≈ 0`.
+    inv_n: f32,
+}
+
+/// The unit direction `z = f / ‖f‖` of the specific force `f` and `1/‖f‖`; `(e3, 0)`
+/// where `‖f‖ ≈ 0`.
+fn thrust_direction(f: vec3<f32>) -> ThrustDirection {
+    let n = vec3_norm(f);
+    let has_dir = n > 1e-6;
+    let inv_n = select(0.0, 1.0 / select(1.0, n, has_dir), has_dir);
+    return ThrustDirection(select(vec3<f32>(0.0, 0.0, 1.0), f * inv_n, has_dir), inv_n);
+}
+
 /// The attitude that points body z along the specific force `f` (m/s², gravity
 /// included) with yaw `ψ` (given as `cos(ψ/2)`, `sin(ψ/2)`), and the body rates and
 /// angular acceleration that follow from `ḟ` (jerk), `f̈` (snap), `ψ̇` and `ψ̈`.
@@ -38,10 +55,9 @@ fn attitude_reference(
     yaw_rate: f32,
     yaw_acc: f32,
 ) -> AttitudeReference {
-    let n = vec3_norm(f);
-    let has_dir = n > 1e-6;
-    let inv_n = select(0.0, 1.0 / select(1.0, n, has_dir), has_dir);
-    let z = select(vec3<f32>(0.0, 0.0, 1.0), f * inv_n, has_dir);
+    let dir = thrust_direction(f);
+    let z = dir.z;
+    let inv_n = dir.inv_n;
     let quat = desired_attitude(z, yaw_cos_half, yaw_sin_half);
 
     let n_dot = vec3_dot(z, f_dot);

@@ -50,8 +50,11 @@ fn lqr_row(k: array<f32, 12>, x: array<f32, 12>) -> f32 {
 /// `τ = u₁..₃ + J (R_eᵀ ω̇_d − ω × R_eᵀ ω_d) + ω × J ω`, then allocation with clamping.
 fn lqr_control(body: RigidBody, reference: Reference, gain: LqrGain, model: DroneModel, ff_drag: f32) -> ControlOutput {
     let q = body.quat;
-    let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
-    let f = vec3<f32>(0.0, 0.0, GRAVITY) + vec3_from_array(reference.acc) + drag * (model.inv_mass * ff_drag);
+    var f = vec3<f32>(0.0, 0.0, GRAVITY) + vec3_from_array(reference.acc);
+    if FF_DRAG {
+        let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
+        f = f + drag * (model.inv_mass * ff_drag);
+    }
     let att = attitude_reference(
         f,
         vec3_from_array(reference.jerk),

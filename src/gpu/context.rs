@@ -1,7 +1,7 @@
 //! [`GpuContext`]: an adapter's device and queue, and the compute pipelines built on it.
 
 use super::layout::{self, BindingKind, WORKGROUP_SIZE};
-use super::vehicle::GpuProgram;
+use super::vehicle::{ConstantSwitches, GpuProgram};
 use super::{gpu_error, GpuOptions};
 use crate::batch::ControllerKind;
 use crate::error::Result;
@@ -75,8 +75,9 @@ pub(crate) struct PipelineKey {
     pub gusts: bool,
     /// Random impulses are drawn (`IMPULSES`).
     pub impulses: bool,
-    /// Some model's drag differs between its body x and y axes (`ANISOTROPIC_DRAG`).
-    pub anisotropic_drag: bool,
+    /// The terms the per-drone constants switch on (`ANISOTROPIC_DRAG`, `FF_DRAG`,
+    /// `FF_RATES`).
+    pub switches: ConstantSwitches,
 }
 
 impl GpuContext {
@@ -396,7 +397,9 @@ impl GpuContext {
             (layout::TRAJECTORY_OVERRIDE, key.trajectory as u32 as f64),
             (layout::GUSTS_OVERRIDE, key.gusts as u32 as f64),
             (layout::IMPULSES_OVERRIDE, key.impulses as u32 as f64),
-            (layout::ANISOTROPIC_DRAG_OVERRIDE, key.anisotropic_drag as u32 as f64),
+            (layout::ANISOTROPIC_DRAG_OVERRIDE, key.switches.anisotropic_drag as u32 as f64),
+            (layout::FF_DRAG_OVERRIDE, key.switches.ff_drag as u32 as f64),
+            (layout::FF_RATES_OVERRIDE, key.switches.ff_rates as u32 as f64),
         ];
         let scope = self.shared.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = self.shared.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -65,6 +65,17 @@ pub const IMPULSES_OVERRIDE: &str = "IMPULSES";
 /// mask in every derivative.
 pub const ANISOTROPIC_DRAG_OVERRIDE: &str = "ANISOTROPIC_DRAG";
 
+/// Name of the pipeline-overridable `bool` that is true when some drone's reference has a
+/// velocity (WGSL: `FF_DRAG`; the planar program ignores it): without it the cascaded
+/// and LQR controllers have no code for the drag feed-forward.
+pub const FF_DRAG_OVERRIDE: &str = "FF_DRAG";
+
+/// Name of the pipeline-overridable `bool` that is true when some drone's reference has a
+/// jerk, snap, yaw rate or yaw acceleration (WGSL: `FF_RATES`; the planar program
+/// ignores it): without it the cascaded controller holds the thrust direction's attitude
+/// with zero rates instead of running the flatness map's rates.
+pub const FF_RATES_OVERRIDE: &str = "FF_RATES";
+
 /// Name of the pipeline-overridable constant that selects the controller.
 pub const CONTROLLER_OVERRIDE: &str = "CONTROLLER";
 

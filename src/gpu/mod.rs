@@ -33,7 +33,7 @@ pub use backend::GpuBackend;
 pub use context::{GpuContext, MAX_STORAGE_BUFFERS};
 pub use layout::{METRIC_COMPONENTS, STATE_COMPONENTS, WORKGROUP_SIZE};
 pub(crate) use vehicle::impl_soa_components;
-pub use vehicle::{ConstantArray, GpuProgram, GpuVehicle, SoaComponents};
+pub use vehicle::{ConstantArray, ConstantSwitches, GpuProgram, GpuVehicle, SoaComponents};
 /// The wgpu this crate is built against, for embedding programs that hand in their own
 /// device ([`GpuContext::from_device`]) and must use the same version.
 pub use wgpu;

@@ -52,10 +52,25 @@ pub trait GpuVehicle: BatchVehicle<State: SoaComponents> {
     fn controller_code(controller: ControllerKind) -> Option<u32>;
     /// The per-drone constant arrays, as bytes (see the trait docs for their order).
     fn constant_arrays(constants: &Self::Constants) -> Vec<ConstantArray<'_>>;
-    /// True if some drone's drag coefficients differ between its body x and y axes:
-    /// the value of the WGSL override `ANISOTROPIC_DRAG` (scanned again whenever the
-    /// models change). A vehicle whose program has no such branch returns false.
-    fn anisotropic_drag(constants: &Self::Constants) -> bool;
+    /// The step's optional terms that the per-drone constants switch on (the WGSL
+    /// overrides of [`ConstantSwitches`]; scanned again whenever a constant array
+    /// changes). A vehicle whose program has no such term leaves it false.
+    fn constant_switches(constants: &Self::Constants) -> ConstantSwitches;
+}
+
+/// Optional terms of the step that are zero for every drone unless some drone's
+/// constants need them, each a pipeline constant of the program (a pipeline without a
+/// term has no code for it: see `shaders/README.md`). A batch that flies trajectories
+/// gets both feed-forward terms whatever its references hold.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ConstantSwitches {
+    /// Some model's drag differs between its body x and y axes (WGSL `ANISOTROPIC_DRAG`).
+    pub anisotropic_drag: bool,
+    /// Some reference has a velocity: the controller's drag feed-forward (`FF_DRAG`).
+    pub ff_drag: bool,
+    /// Some reference has a jerk, snap, yaw rate or yaw acceleration: the flatness map's
+    /// rate feed-forward (`FF_RATES`).
+    pub ff_rates: bool,
 }
 
 /// One per-drone constant array of a batch, as the bytes the device buffer gets.

@@ -8,7 +8,7 @@ use super::layout::{PLANAR_CONSTANT_BINDINGS, PLANAR_ENTRY_POINT, PLANAR_STATE_C
 use super::sim::{Planar, PlanarConstants};
 use super::PlanarState;
 use crate::batch::ControllerKind;
-use crate::gpu::{impl_soa_components, ConstantArray, GpuProgram, GpuVehicle, SoaComponents};
+use crate::gpu::{impl_soa_components, ConstantArray, ConstantSwitches, GpuProgram, GpuVehicle, SoaComponents};
 
 impl_soa_components!(PlanarState, PLANAR_STATE_INDEX, PLANAR_STATE_COMPONENTS);
 
@@ -55,9 +55,10 @@ impl GpuVehicle for Planar {
         ]
     }
 
-    /// The planar derivative computes both drag terms whatever their coefficients.
-    fn anisotropic_drag(_: &PlanarConstants) -> bool {
-        false
+    /// The planar program has none of the switched terms (its derivative computes both
+    /// drag terms, its controller every feed-forward term).
+    fn constant_switches(_: &PlanarConstants) -> ConstantSwitches {
+        ConstantSwitches::default()
     }
 }
 

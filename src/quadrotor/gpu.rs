@@ -6,7 +6,7 @@
 use super::{QuadConstants, Quadrotor};
 use crate::batch::{ControllerKind, QuadState};
 use crate::gpu::layout::{self, CONSTANT_BINDINGS, ENTRY_POINT, STATE_COMPONENTS, STATE_INDEX};
-use crate::gpu::{impl_soa_components, ConstantArray, GpuProgram, GpuVehicle};
+use crate::gpu::{impl_soa_components, ConstantArray, ConstantSwitches, GpuProgram, GpuVehicle};
 
 impl_soa_components!(QuadState, STATE_INDEX, STATE_COMPONENTS);
 
@@ -44,9 +44,15 @@ impl GpuVehicle for Quadrotor {
     }
 
     /// Some model with `c_x ≠ c_y` (the test the derivative's drag term along body y
-    /// makes per drone).
-    fn anisotropic_drag(c: &QuadConstants) -> bool {
-        c.models.iter().any(|m| m.drag[0] != m.drag[1])
+    /// makes per drone); some reference with a non-zero velocity, or jerk, snap and yaw
+    /// derivatives (the tests of the CPU's `FeedForwardTerms`).
+    fn constant_switches(c: &QuadConstants) -> ConstantSwitches {
+        let nonzero = |v: &[f32]| v.iter().any(|&x| x != 0.0);
+        ConstantSwitches {
+            anisotropic_drag: c.models.iter().any(|m| m.drag[0] != m.drag[1]),
+            ff_drag: c.refs.iter().any(|r| nonzero(&r.vel)),
+            ff_rates: c.refs.iter().any(|r| nonzero(&r.jerk) || nonzero(&r.snap) || nonzero(&[r.yaw_rate, r.yaw_acc])),
+        }
     }
 }
 

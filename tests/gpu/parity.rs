@@ -335,3 +335,50 @@ fn drag_asymmetry_set_and_cleared_mid_flight() {
         }
     }
 }
+
+/// The controller's drag feed-forward and the flatness map's rates exist on the GPU only
+/// in pipelines built for a batch where some reference has a velocity (`FF_DRAG`) or a
+/// jerk, snap or yaw derivative (`FF_RATES`), from a scan of the references whenever they
+/// change. A batch on setpoints (neither), then one drone given a moving reference
+/// mid-flight (both), then setpoints again: the GPU agrees with the CPU after each
+/// phase, and the moving reference makes that drone fly differently from its twin.
+#[test]
+fn feedforward_terms_set_and_cleared_mid_flight() {
+    let Some(ctx) = super::context() else { return };
+    let scenario = Scenario {
+        preset: Preset::Crazyflie,
+        integrator: Integrator::Euler,
+        drones: 64,
+        steps: 0,
+        ctrl_decimation: 2,
+        seed: 9,
+    };
+    let setpoints: Vec<quadbatch::control::Reference> = scenario.setpoints(0).iter().map(|s| s.reference()).collect();
+    let builder = scenario.builder();
+    let mut cpu = builder.clone().backend(BackendKind::Cpu).build().expect("cpu");
+    let mut twin = builder.clone().backend(BackendKind::Cpu).build().expect("cpu twin");
+    let mut gpu = builder.backend(BackendKind::Gpu).gpu_context(ctx.clone()).build().expect("gpu");
+    let drone = 7;
+    let mut moving = setpoints.clone();
+    let r = &mut moving[drone];
+    (r.vel, r.jerk, r.snap, r.yaw_rate, r.yaw_acc) = ([0.4, -0.3, 0.1], [0.6, 0.3, -0.2], [0.2, -0.4, 0.1], 0.5, 0.2);
+    for (phase, refs) in
+        [("setpoints", None), ("moving reference", Some(&moving)), ("setpoints again", Some(&setpoints))]
+    {
+        if let Some(refs) = refs {
+            cpu.set_references(refs).expect("cpu references");
+            gpu.set_references(refs).expect("gpu references");
+        }
+        for sim in [&mut cpu, &mut twin, &mut gpu] {
+            sim.step(201).expect("step");
+        }
+        let report = compare_sims(&gpu, &cpu);
+        println!("{phase} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
+        assert!(report.failures.is_empty(), "{phase}: GPU differs from CPU:\n{}", report.failures.join("\n"));
+        if phase == "moving reference" {
+            let (a, b) = (gpu.state().drone(drone), twin.state().drone(drone));
+            let moved = (0..3).map(|k| (a.omega[k] - b.omega[k]).abs()).fold(0.0, f32::max);
+            assert!(moved > 1e-2, "the moving reference changed drone {drone}'s body rates by only {moved} rad/s");
+        }
+    }
+}

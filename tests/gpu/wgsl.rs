@@ -149,7 +149,7 @@ pub fn assert_bindings(module: &naga::Module, table: &[Binding], program: &str) 
 
 /// `module` has exactly the integrator, controller and step-switch overrides, and
 /// specialized for every integrator, each of `controllers` and every combination of the
-/// switches (trajectory, gusts, impulses, anisotropic drag) it validates and translates to SPIR-V (what the
+/// switches (trajectory, gusts, impulses, anisotropic drag, drag and rate feed-forward) it validates and translates to SPIR-V (what the
 /// Vulkan backend does with it) at entry point `entry`.
 pub fn assert_builds_for_every_pipeline(
     module: &naga::Module,
@@ -163,6 +163,8 @@ pub fn assert_builds_for_every_pipeline(
         layout::GUSTS_OVERRIDE,
         layout::IMPULSES_OVERRIDE,
         layout::ANISOTROPIC_DRAG_OVERRIDE,
+        layout::FF_DRAG_OVERRIDE,
+        layout::FF_RATES_OVERRIDE,
     ];
     let mut expected = BTreeSet::from([layout::INTEGRATOR_OVERRIDE, layout::CONTROLLER_OVERRIDE]);
     expected.extend(switches);
@@ -177,7 +179,7 @@ pub fn assert_builds_for_every_pipeline(
                 for (k, name) in switches.iter().enumerate() {
                     constants.insert(name.to_string(), (on >> k & 1) as f64);
                 }
-                let what = format!("{entry} {integrator:?}/{controller:?}, switches {on:04b}");
+                let what = format!("{entry} {integrator:?}/{controller:?}, switches {on:06b}");
                 let stage = Some((naga::ShaderStage::Compute, entry));
                 let (m, i) = naga::back::pipeline_constants::process_overrides(module, info, stage, &constants)
                     .unwrap_or_else(|e| panic!("{what}: {e:?}"));

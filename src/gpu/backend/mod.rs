@@ -9,7 +9,7 @@
 
 use super::context::{GpuContext, PipelineKey};
 use super::layout::METRIC_COMPONENTS;
-use super::vehicle::{GpuVehicle, SoaComponents};
+use super::vehicle::{ConstantSwitches, GpuVehicle, SoaComponents};
 use super::{gpu_error, GpuOptions};
 use crate::batch::reduce::GainSetStats;
 use crate::batch::{Batch, Versions};
@@ -143,8 +143,8 @@ impl GpuBackend {
 struct SlabEngine {
     context: Arc<GpuContext>,
     key: PipelineKey,
-    /// The models version whose drag `key.anisotropic_drag` was scanned from.
-    drag_scanned: u64,
+    /// The constants' versions at the last scan and the terms they switched on then.
+    switches: (Vec<u64>, ConstantSwitches),
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     options: GpuOptions,
@@ -184,25 +184,24 @@ fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
 
 /// The pipeline key of `batch`: its program, integrator and controller, and the step's
 /// switches that are pipeline constants (whether it flies trajectories, gusts, impulses,
-/// and `anisotropic_drag`: whether some model's drag differs between its body x and y
-/// axes, [`GpuVehicle::anisotropic_drag`], which the caller scans once per models
-/// version).
-fn key_of<V: GpuVehicle>(batch: &Batch<V>, anisotropic_drag: bool) -> PipelineKey {
+/// and the terms its constants switch on, `switches`, which the caller scans once per
+/// change of the constants; a trajectory needs both feed-forward terms).
+fn key_of<V: GpuVehicle>(batch: &Batch<V>, switches: ConstantSwitches) -> PipelineKey {
     let d = &batch.config.disturbance;
+    let trajectory = !batch.traj.headers.is_empty();
     PipelineKey {
         program: V::PROGRAM.name,
         integrator: batch.config.integrator,
         controller: batch.config.controller,
-        trajectory: !batch.traj.headers.is_empty(),
+        trajectory,
         gusts: d.has_gust(),
         impulses: d.has_impulses(),
-        anisotropic_drag,
+        switches: ConstantSwitches {
+            ff_drag: switches.ff_drag || trajectory,
+            ff_rates: switches.ff_rates || trajectory,
+            ..switches
+        },
     }
-}
-
-/// The version of `batch`'s models (its first per-drone constant array).
-fn models_version<V: GpuVehicle>(batch: &Batch<V>) -> u64 {
-    batch.versions.constants.first().copied().unwrap_or(0)
 }
 
 /// The compiled pipeline of `V`'s program for `key`.
@@ -243,13 +242,14 @@ impl SlabEngine {
     fn new<V: GpuVehicle>(context: Arc<GpuContext>, batch: &Batch<V>) -> Result<Self> {
         check::<V>(batch)?;
         let options = context.options();
-        let key = key_of(batch, V::anisotropic_drag(&batch.constants));
+        let switches = V::constant_switches(&batch.constants);
+        let key = key_of(batch, switches);
         let pipeline = pipeline_of::<V>(&context, key)?;
         let layout = context.bind_group_layout(V::PROGRAM)?;
         let mut engine = SlabEngine {
             context,
             key,
-            drag_scanned: models_version(batch),
+            switches: (batch.versions.constants.clone(), switches),
             pipeline,
             layout,
             options,
@@ -303,12 +303,11 @@ impl SlabEngine {
             return Err(gpu_error(format!("batch has {} drones, the device copy {}", batch.drones, self.drones)));
         }
         check::<V>(batch)?;
-        // The models are scanned for anisotropic drag only when they changed.
-        let models = models_version(batch);
-        let anisotropic =
-            if models == self.drag_scanned { self.key.anisotropic_drag } else { V::anisotropic_drag(&batch.constants) };
-        self.drag_scanned = models;
-        let key = key_of(batch, anisotropic);
+        // The constants are scanned for the terms they switch on only when they changed.
+        if self.switches.0 != batch.versions.constants {
+            self.switches = (batch.versions.constants.clone(), V::constant_switches(&batch.constants));
+        }
+        let key = key_of(batch, self.switches.1);
         if key.program != self.key.program {
             return Err(gpu_error(format!(
                 "the device copy runs the {} program, not the {}",
