@@ -149,6 +149,22 @@ fn attitude_control(
     return body_torque(alpha, omega, model);
 }
 
+/// `f` plus the drag the reference velocity meets, `ff_drag · R (c ∘ Rᵀ v_d) / m` at
+/// attitude `q`, where the pipeline has the term (`FF_DRAG`); else `f`.
+fn with_drag_feedforward(f: vec3<f32>, q: vec4<f32>, reference: Reference, model: DroneModel, ff_drag: f32) -> vec3<f32> {
+    if FF_DRAG {
+        let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
+        return f + drag * (model.inv_mass * ff_drag);
+    }
+    return f;
+}
+
+/// The flatness map (`attitude_reference`) of the specific force `f` with the
+/// reference's jerk, snap and yaw (`ḟ ≈ j_ref`, `f̈ ≈ s_ref`).
+fn reference_attitude(f: vec3<f32>, r: Reference) -> AttitudeReference {
+    return attitude_reference(f, vec3_from_array(r.jerk), vec3_from_array(r.snap), r.yaw_cos_half, r.yaw_sin_half, r.yaw_rate, r.yaw_acc);
+}
+
 /// `attitude_control` without body-rate and angular-acceleration feed-forward
 /// (`ω_d = ω̇_d = 0`): `α = −K_P,τ e_R − K_D,τ ω`, `τ = J α − (J ω) × ω`.
 fn attitude_hold(e_r: vec3<f32>, omega: vec3<f32>, gains: Gains, model: DroneModel) -> vec3<f32> {
@@ -202,23 +218,11 @@ fn cascaded_control(
 ) -> ControlOutput {
     let pc = position_control(body, reference, gains, pos_int, dt_ctrl);
     let q = body.quat;
-    var f_d = pc.f_d;
-    if FF_DRAG {
-        let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
-        f_d = f_d + drag * (model.inv_mass * ff_drag);
-    }
+    let f_d = with_drag_feedforward(pc.f_d, q, reference, model, ff_drag);
     let thrust = model.mass * vec3_dot(f_d, quat_body_z(q));
     var torque: vec3<f32>;
     if FF_RATES {
-        let att = attitude_reference(
-            f_d,
-            vec3_from_array(reference.jerk),
-            vec3_from_array(reference.snap),
-            reference.yaw_cos_half,
-            reference.yaw_sin_half,
-            reference.yaw_rate,
-            reference.yaw_acc,
-        );
+        let att = reference_attitude(f_d, reference);
         let q_e = quat_mul(quat_conjugate(att.quat), q);
         let e_r = quat_vector(q_e) * (2.0 * q_e.w);
         torque = attitude_control(e_r, q_e, body.omega, att.omega, att.omega_dot, gains, model);

@@ -50,20 +50,8 @@ fn lqr_row(k: array<f32, 12>, x: array<f32, 12>) -> f32 {
 /// `τ = u₁..₃ + J (R_eᵀ ω̇_d − ω × R_eᵀ ω_d) + ω × J ω`, then allocation with clamping.
 fn lqr_control(body: RigidBody, reference: Reference, gain: LqrGain, model: DroneModel, ff_drag: f32) -> ControlOutput {
     let q = body.quat;
-    var f = vec3<f32>(0.0, 0.0, GRAVITY) + vec3_from_array(reference.acc);
-    if FF_DRAG {
-        let drag = quat_rotate(q, quat_rotate_inv(q, vec3_from_array(reference.vel)) * vec3_from_array(model.drag));
-        f = f + drag * (model.inv_mass * ff_drag);
-    }
-    let att = attitude_reference(
-        f,
-        vec3_from_array(reference.jerk),
-        vec3_from_array(reference.snap),
-        reference.yaw_cos_half,
-        reference.yaw_sin_half,
-        reference.yaw_rate,
-        reference.yaw_acc,
-    );
+    let f = with_drag_feedforward(vec3<f32>(0.0, 0.0, GRAVITY) + vec3_from_array(reference.acc), q, reference, model, ff_drag);
+    let att = reference_attitude(f, reference);
     let x = lqr_state_error(body, reference, att.quat, att.omega);
     let thrust = model.mass * vec3_norm(f) + lqr_row(gain.k[0], x);
     let q_e = quat_mul(quat_conjugate(att.quat), q);

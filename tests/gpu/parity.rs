@@ -158,6 +158,13 @@ fn assert_sane(cpu: &Sim, scenario: &Scenario) {
     );
 }
 
+/// `gpu` agrees with `cpu` within the [`PARITY`] tolerances (`what` names the case).
+fn assert_agrees(gpu: &Sim, cpu: &Sim, what: &str) {
+    let report = compare_sims(gpu, cpu);
+    println!("{what} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
+    assert!(report.failures.is_empty(), "{what}: GPU differs from CPU:\n{}", report.failures.join("\n"));
+}
+
 /// Failures and the worst differences of one comparison.
 pub struct Report {
     pub failures: Vec<String>,
@@ -310,11 +317,6 @@ fn drag_asymmetry_set_and_cleared_mid_flight() {
     let mut cpu = builder.clone().backend(BackendKind::Cpu).build().expect("cpu");
     let mut twin = builder.clone().backend(BackendKind::Cpu).build().expect("cpu twin");
     let mut gpu = builder.backend(BackendKind::Gpu).gpu_context(ctx.clone()).build().expect("gpu");
-    let check = |gpu: &Sim, cpu: &Sim, phase: &str| {
-        let report = compare_sims(gpu, cpu);
-        println!("{phase} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
-        assert!(report.failures.is_empty(), "{phase}: GPU differs from CPU:\n{}", report.failures.join("\n"));
-    };
     let drone = 5;
     let mut asymmetric = params[drone];
     asymmetric.drag[1] = 20.0 * asymmetric.drag[0];
@@ -327,7 +329,7 @@ fn drag_asymmetry_set_and_cleared_mid_flight() {
         for sim in [&mut cpu, &mut twin, &mut gpu] {
             sim.step(200).expect("step");
         }
-        check(&gpu, &cpu, phase);
+        assert_agrees(&gpu, &cpu, phase);
         if phase == "asymmetric" {
             let (a, b) = (gpu.state().drone(drone), twin.state().drone(drone));
             let moved = (0..3).map(|k| (a.vel[k] - b.vel[k]).abs()).fold(0.0, f32::max);
@@ -372,9 +374,7 @@ fn feedforward_terms_set_and_cleared_mid_flight() {
         for sim in [&mut cpu, &mut twin, &mut gpu] {
             sim.step(201).expect("step");
         }
-        let report = compare_sims(&gpu, &cpu);
-        println!("{phase} on {}: worst differences {}", gpu.backend_note(), report.worst.join(", "));
-        assert!(report.failures.is_empty(), "{phase}: GPU differs from CPU:\n{}", report.failures.join("\n"));
+        assert_agrees(&gpu, &cpu, phase);
         if phase == "moving reference" {
             let (a, b) = (gpu.state().drone(drone), twin.state().drone(drone));
             let moved = (0..3).map(|k| (a.omega[k] - b.omega[k]).abs()).fold(0.0, f32::max);
