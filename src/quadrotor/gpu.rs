@@ -45,7 +45,9 @@ impl GpuVehicle for Quadrotor {
 
     /// Some model with `c_x ≠ c_y` (the test the derivative's drag term along body y
     /// makes per drone); some reference with a non-zero velocity, or jerk, snap and yaw
-    /// derivatives (the tests of the CPU's `FeedForwardTerms`).
+    /// derivatives: over the whole batch and before the feed-forward mode zeroes any
+    /// term, so a superset of what the CPU's `FeedForwardTerms` find per lane group (a
+    /// term computed where it is zero changes no result).
     fn constant_switches(c: &QuadConstants) -> ConstantSwitches {
         let nonzero = |v: &[f32]| v.iter().any(|&x| x != 0.0);
         ConstantSwitches {

@@ -341,9 +341,10 @@ fn drag_asymmetry_set_and_cleared_mid_flight() {
 /// The controller's drag feed-forward and the flatness map's rates exist on the GPU only
 /// in pipelines built for a batch where some reference has a velocity (`FF_DRAG`) or a
 /// jerk, snap or yaw derivative (`FF_RATES`), from a scan of the references whenever they
-/// change. A batch on setpoints (neither), then one drone given a moving reference
-/// mid-flight (both), then setpoints again: the GPU agrees with the CPU after each
-/// phase, and the moving reference makes that drone fly differently from its twin.
+/// change. A batch on setpoints (neither), then one drone given a reference velocity
+/// (drag only), jerk, snap and yaw derivatives (rates only), both, then setpoints
+/// again: the GPU agrees with the CPU after each phase, and the moving reference makes
+/// that drone fly differently from its twin.
 #[test]
 fn feedforward_terms_set_and_cleared_mid_flight() {
     let Some(ctx) = super::context() else { return };
@@ -361,12 +362,29 @@ fn feedforward_terms_set_and_cleared_mid_flight() {
     let mut twin = builder.clone().backend(BackendKind::Cpu).build().expect("cpu twin");
     let mut gpu = builder.backend(BackendKind::Gpu).gpu_context(ctx.clone()).build().expect("gpu");
     let drone = 7;
-    let mut moving = setpoints.clone();
-    let r = &mut moving[drone];
-    (r.vel, r.jerk, r.snap, r.yaw_rate, r.yaw_acc) = ([0.4, -0.3, 0.1], [0.6, 0.3, -0.2], [0.2, -0.4, 0.1], 0.5, 0.2);
-    for (phase, refs) in
-        [("setpoints", None), ("moving reference", Some(&moving)), ("setpoints again", Some(&setpoints))]
-    {
+    let with = |f: &dyn Fn(&mut quadbatch::control::Reference)| {
+        let mut refs = setpoints.clone();
+        f(&mut refs[drone]);
+        refs
+    };
+    // Each term alone (one switch on), then both, then neither.
+    let set_velocity = |r: &mut quadbatch::control::Reference| r.vel = [0.4, -0.3, 0.1];
+    let set_rates = |r: &mut quadbatch::control::Reference| {
+        (r.jerk, r.snap, r.yaw_rate, r.yaw_acc) = ([0.6, 0.3, -0.2], [0.2, -0.4, 0.1], 0.5, 0.2)
+    };
+    let (velocity, rates) = (with(&set_velocity), with(&set_rates));
+    let moving = with(&|r| {
+        set_velocity(r);
+        set_rates(r);
+    });
+    let phases = [
+        ("setpoints", None),
+        ("velocity only", Some(&velocity)),
+        ("jerk, snap and yaw derivatives only", Some(&rates)),
+        ("moving reference", Some(&moving)),
+        ("setpoints again", Some(&setpoints)),
+    ];
+    for (phase, refs) in phases {
         if let Some(refs) = refs {
             cpu.set_references(refs).expect("cpu references");
             gpu.set_references(refs).expect("gpu references");

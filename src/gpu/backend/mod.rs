@@ -12,7 +12,7 @@ use super::layout::METRIC_COMPONENTS;
 use super::vehicle::{ConstantSwitches, GpuVehicle, SoaComponents};
 use super::{gpu_error, GpuOptions};
 use crate::batch::reduce::GainSetStats;
-use crate::batch::{Batch, Versions};
+use crate::batch::{Batch, ControllerKind, FeedForward, Versions};
 use crate::error::Result;
 use slabs::{Slab, TrajShape};
 use std::sync::Arc;
@@ -185,20 +185,27 @@ fn readback_bytes_per_drone<V: GpuVehicle>() -> u64 {
 /// The pipeline key of `batch`: its program, integrator and controller, and the step's
 /// switches that are pipeline constants (whether it flies trajectories, gusts, impulses,
 /// and the terms its constants switch on, `switches`, which the caller scans once per
-/// change of the constants; a trajectory needs both feed-forward terms).
+/// change of the constants). A trajectory needs both feed-forward terms. They are kept
+/// off where no code reads them (the drag feed-forward is the cascaded and LQR
+/// controllers', the rates only the cascaded one's) and the rates where the feed-forward
+/// mode zeroes them (not `FeedForward::Full`, as the CPU's `FeedForwardTerms` of the
+/// fed-forward reference decide), so that references that change under another
+/// controller (a rate command) compile no second pipeline.
 fn key_of<V: GpuVehicle>(batch: &Batch<V>, switches: ConstantSwitches) -> PipelineKey {
-    let d = &batch.config.disturbance;
+    let c = &batch.config;
     let trajectory = !batch.traj.headers.is_empty();
+    let drag_read = matches!(c.controller, ControllerKind::Cascaded | ControllerKind::Lqr);
+    let rates_read = c.controller == ControllerKind::Cascaded && c.feedforward == FeedForward::Full;
     PipelineKey {
         program: V::PROGRAM.name,
-        integrator: batch.config.integrator,
-        controller: batch.config.controller,
+        integrator: c.integrator,
+        controller: c.controller,
         trajectory,
-        gusts: d.has_gust(),
-        impulses: d.has_impulses(),
+        gusts: c.disturbance.has_gust(),
+        impulses: c.disturbance.has_impulses(),
         switches: ConstantSwitches {
-            ff_drag: switches.ff_drag || trajectory,
-            ff_rates: switches.ff_rates || trajectory,
+            ff_drag: drag_read && (switches.ff_drag || trajectory),
+            ff_rates: rates_read && (switches.ff_rates || trajectory),
             ..switches
         },
     }
